@@ -1,0 +1,19 @@
+"""The package's own exceptions: library code raises these, only the CLI turns them into exit codes."""
+
+from __future__ import annotations
+
+
+class SumoIplError(Exception):
+    """Base class of every error sumo-ipl raises on purpose; its message names the problem and the fix."""
+
+
+class InputError(SumoIplError):
+    """A file, id or option given by the user is missing, malformed or out of range."""
+
+
+class SimulationError(SumoIplError):
+    """SUMO refused or failed an operation (start, insertion, stepping)."""
+
+
+class ModelError(SumoIplError):
+    """A model file is missing, corrupt, or does not match what the code expects."""

@@ -1,0 +1,68 @@
+"""The planner interface: ``reset`` at the start of an episode, ``plan`` at every decision.
+
+A planner of your own is a subclass of :class:`Planner` (see the README); register it with
+:func:`register_planner` to use it by name from the CLI. The co-simulation times every ``plan``
+call and writes the time, and whatever the planner reports in ``Decision.info``, into the trace.
+"""
+
+from __future__ import annotations
+
+import re
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Callable, ClassVar, Mapping
+
+import numpy as np
+
+from ..errors import InputError
+from ..scenario import Scenario
+from ..world import LANE_SWITCH_ACTIONS, SPEED_ACTIONS, Observation, RobotAction
+
+
+@dataclass(frozen=True)
+class Decision:
+    """A planner's choice, and numbers about it for the trace (e.g. belief, bonus, p_G)."""
+
+    action: RobotAction
+    info: Mapping[str, float] = field(default_factory=dict)
+
+
+class Planner(ABC):
+    """Chooses the ego's action at each decision."""
+
+    name: ClassVar[str]
+
+    def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
+        """Start an episode."""
+        self.scenario, self.rng = scenario, rng
+
+    def actions(self) -> tuple[RobotAction, ...]:
+        """The scenario's robot actions (switches only in lane-switch)."""
+        return LANE_SWITCH_ACTIONS if self.scenario.lane_switch else SPEED_ACTIONS
+
+    @abstractmethod
+    def plan(self, obs: Observation) -> Decision:
+        """The action for the coming decision period."""
+
+
+PLANNERS: dict[str, Callable[..., Planner]] = {}
+
+
+def register_planner(name: str, factory: Callable[..., Planner]) -> None:
+    """Make a planner available by name (``--planner NAME``)."""
+    PLANNERS[name] = factory
+
+
+def make_planner(name: str) -> Planner:
+    """A new planner by name; ``heuristic-K`` sets the heuristic's K."""
+    m = re.fullmatch(r"(heuristic)-(\d+)", name)
+    if m:
+        k = int(m.group(2))
+        if not 0 <= k <= 20:
+            raise InputError(f"heuristic-{k}: K must be in 0..20 decisions")
+        return PLANNERS["heuristic"](k=k)
+    try:
+        return PLANNERS[name]()
+    except KeyError:
+        raise InputError(f"unknown planner {name!r}; choose one of "
+                         f"{', '.join(sorted(PLANNERS))} (or heuristic-K)") from None

@@ -1,0 +1,288 @@
+"""What a scenario is: network, routes, the two cars, the colliding point, the goal, the settings.
+
+A scenario is described by a small TOML file next to the routes (``routes/<name>.scenario.toml``;
+format in the README). Loading it reads the network with sumolib, checks that the routes fit the
+network, and derives the colliding point from the geometry (:mod:`sumo_ipl.geometry`).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import sumolib
+
+from . import geometry
+from .errors import InputError
+from .world import INTENTIONS
+
+SETTINGS = ("safe", "unsafe")
+GOALS = ("past_conflict", "in_human_lane")
+STATE_KEYS = ("d_R_m", "v_R_mps", "d_H_m", "v_H_mps")
+
+
+@dataclass(frozen=True)
+class CarSpec:
+    """One car as the route file defines it."""
+
+    id: str
+    vtype: str
+    route_id: str
+    edges: tuple[str, ...]
+    depart_lane: int
+    length_m: float
+    width_m: float
+    max_speed_mps: float
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """A sampled start: distances [m] to the colliding point and speeds [m/s]."""
+
+    d_R_m: float
+    v_R_mps: float
+    d_H_m: float
+    v_H_mps: float
+
+
+@dataclass(frozen=True)
+class Setting:
+    """Ranges [low, high] of the initial state, one per quantity."""
+
+    ranges: dict[str, tuple[float, float]]
+
+    def sample(self, rng: np.random.Generator) -> InitialState:
+        """Draw an initial state uniformly from the ranges."""
+        return InitialState(**{k: float(rng.uniform(*self.ranges[k])) for k in STATE_KEYS})
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything the co-simulation needs to know about one task."""
+
+    name: str
+    network_path: Path
+    routes_path: Path
+    conflict_kind: str
+    goal: str
+    goal_clearance_m: float
+    step_length_s: float
+    decision_period_s: float
+    time_limit_s: float
+    ego: CarSpec
+    human: CarSpec
+    human_vtype: str
+    human_sumo_vtypes: dict[str, str]
+    settings: dict[str, Setting]
+    ego_path: geometry.Path
+    human_path: geometry.Path
+    conflict: geometry.Conflict
+
+    @property
+    def steps_per_decision(self) -> int:
+        """SUMO steps per planner decision."""
+        return round(self.decision_period_s / self.step_length_s)
+
+    @property
+    def lane_switch(self) -> bool:
+        """True where the ego may switch lanes (its goal is the human's lane)."""
+        return self.goal == "in_human_lane"
+
+    @property
+    def target_lane_index(self) -> int:
+        """Lane index the ego must reach (lane-switch); its start lane elsewhere."""
+        return self.human.depart_lane if self.lane_switch else self.ego.depart_lane
+
+    def distances(self, ego_lane: str, ego_pos_m: float, human_lane: str, human_pos_m: float
+                  ) -> tuple[float, float]:
+        """(d_H, d_R) [m]: each car's front-bumper distance to the colliding point along its path."""
+        d_r = self.conflict.s_ego_m - self.ego_path.s_of(ego_lane, ego_pos_m)
+        d_h = self.conflict.s_human_m - self.human_path.s_of(human_lane, human_pos_m)
+        return d_h, d_r
+
+    def at_goal(self, d_r_m: float, ego_lane_index: int) -> bool:
+        """Has the ego reached its goal? (README, "Scenarios", for each goal rule)."""
+        if self.goal == "in_human_lane":
+            return ego_lane_index == self.target_lane_index
+        return d_r_m + self.ego.length_m <= -self.goal_clearance_m
+
+    def human_passed(self, d_h_m: float, d_r_m: float) -> bool:
+        """Is the human clear of the ego's way? Crossing/merge: its rear is past the colliding point.
+        Lane-switch: its rear is ahead of the ego's front by the ego's minimum gap (2 m)."""
+        rear_to_point = d_h_m + self.human.length_m
+        if self.goal == "in_human_lane":
+            return rear_to_point < d_r_m - 2.0
+        return rear_to_point < 0.0
+
+    def depart_pos_m(self, state: InitialState) -> tuple[float, float]:
+        """(ego, human) lane positions [m] on their first edges that realise ``state``'s distances."""
+        out = []
+        for who, s_conf, d, car in (("ego", self.conflict.s_ego_m, state.d_R_m, self.ego),
+                                    ("human", self.conflict.s_human_m, state.d_H_m, self.human)):
+            pos = s_conf - d
+            first_len = _first_lane_length(self, car)
+            if not car.length_m <= pos <= first_len:
+                raise InputError(
+                    f"initial distance {d:.1f} m of the {who} does not fit on its first edge "
+                    f"{car.edges[0]} (allowed {s_conf - first_len:.1f}..{s_conf - car.length_m:.1f} m); "
+                    "narrow the scenario's setting ranges"
+                )
+            out.append(pos)
+        return out[0], out[1]
+
+
+def _first_lane_length(sc: Scenario, car: CarSpec) -> float:
+    path = sc.ego_path if car is sc.ego else sc.human_path
+    first = path.lane_ids[0]
+    nxt = [lid for lid in path.lane_ids if path.offsets_m[lid] > path.offsets_m[first]]
+    return path.offsets_m[nxt[0]] if nxt else math.inf
+
+
+def default_paths(network: Path) -> tuple[Path, Path]:
+    """The routes and scenario files named like ``network``: ``<net dir>/../routes/<stem>.*``."""
+    stem = network.name.removesuffix(".xml").removesuffix(".net")
+    routes_dir = network.resolve().parent.parent / "routes"
+    return routes_dir / f"{stem}.rou.xml", routes_dir / f"{stem}.scenario.toml"
+
+
+def load(network: str | Path, routes: str | Path | None = None,
+         scenario_file: str | Path | None = None) -> Scenario:
+    """Load the scenario of ``network``; routes and description default to the ones named like it."""
+    network = Path(network)
+    if not network.is_file():
+        raise InputError(f"network file {str(network)!r} not found; give the path of a .net.xml "
+                         "such as networks/intersection.net.xml")
+    default_routes, default_scenario = default_paths(network)
+    scenario_path = Path(scenario_file) if scenario_file else default_scenario
+    routes_path = Path(routes) if routes else None
+    if not scenario_path.is_file():
+        raise InputError(f"no scenario description {str(scenario_path)!r} for network {network.name}; "
+                         "write one (README, 'Scenario files') or pass --scenario FILE")
+    try:
+        doc = tomllib.loads(scenario_path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"scenario file {str(scenario_path)!r} is not valid TOML ({exc}); fix its syntax") from None
+    where = f"scenario file {str(scenario_path)!r}"
+    routes_path = routes_path or (scenario_path.parent / _get(doc, "routes", str, where))
+
+    net = _read_net(network)
+    types, vehicles, route_edges = _read_routes(routes_path)
+    ego = _car(doc, "ego", vehicles, types, route_edges, where, routes_path)
+    human = _car(doc, "human", vehicles, types, route_edges, where, routes_path)
+    hum = _get(doc, "human", dict, where)
+    human_vtype = _get(hum, "vtype", str, where + " [human]")
+    sumo_vtypes = {i: _get(hum, f"vtype_{i}", str, where + " [human]") for i in INTENTIONS}
+    for vt in (human_vtype, *sumo_vtypes.values()):
+        if vt not in types:
+            raise InputError(f"vType {vt!r} named in {where} is not defined in {str(routes_path)!r}; "
+                             "add it to the route file or fix the name")
+
+    conflict_kind = _get(doc, "conflict", str, where)
+    if conflict_kind not in geometry.CONFLICT_KINDS:
+        raise InputError(f"{where}: conflict = {conflict_kind!r} is unknown; use one of "
+                         f"{', '.join(geometry.CONFLICT_KINDS)}")
+    goal = _get(doc, "goal", str, where)
+    if goal not in GOALS:
+        raise InputError(f"{where}: goal = {goal!r} is unknown; use one of {', '.join(GOALS)}")
+    ego_path = geometry.route_path(net, list(ego.edges), ego.depart_lane)
+    human_path = geometry.route_path(net, list(human.edges), human.depart_lane)
+    conflict = geometry.CONFLICT_KINDS[conflict_kind](net, ego_path, human_path)
+
+    step = _positive(doc, "step_length_s", where)
+    period = _positive(doc, "decision_period_s", where)
+    if abs(period / step - round(period / step)) > 1e-9:
+        raise InputError(f"{where}: decision_period_s = {period} is not a whole number of "
+                         f"steps of {step} s; make it a multiple of step_length_s")
+    settings = {name: _setting(doc, name, where) for name in SETTINGS}
+    sc = Scenario(
+        name=_get(doc, "name", str, where), network_path=network, routes_path=routes_path,
+        conflict_kind=conflict_kind, goal=goal,
+        goal_clearance_m=float(_get(doc, "goal_clearance_m", (int, float), where)),
+        step_length_s=step, decision_period_s=period,
+        time_limit_s=_positive(doc, "time_limit_s", where),
+        ego=ego, human=human, human_vtype=human_vtype, human_sumo_vtypes=sumo_vtypes,
+        settings=settings, ego_path=ego_path, human_path=human_path, conflict=conflict,
+    )
+    for name, setting in settings.items():  # the extremes of every range must fit the network
+        for pick in (0, 1):
+            corner = InitialState(**{k: setting.ranges[k][pick] for k in STATE_KEYS})
+            sc.depart_pos_m(corner)
+    return sc
+
+
+def _read_net(path: Path) -> sumolib.net.Net:
+    try:
+        return sumolib.net.readNet(str(path), withInternal=True)
+    except Exception as exc:  # sumolib raises SAX errors, KeyError, ... on a bad file
+        raise InputError(f"network {str(path)!r} could not be read ({type(exc).__name__}: "
+                         f"{str(exc).splitlines()[0] if str(exc) else 'malformed'}); give a .net.xml "
+                         "written by netconvert") from None
+
+
+def _read_routes(path: Path):
+    if not path.is_file():
+        raise InputError(f"route file {str(path)!r} not found; pass --routes FILE or add it next to the scenario")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise InputError(f"route file {str(path)!r} is not well-formed XML ({exc}); fix it") from None
+    types = {t.get("id"): t.attrib for t in root.iter("vType")}
+    routes = {r.get("id"): tuple(r.get("edges", "").split()) for r in root.iter("route") if r.get("id")}
+    vehicles = {v.get("id"): v.attrib for v in root.iter("vehicle")}
+    return types, vehicles, routes
+
+
+def _car(doc, role, vehicles, types, routes, where, routes_path) -> CarSpec:
+    vid = _get(_get(doc, role, dict, where), "id", str, f"{where} [{role}]")
+    if vid not in vehicles:
+        raise InputError(f"vehicle {vid!r} ({role}) is not in route file {str(routes_path)!r} "
+                         f"(it has {sorted(vehicles) or 'no vehicles'}); fix the id in {where}")
+    veh = vehicles[vid]
+    rid = veh.get("route")
+    if rid not in routes:
+        raise InputError(f"vehicle {vid!r} uses route {rid!r}, which {str(routes_path)!r} does not define; "
+                         "add the route or fix the vehicle's route attribute")
+    vt = types.get(veh.get("type"))
+    if vt is None:
+        raise InputError(f"vehicle {vid!r} uses vType {veh.get('type')!r}, which {str(routes_path)!r} "
+                         "does not define; add the vType")
+    try:
+        lane = int(veh.get("departLane", "0"))
+        length, width = float(vt.get("length", 5.0)), float(vt.get("width", 1.8))
+        vmax = float(vt.get("maxSpeed", 8.33))
+    except ValueError:
+        raise InputError(f"vehicle {vid!r} or its vType has a non-numeric departLane, length, width or "
+                         f"maxSpeed in {str(routes_path)!r}; give numbers") from None
+    return CarSpec(vid, veh.get("type"), rid, routes[rid], lane, length, width, vmax)
+
+
+def _get(doc, key, typ, where):
+    if key not in doc:
+        raise InputError(f"{where} lacks {key!r}; add it (README, 'Scenario files')")
+    val = doc[key]
+    if not isinstance(val, typ) or isinstance(val, bool):
+        raise InputError(f"{where}: {key!r} has the wrong type ({type(val).__name__}); fix it")
+    return val
+
+
+def _positive(doc, key, where) -> float:
+    val = float(_get(doc, key, (int, float), where))
+    if not (math.isfinite(val) and val > 0):
+        raise InputError(f"{where}: {key} = {val} must be a positive number")
+    return val
+
+
+def _setting(doc, name, where) -> Setting:
+    table = _get(_get(doc, "settings", dict, where), name, dict, f"{where} [settings]")
+    ranges = {}
+    for key in STATE_KEYS:
+        pair = _get(table, key, list, f"{where} [settings.{name}]")
+        if len(pair) != 2 or not all(isinstance(x, (int, float)) and math.isfinite(x) and x >= 0 for x in pair) \
+                or pair[0] > pair[1]:
+            raise InputError(f"{where} [settings.{name}] {key} = {pair} must be [low, high] with 0 <= low <= high")
+        ranges[key] = (float(pair[0]), float(pair[1]))
+    return Setting(ranges)

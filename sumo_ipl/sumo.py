@@ -1,0 +1,143 @@
+"""The only module that talks to SUMO (through libsumo): start, load, insert, control, read, step, close.
+
+SUMO's camelCase stays in here. libsumo runs SUMO inside this process and holds one simulation per
+process, so :class:`Sumo` is a thin owner of that one simulation; it reuses the running process
+across episodes with ``simulation.load`` (much cheaper than a restart) and passes every episode's
+``--seed``, so an episode never depends on the ones before it.
+
+Collision detection is set up to really work (DESIGN.md section 5): physical contact only
+(``--collision.mingap-factor 0``), inside junctions too (``--collision.check-junctions``), and the
+cars are kept where they touched (``--collision.action warn``) so that the loop records the
+collision once and ends the episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import libsumo
+
+from .errors import SimulationError
+
+#: Speed mode 32: every safety check off except "disregard right of way inside the junction",
+#: i.e. the car does exactly what it is told (DESIGN.md section 5).
+SPEED_MODE_EXTERNAL = 32
+#: Lane-change mode 0: SUMO never changes lanes by itself, and a requested change ignores others.
+LANE_CHANGE_MODE_EXTERNAL = 0
+
+
+@dataclass(frozen=True)
+class CarState:
+    """One car as SUMO reports it after a step."""
+
+    x_m: float  # front-bumper centre
+    y_m: float
+    angle_deg: float  # SUMO heading: 0 = north, clockwise
+    speed_mps: float
+    accel_mps2: float
+    lane_id: str
+    lane_index: int
+    lane_pos_m: float  # front bumper along the lane
+
+
+@dataclass(frozen=True)
+class Collision:
+    """A contact SUMO detected in the last step."""
+
+    collider: str
+    victim: str
+    kind: str
+    lane_id: str
+
+
+class Sumo:
+    """The process's one SUMO simulation."""
+
+    _running = False  # class-wide: libsumo has one simulation per process
+
+    def load(self, net_file: str, route_file: str, step_length_s: float, seed: int,
+             extra_args: Sequence[str] = ()) -> None:
+        """Start SUMO, or reload the running one, on a network and route file."""
+        args = [
+            "-n", net_file, "-r", route_file,
+            "--step-length", repr(step_length_s),
+            "--seed", str(seed),
+            "--collision.action", "warn",
+            "--collision.check-junctions", "true",
+            "--collision.mingap-factor", "0",
+            "--insertion-checks", "none",  # we insert at an exact state and verify the departure
+            "--time-to-teleport", "-1",
+            "--no-step-log", "true",
+            "--no-warnings", "true",
+            "--duration-log.disable", "true",
+            *extra_args,
+        ]
+        try:
+            if Sumo._running:
+                libsumo.simulation.load(args)
+            else:
+                libsumo.start(["sumo", *args])
+                Sumo._running = True
+        except libsumo.TraCIException as exc:
+            Sumo._running = False
+            raise SimulationError(f"SUMO could not load {net_file} with {route_file}: {exc}; "
+                                  "check both files with `sumo -n NET -r ROUTES`") from None
+
+    def insert(self, vehicle_id: str, route_id: str, vtype: str, lane: int, pos_m: float,
+               speed_mps: float) -> None:
+        """Add a car at an exact lane position and speed (replacing the route file's own copy)."""
+        try:
+            if vehicle_id in libsumo.vehicle.getLoadedIDList():
+                libsumo.vehicle.remove(vehicle_id)  # the route file's copy, not yet inserted
+            libsumo.vehicle.add(vehicle_id, route_id, typeID=vtype, depart="now",
+                                departLane=str(lane), departPos=repr(pos_m), departSpeed=repr(speed_mps))
+        except libsumo.TraCIException as exc:
+            raise SimulationError(f"SUMO refused to add {vehicle_id!r} (route {route_id!r}, vType "
+                                  f"{vtype!r}): {exc}; check the route file") from None
+
+    def check_departed(self, *vehicle_ids: str) -> None:
+        """Raise unless every car is on the road (``vehicle.add`` can be silently delayed)."""
+        live = set(libsumo.vehicle.getIDList())
+        missing = [v for v in vehicle_ids if v not in live]
+        if missing:
+            raise SimulationError(f"SUMO did not insert {missing} at the requested state; the initial "
+                                  "position may lie off the lane: narrow the scenario's setting ranges")
+
+    def take_control(self, vehicle_id: str) -> None:
+        """Full external control: SUMO applies our accelerations and lane changes and nothing else."""
+        libsumo.vehicle.setSpeedMode(vehicle_id, SPEED_MODE_EXTERNAL)
+        libsumo.vehicle.setLaneChangeMode(vehicle_id, LANE_CHANGE_MODE_EXTERNAL)
+
+    def set_accel(self, vehicle_id: str, accel_mps2: float, duration_s: float) -> None:
+        """Hold an acceleration for the next step (SUMO's model takes over when it runs out)."""
+        libsumo.vehicle.setAcceleration(vehicle_id, accel_mps2, duration_s)
+
+    def change_lane(self, vehicle_id: str, lane_index: int, duration_s: float) -> None:
+        """Force a lane change (executed in the next step)."""
+        libsumo.vehicle.changeLane(vehicle_id, lane_index, duration_s)
+
+    def read(self, vehicle_id: str) -> CarState:
+        """The car's current state."""
+        v = libsumo.vehicle
+        x, y = v.getPosition(vehicle_id)
+        return CarState(x, y, v.getAngle(vehicle_id), v.getSpeed(vehicle_id), v.getAcceleration(vehicle_id),
+                        v.getLaneID(vehicle_id), v.getLaneIndex(vehicle_id), v.getLanePosition(vehicle_id))
+
+    def step(self) -> list[Collision]:
+        """Advance one step; return the collisions SUMO detected in it."""
+        try:
+            libsumo.simulationStep()
+        except libsumo.TraCIException as exc:
+            raise SimulationError(f"SUMO failed to step: {exc}") from None
+        return [Collision(c.collider, c.victim, c.type, c.lane) for c in libsumo.simulation.getCollisions()]
+
+    def time_s(self) -> float:
+        """Simulation time [s]."""
+        return libsumo.simulation.getTime()
+
+    def close(self) -> None:
+        """Close the simulation (safe to call twice)."""
+        if Sumo._running:
+            libsumo.close()
+            Sumo._running = False

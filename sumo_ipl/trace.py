@@ -1,0 +1,83 @@
+"""The co-simulation trace: one row per SUMO step, its columns, and saving it without half-written files.
+
+Row ``i`` holds the state after step ``i`` (row 0 is the inserted initial state) and the actions
+applied from that state to the next row; the last row, where the episode ended, has no action.
+
+| column | unit | meaning |
+|---|---|---|
+| ``step`` | - | SUMO step of the episode (0 = initial state) |
+| ``time_s`` | s | episode time |
+| ``decision`` | - | index of the decision in force |
+| ``{ego,human}_x_m``, ``_y_m`` | m | front-bumper centre (SUMO position) |
+| ``{ego,human}_angle_deg`` | deg | SUMO heading (0 = north, clockwise) |
+| ``{ego,human}_speed_mps`` | m/s | speed |
+| ``{ego,human}_accel_mps2`` | m/s^2 | acceleration SUMO reports for the last step |
+| ``{ego,human}_lane`` | - | SUMO lane id |
+| ``{ego,human}_length_m``, ``_width_m`` | m | footprint |
+| ``d_H_m``, ``d_R_m`` | m | distance of each front bumper to the colliding point along its path (< 0: past it) |
+| ``action_R`` | - | the ego's action in force (``accelerate`` ...; empty on the last row) |
+| ``a_R_mps2``, ``a_H_mps2`` | m/s^2 | acceleration commanded for the next step (``a_H`` NaN when SUMO drives the human) |
+| ``intention`` | - | the human's true intention |
+| ``collision`` | bool | SUMO detected a contact in the step that led to this row |
+| ``at_goal`` | bool | the ego has reached its goal |
+| ``tmtc_s`` | s | time-measured-to-collision (inf: they never touch at constant velocity) |
+| ``plan_time_s`` | s | wall time of the planner's call (decision rows; NaN elsewhere) |
+| other columns | - | what the planner reported (belief, bonus, p_G, ...) on decision rows |
+
+``plan_time_s`` is wall-clock time and differs from run to run; :func:`save` leaves it out unless
+asked (``timing=True``), so that the same seed gives a byte-identical file.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+
+from .errors import InputError
+
+FORMATS = (".parquet", ".csv")
+TIMING_COLUMNS = ("plan_time_s",)
+
+
+def check_path(path: str | Path) -> Path:
+    """Validate a trace path before any work is done: a known extension and an existing folder."""
+    path = Path(path)
+    if path.suffix.lower() not in FORMATS:
+        raise InputError(f"trace file {str(path)!r} must end in {' or '.join(FORMATS)} (the format follows the extension)")
+    if not path.parent.resolve().is_dir():
+        raise InputError(f"folder {str(path.parent)!r} for the trace does not exist; create it first")
+    return path
+
+
+def save(trace: pd.DataFrame, path: str | Path, timing: bool = False) -> Path:
+    """Write ``trace`` as Parquet or CSV (by extension), atomically: a failed write leaves nothing."""
+    path = check_path(path)
+    if not timing:
+        trace = trace.drop(columns=[c for c in TIMING_COLUMNS if c in trace.columns])
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        if path.suffix.lower() == ".parquet":
+            trace.to_parquet(tmp, index=False)
+        else:
+            trace.to_csv(tmp, index=False)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load(path: str | Path) -> pd.DataFrame:
+    """Read a trace written by :func:`save`."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"trace file {str(path)!r} not found")
+    try:
+        return pd.read_parquet(path) if path.suffix.lower() == ".parquet" else pd.read_csv(path)
+    except Exception as exc:
+        raise InputError(f"trace file {str(path)!r} could not be read ({type(exc).__name__}); "
+                         "give a .parquet or .csv written by sumo-ipl") from None

@@ -1,0 +1,86 @@
+"""The shared vocabulary of world and planner: intentions, robot actions, observations, SUMO's update rule.
+
+The planner's own prediction of motion uses :func:`euler_step`, the same rule the co-simulation
+applies to SUMO (SUMO's default Euler integration: v' = v + a*dt, then x' = x + v'*dt), so what it
+predicts is what the world does.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+INTENTIONS = ("aggressive", "conservative")
+
+#: Robot accelerations [m/s^2]. Braking is stronger than speeding up, as in a real car; both stay
+#: clear of the policy-table's "keep" band [-0.2, 0.2] so that every action is told apart by the bins.
+ACCEL_MPS2 = 1.0
+DECEL_MPS2 = -2.0
+
+
+class RobotAction(enum.Enum):
+    """What the ego can do at one decision (switches only exist in lane-switch)."""
+
+    ACCELERATE = "accelerate"
+    KEEP = "keep"
+    DECELERATE = "decelerate"
+    SWITCH_LEFT = "switch_left"
+    SWITCH_RIGHT = "switch_right"
+
+    @property
+    def accel_mps2(self) -> float:
+        """Longitudinal acceleration [m/s^2] held over the decision (a switch keeps its speed)."""
+        return _ACCEL[self]
+
+    @property
+    def lane_delta(self) -> int:
+        """Change of lane index (SUMO counts lanes from the right)."""
+        return {RobotAction.SWITCH_LEFT: 1, RobotAction.SWITCH_RIGHT: -1}.get(self, 0)
+
+
+_ACCEL = {
+    RobotAction.ACCELERATE: ACCEL_MPS2,
+    RobotAction.KEEP: 0.0,
+    RobotAction.DECELERATE: DECEL_MPS2,
+    RobotAction.SWITCH_LEFT: 0.0,
+    RobotAction.SWITCH_RIGHT: 0.0,
+}
+
+SPEED_ACTIONS = (RobotAction.ACCELERATE, RobotAction.KEEP, RobotAction.DECELERATE)
+LANE_SWITCH_ACTIONS = SPEED_ACTIONS + (RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT)
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What both drivers see at a decision: the paper's x = (d_H, d_R, v_H, v_R) and h_t^k.
+
+    ``history`` holds the last (a_R, a_H) pairs [m/s^2], oldest first, as realised over each past
+    decision period (at most ``HISTORY_LEN`` of them; fewer at the start of an episode).
+    """
+
+    time_s: float
+    d_h_m: float
+    d_r_m: float
+    v_h_mps: float
+    v_r_mps: float
+    history: tuple[tuple[float, float], ...]
+    ego_lane_index: int
+    human_lane_index: int
+    human_passed: bool
+    ego_at_goal: bool
+    decision: int
+
+
+HISTORY_LEN = 2  # k in the paper's pi_H(a_H | x_t, h_t^k, theta), eq. (2)
+
+
+def euler_step(v_mps: float, a_mps2: float, dt_s: float, v_max_mps: float,
+               room_m: float = float("inf")) -> tuple[float, float]:
+    """One SUMO step: return (new speed [m/s], distance travelled [m]).
+
+    The speed is kept in [0, v_max]; ``room_m`` is how far the car may still go (the end of a
+    dropped lane): the car stops there instead of driving off its lane.
+    """
+    v_new = min(max(v_mps + a_mps2 * dt_s, 0.0), v_max_mps)
+    v_new = min(v_new, max(room_m, 0.0) / dt_s)
+    return v_new, v_new * dt_s
