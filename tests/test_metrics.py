@@ -75,11 +75,14 @@ def overlapping(pa, pb, tol):
     for poly in (pa, pb):
         for i in (0, 1):
             edge = poly[..., i + 1, :] - poly[..., i, :]
-            normal = np.stack([-edge[..., 1], edge[..., 0]], axis=-1)
-            normal = normal / np.linalg.norm(normal, axis=-1, keepdims=True)
-            proj_a = (pa * normal[..., None, :]).sum(-1)
-            proj_b = (pb * normal[..., None, :]).sum(-1)
-            separated |= (proj_a.max(-1) + tol < proj_b.min(-1)) | (proj_b.max(-1) + tol < proj_a.min(-1))
+            length = np.hypot(edge[..., 0], edge[..., 1])
+            nx, ny = -edge[..., 1] / length, edge[..., 0] / length  # unit edge normal
+            # corner by corner: reductions over a length-4 axis are slow in numpy
+            proj_a = [pa[..., c, 0] * nx + pa[..., c, 1] * ny for c in range(4)]
+            proj_b = [pb[..., c, 0] * nx + pb[..., c, 1] * ny for c in range(4)]
+            lo_a, hi_a = np.minimum.reduce(proj_a), np.maximum.reduce(proj_a)
+            lo_b, hi_b = np.minimum.reduce(proj_b), np.maximum.reduce(proj_b)
+            separated |= (hi_a + tol < lo_b) | (hi_b + tol < lo_a)
     return ~separated
 
 

@@ -1,0 +1,215 @@
+"""The learned human model as tables: the policy table pi_H and the safe-probability table p_G.
+
+Both are first-class, documented objects that the planner reads (never the GP itself: DESIGN.md
+section 7). They are stored as ``.npz`` (read with ``allow_pickle=False``, so loading runs no code)
+plus a JSON sidecar of metadata; loading validates version, bins, shapes and finite values.
+
+Policy table (section 4.2): for every intention and every cell of :class:`sumo_ipl.bins.Bins`
+(k = 2: 3^8 cells), the GP's predicted human acceleration ``mean_mps2``/``std_mps2`` [m/s^2] and
+``probs``, the probabilities of the three acceleration classes (decelerate, keep, accelerate) under
+that Gaussian.
+
+Safe-probability table (section 4.3): p_G(x, a_R) = (alpha + n) / (alpha + beta + n) with the
+Beta prior alpha = 0.05, beta = 5 in every cell and n the count of (state cell, a_R) in the expert
+demonstrations D_G.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..bins import Bins
+from ..errors import ModelError
+from ..world import INTENTIONS, RobotAction
+
+FORMAT_VERSION = 1
+PRIOR_ALPHA = 0.05
+PRIOR_BETA = 5.0
+
+
+def class_probs(mean_mps2: np.ndarray, std_mps2: np.ndarray, bins: Bins) -> np.ndarray:
+    """P(decelerate), P(keep), P(accelerate) of N(mean, std^2) over the acceleration bins: shape (..., 3)."""
+    from scipy.stats import norm
+
+    edges = np.asarray(bins.accel_mps2)
+    std = np.maximum(np.asarray(std_mps2, dtype=float), 1e-6)
+    cdf = norm.cdf((edges[None, :] - np.asarray(mean_mps2, dtype=float).reshape(-1, 1)) / std.reshape(-1, 1))
+    p = np.diff(np.concatenate([np.zeros((cdf.shape[0], 1)), cdf, np.ones((cdf.shape[0], 1))], axis=1), axis=1)
+    return p.reshape(np.shape(mean_mps2) + (len(edges) + 1,))
+
+
+@dataclass(frozen=True)
+class PolicyTable:
+    """pi_H(a_H | x, h^k, theta) tabulated: arrays indexed [intention, cell]."""
+
+    bins: Bins
+    intentions: tuple[str, ...]
+    mean_mps2: np.ndarray  # (n_intentions, n_cells)
+    std_mps2: np.ndarray  # (n_intentions, n_cells)
+    probs: np.ndarray  # (n_intentions, n_cells, n_accel_bins)
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        n_i, n_c, n_a = len(self.intentions), self.bins.n_cells, self.bins.n_accel
+        for name, shape in (("mean_mps2", (n_i, n_c)), ("std_mps2", (n_i, n_c)), ("probs", (n_i, n_c, n_a))):
+            arr = getattr(self, name)
+            if arr.shape != shape:
+                raise ModelError(f"policy table {name} has shape {arr.shape}, expected {shape} for its bins; retrain")
+            if not np.all(np.isfinite(arr)):
+                raise ModelError(f"policy table {name} holds NaN or inf; retrain the model")
+        if np.any(self.std_mps2 < 0) or np.any(self.probs < 0) or not np.allclose(self.probs.sum(-1), 1.0, atol=1e-6):
+            raise ModelError("policy table has negative std or class probabilities that do not sum to 1; retrain")
+
+    def intention_index(self, intention: str) -> int:
+        try:
+            return self.intentions.index(intention)
+        except ValueError:
+            raise ModelError(f"the policy table has no intention {intention!r} (it has {self.intentions})") from None
+
+
+@dataclass(frozen=True)
+class SafeTable:
+    """p_G(x, a_R) over state cells and the scenario's robot actions: arrays indexed [state, action]."""
+
+    bins: Bins
+    actions: tuple[str, ...]  # RobotAction values
+    counts: np.ndarray  # (n_states, n_actions), n(x, a_R) in D_G
+    alpha: float = PRIOR_ALPHA
+    beta: float = PRIOR_BETA
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        shape = (self.bins.n_states, len(self.actions))
+        if self.counts.shape != shape:
+            raise ModelError(f"safe table counts have shape {self.counts.shape}, expected {shape}; retrain")
+        if not np.all(np.isfinite(self.counts)) or np.any(self.counts < 0):
+            raise ModelError("safe table counts must be finite and non-negative; retrain")
+        if not (self.alpha > 0 and self.beta > 0):
+            raise ModelError("safe table prior alpha and beta must be positive")
+        for a in self.actions:
+            RobotAction(a)
+
+    @property
+    def p_safe(self) -> np.ndarray:
+        """Posterior mean (alpha + n) / (alpha + beta + n), section 4.3."""
+        return (self.alpha + self.counts) / (self.alpha + self.beta + self.counts)
+
+    def action_index(self, action: RobotAction) -> int:
+        try:
+            return self.actions.index(action.value)
+        except ValueError:
+            raise ModelError(f"the safe table has no action {action.value!r}") from None
+
+
+# -- files ---------------------------------------------------------------------------------
+
+def _atomic_write(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _save(path: Path, kind: str, arrays: dict, meta: dict) -> None:
+    path = Path(path)
+    meta = {"format": kind, "format_version": FORMAT_VERSION, **meta}
+
+    def write_npz(tmp):
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+    _atomic_write(path, write_npz)
+    meta["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    side = path.with_suffix(".json")
+    _atomic_write(side, lambda tmp: Path(tmp).write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n"))
+
+
+def _load(path: Path, kind: str, names: tuple[str, ...]) -> tuple[dict, dict]:
+    path = Path(path)
+    side = path.with_suffix(".json")
+    for p in (path, side):
+        if not p.is_file():
+            raise ModelError(f"model file {str(p)!r} not found; run `sumo-ipl train` or restore models/")
+    try:
+        meta = json.loads(side.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ModelError(f"model metadata {str(side)!r} is not valid JSON ({exc}); retrain or restore it") from None
+    if meta.get("format") != kind:
+        raise ModelError(f"{str(side)!r} describes a {meta.get('format')!r}, not a {kind!r}; check the file name")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise ModelError(f"{str(path)!r} has format version {meta.get('format_version')}, this sumo-ipl reads "
+                         f"{FORMAT_VERSION}; retrain with `sumo-ipl train`")
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    if meta.get("sha256") != digest:
+        raise ModelError(f"{str(path)!r} does not match the checksum in its metadata (corrupt or replaced); "
+                         "retrain or restore it")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [n for n in names if n not in z.files]
+            if missing:
+                raise ModelError(f"{str(path)!r} lacks arrays {missing}; retrain")
+            arrays = {n: z[n] for n in names}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ModelError(f"{str(path)!r} is not a readable .npz ({type(exc).__name__}); retrain or restore it") from None
+    return arrays, meta
+
+
+def save_policy(table: PolicyTable, path: str | Path) -> None:
+    """Write a policy table (``.npz`` + ``.json``)."""
+    _save(Path(path), "policy_table", {"mean_mps2": table.mean_mps2, "std_mps2": table.std_mps2, "probs": table.probs},
+          {"bins": table.bins.to_dict(), "intentions": list(table.intentions), **table.meta})
+
+
+def load_policy(path: str | Path) -> PolicyTable:
+    """Read and validate a policy table."""
+    arrays, meta = _load(Path(path), "policy_table", ("mean_mps2", "std_mps2", "probs"))
+    bins = Bins.from_dict(meta.get("bins", {}))
+    intentions = tuple(meta.get("intentions", ()))
+    if set(intentions) != set(INTENTIONS):
+        raise ModelError(f"{str(path)!r} covers intentions {intentions}, expected {INTENTIONS}; retrain")
+    extra = {k: v for k, v in meta.items() if k not in ("bins", "intentions")}
+    return PolicyTable(bins, intentions, arrays["mean_mps2"].astype(float), arrays["std_mps2"].astype(float),
+                       arrays["probs"].astype(float), extra)
+
+
+def save_safe(table: SafeTable, path: str | Path) -> None:
+    """Write a safe-probability table (``.npz`` + ``.json``)."""
+    _save(Path(path), "safe_table", {"counts": table.counts},
+          {"bins": table.bins.to_dict(), "actions": list(table.actions), "alpha": table.alpha,
+           "beta": table.beta, **table.meta})
+
+
+def load_safe(path: str | Path) -> SafeTable:
+    """Read and validate a safe-probability table."""
+    arrays, meta = _load(Path(path), "safe_table", ("counts",))
+    bins = Bins.from_dict(meta.get("bins", {}))
+    try:
+        alpha, beta = float(meta["alpha"]), float(meta["beta"])
+        actions = tuple(meta["actions"])
+    except (KeyError, TypeError, ValueError):
+        raise ModelError(f"{str(path)!r} metadata lacks alpha, beta or actions; retrain") from None
+    if not (math.isfinite(alpha) and math.isfinite(beta)):
+        raise ModelError(f"{str(path)!r} has a non-finite prior; retrain")
+    try:
+        extra = {k: v for k, v in meta.items() if k not in ("bins", "actions", "alpha", "beta")}
+        return SafeTable(bins, actions, arrays["counts"].astype(float), alpha, beta, extra)
+    except ValueError as exc:
+        raise ModelError(f"{str(path)!r} names an unknown robot action ({exc}); retrain") from None
+
+
+def model_paths(models_dir: str | Path, scenario_name: str) -> tuple[Path, Path]:
+    """Where the policy and safe tables of a scenario live: ``models/<scenario>.{policy,safe}.npz``."""
+    d = Path(models_dir)
+    return d / f"{scenario_name}.policy.npz", d / f"{scenario_name}.safe.npz"
