@@ -2,5 +2,6 @@
 
 from .base import HumanDriver, make_human, HUMANS
 from .sumo_driver import SumoHuman
+from .simple import ConstantSpeedHuman
 
-__all__ = ["HumanDriver", "SumoHuman", "make_human", "HUMANS"]
+__all__ = ["HumanDriver", "SumoHuman", "ConstantSpeedHuman", "make_human", "HUMANS"]

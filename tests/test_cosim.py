@@ -1,0 +1,124 @@
+"""The co-simulation loop in real SUMO: every scenario runs, outcomes are recorded, seeds reproduce."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sumo_ipl import cosim, trace
+from sumo_ipl.human import make_human
+from sumo_ipl.planning import make_planner
+from sumo_ipl.scenario import InitialState
+
+from conftest import SCENARIOS, KeepPlanner
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("setting", ["safe", "unsafe"])
+@pytest.mark.parametrize("intention", ["aggressive", "conservative"])
+def test_every_scenario_setting_and_intention_runs(scenarios, name, setting, intention):
+    sc = scenarios[name]
+    ep = cosim.run_episode(sc, make_planner("heuristic"), make_human("sumo"), setting=setting,
+                           intention=intention, seed=11)
+    tr = ep.trace
+    assert ep.outcome in cosim.OUTCOMES
+    assert (tr.intention == intention).all()
+    # Row 0 is the inserted initial state, exactly as sampled.
+    assert tr.d_R_m.iloc[0] == pytest.approx(ep.initial.d_R_m, abs=1e-6)
+    assert tr.d_H_m.iloc[0] == pytest.approx(ep.initial.d_H_m, abs=1e-6)
+    assert tr.ego_speed_mps.iloc[0] == pytest.approx(ep.initial.v_R_mps, abs=1e-6)
+    assert np.all(np.diff(tr.time_s) > 0)
+    assert (tr.tmtc_s >= 0).all()
+    # The outcome is the trace's last row.
+    last = tr.iloc[-1]
+    assert {"goal": last.at_goal, "collision": last.collision, "timeout": True}[ep.outcome]
+    assert last.action_R == ""
+
+
+def test_accelerations_follow_the_euler_rule(scenarios):
+    """What SUMO did is what world.euler_step predicts: the planner's dynamics match the world."""
+    sc = scenarios["intersection"]
+    ep = cosim.run_episode(sc, make_planner("go"), make_human("constant"),
+                           initial=InitialState(30.0, 2.0, 60.0, 3.0), seed=0)
+    tr = ep.trace
+    dv = np.diff(tr.ego_speed_mps.to_numpy())
+    np.testing.assert_allclose(dv, tr.a_R_mps2.to_numpy()[:-1] * sc.step_length_s, atol=1e-9)
+    ds = -np.diff(tr.d_R_m.to_numpy())
+    np.testing.assert_allclose(ds, tr.ego_speed_mps.to_numpy()[1:] * sc.step_length_s, atol=1e-6)
+    assert tr.ego_speed_mps.max() <= sc.ego.max_speed_mps + 1e-9
+
+
+def test_sumo_detects_a_collision_in_the_junction(scenarios):
+    # Both at 5 m/s, 20 and 21 m from the crossing point: the human's front reaches the ego's side.
+    ep = cosim.run_episode(scenarios["intersection"], KeepPlanner(), make_human("constant"),
+                           initial=InitialState(20.0, 5.0, 21.0, 5.0), seed=0)
+    assert ep.outcome == "collision"
+    assert ep.trace.collision.sum() == 1  # recorded once: the episode ends there
+    assert ep.metrics.collision and ep.metrics.near_miss
+
+
+def test_sumo_detects_a_lane_change_into_the_human(scenarios):
+    ep = cosim.run_episode(scenarios["lane_switch"], make_planner("go"), make_human("constant"),
+                           initial=InitialState(30.0, 5.0, 31.0, 5.0), seed=0)
+    assert ep.outcome == "collision"
+
+
+def test_a_near_miss_without_collision(scenarios):
+    # The ego (5 m/s) cuts in 6.5 m ahead of the human's front (7 m/s): after the switch step the gap
+    # from the ego's rear is 6.5 - 5 - 0.2 = 1.3 m, closing at 2 m/s -> TMTC 0.65 s, but no contact.
+    ep = cosim.run_episode(scenarios["lane_switch"], make_planner("go"), make_human("constant"),
+                           initial=InitialState(30.0, 5.0, 36.5, 7.0), seed=0)
+    m = ep.metrics
+    assert ep.outcome == "goal"
+    assert not m.collision
+    assert m.near_miss
+    assert m.min_tmtc_s == pytest.approx(0.65, abs=1e-6)
+
+
+def test_a_stuck_episode_times_out(scenarios):
+    # A stopped human short of the junction never passes; the yielding ego waits for ever.
+    sc = scenarios["intersection"]
+    ep = cosim.run_episode(sc, make_planner("yield"), make_human("constant"),
+                           initial=InitialState(30.0, 3.0, 20.0, 0.0), seed=0)
+    assert ep.outcome == "timeout"
+    assert ep.trace.time_s.iloc[-1] == pytest.approx(sc.time_limit_s)
+    assert math.isnan(ep.metrics.t_goal_s)
+
+
+def test_the_ego_stops_at_the_end_of_a_dropped_lane(scenarios):
+    sc = scenarios["lane_switch"]
+    ep = cosim.run_episode(sc, make_planner("yield"), make_human("constant"),
+                           initial=InitialState(8.0, 6.0, 40.0, 0.0), seed=0)
+    assert ep.trace.d_R_m.min() >= -1e-9  # never beyond the lane end
+
+
+def test_same_seed_same_trace_different_seed_differs(scenarios, tmp_path):
+    sc = scenarios["lane_merge"]
+    paths = []
+    for i, seed in enumerate((5, 5, 6)):
+        ep = cosim.run_episode(sc, make_planner("heuristic"), make_human("sumo"), seed=seed)
+        paths.append(trace.save(ep.trace, tmp_path / f"t{i}.parquet"))
+    a, b, c = (p.read_bytes() for p in paths)
+    assert a == b
+    assert a != c
+
+
+def test_trace_round_trips_through_csv_and_parquet(scenarios, tmp_path):
+    ep = cosim.run_episode(scenarios["intersection"], make_planner("heuristic"), make_human("sumo"), seed=2)
+    for ext in ("csv", "parquet"):
+        back = trace.load(trace.save(ep.trace, tmp_path / f"t.{ext}"))
+        assert list(back.columns) == [c for c in ep.trace.columns if c != "plan_time_s"]
+        pd.testing.assert_series_equal(back.d_R_m, ep.trace.d_R_m)
+
+
+def test_heuristic_explores_then_waits_for_an_aggressive_human(scenarios):
+    sc = scenarios["intersection"]
+    ep = cosim.run_episode(sc, make_planner("heuristic-2"), make_human("constant"),
+                           initial=InitialState(34.0, 2.0, 22.0, 5.0), seed=0)
+    decisions = ep.trace[ep.trace.step % sc.steps_per_decision == 0]
+    acts = decisions.action_R.tolist()
+    assert acts[:2] == ["accelerate", "accelerate"]  # k = 2 exploring decisions
+    assert acts[2] == "decelerate"  # the constant-speed human did not slow down: wait

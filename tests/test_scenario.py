@@ -1,0 +1,114 @@
+"""Scenarios: the networks rebuild byte for byte, and the colliding point comes from the geometry."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from sumo_ipl import scenario
+from sumo_ipl.errors import InputError
+
+from conftest import NETWORKS, ROOT, SCENARIOS
+
+
+def test_networks_rebuild_byte_for_byte(tmp_path):
+    for name in SCENARIOS:
+        for ext in ("nod", "edg", "con"):
+            shutil.copy(NETWORKS / f"{name}.{ext}.xml", tmp_path)
+    sys.path.insert(0, str(NETWORKS))
+    try:
+        import build
+    finally:
+        sys.path.remove(str(NETWORKS))
+    for name in SCENARIOS:
+        out = build.build(name, src_dir=tmp_path, out_dir=tmp_path)
+        assert out.read_bytes() == (NETWORKS / f"{name}.net.xml").read_bytes(), name
+
+
+def test_intersection_point_is_where_the_lanes_cross(scenarios):
+    sc = scenarios["intersection"]
+    # Right-hand traffic, one 3.2 m lane per direction: the ego's lane runs along y = -1.6 and the
+    # human's (northbound) along x = +1.6, so the centrelines cross at (1.6, -1.6).
+    assert sc.conflict.point == pytest.approx((1.6, -1.6))
+    # The ego starts 100 m west of the junction centre: 101.6 m of path to x = 1.6.
+    assert sc.conflict.s_ego_m == pytest.approx(101.6)
+    assert sc.conflict.s_human_m == pytest.approx(98.4)
+
+
+def test_merge_point_is_where_the_ramp_joins(scenarios):
+    sc = scenarios["lane_merge"]
+    # Both via lanes end where main_out begins; that is the first point the two paths share.
+    import sumolib
+
+    net = sumolib.net.readNet(str(sc.network_path))
+    start_of_main_out = net.getLane("main_out_0").getShape()[0]
+    assert sc.conflict.point == pytest.approx(start_of_main_out)
+
+
+def test_lane_switch_point_is_the_end_of_the_ego_lane(scenarios):
+    sc = scenarios["lane_switch"]
+    import sumolib
+
+    net = sumolib.net.readNet(str(sc.network_path))
+    lane = net.getLane("road_0")
+    assert sc.conflict.point == pytest.approx(lane.getShape()[-1])
+    assert sc.conflict.s_ego_m == pytest.approx(lane.getLength())
+    # The human's lane runs beside it, so the projected point is as far along its path.
+    assert sc.conflict.s_human_m == pytest.approx(lane.getLength())
+
+
+def test_an_edited_network_moves_the_colliding_point(tmp_path):
+    """Shift the minor road and the junction 10 m east in the sources: the point follows."""
+    name = "intersection"
+    for ext in ("edg", "con"):
+        shutil.copy(NETWORKS / f"{name}.{ext}.xml", tmp_path)
+    nod = (NETWORKS / f"{name}.nod.xml").read_text()
+    for node in "CNS":
+        nod = nod.replace(f'id="{node}" x="0.0"', f'id="{node}" x="10.0"')
+    (tmp_path / f"{name}.nod.xml").write_text(nod)
+    net_dir, routes_dir = tmp_path / "networks", tmp_path / "routes"
+    net_dir.mkdir(), routes_dir.mkdir()
+    sys.path.insert(0, str(NETWORKS))
+    try:
+        import build
+    finally:
+        sys.path.remove(str(NETWORKS))
+    build.build(name, src_dir=tmp_path, out_dir=net_dir)
+    for f in (f"{name}.rou.xml", f"{name}.scenario.toml"):
+        shutil.copy(ROOT / "routes" / f, routes_dir)
+    sc = scenario.load(net_dir / f"{name}.net.xml")
+    assert sc.conflict.point == pytest.approx((11.6, -1.6))
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("setting", ["safe", "unsafe"])
+def test_sampled_states_fit_the_network(scenarios, name, setting):
+    sc = scenarios[name]
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        st = sc.settings[setting].sample(rng)
+        pos_r, pos_h = sc.depart_pos_m(st)
+        lo, hi = sc.settings[setting].ranges["d_R_m"]
+        assert lo <= st.d_R_m <= hi
+        assert pos_r > 0 and pos_h > 0
+
+
+def test_goal_rules(scenarios):
+    inter, switch = scenarios["intersection"], scenarios["lane_switch"]
+    # Goal: the ego's rear (front + 5 m) is 1 m past the colliding point.
+    assert not inter.at_goal(-5.9, 0)
+    assert inter.at_goal(-6.0, 0)
+    assert switch.at_goal(10.0, switch.target_lane_index)
+    assert not switch.at_goal(-10.0, switch.ego.depart_lane)
+
+
+def test_a_route_that_does_not_fit_the_network_is_refused(tmp_path):
+    routes = (ROOT / "routes" / "intersection.rou.xml").read_text().replace('edges="W2C C2E"', 'edges="W2C nowhere"')
+    bad = tmp_path / "bad.rou.xml"
+    bad.write_text(routes)
+    with pytest.raises(InputError, match="route edge 'nowhere' is not in the network"):
+        scenario.load(NETWORKS / "intersection.net.xml", routes=bad)
