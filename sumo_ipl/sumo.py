@@ -13,6 +13,7 @@ collision once and ends the episode.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -56,6 +57,12 @@ class Sumo:
 
     _running = False  # class-wide: libsumo has one simulation per process
 
+    def __init__(self) -> None:
+        #: Wall time [s] spent inside libsumo's ``simulationStep`` and ``load``/``start`` (benchmarks).
+        self.step_time_s = 0.0
+        self.load_time_s = 0.0
+        self.steps = 0
+
     def load(self, net_file: str, route_file: str, step_length_s: float, seed: int,
              extra_args: Sequence[str] = ()) -> None:
         """Start SUMO, or reload the running one, on a network and route file."""
@@ -73,12 +80,14 @@ class Sumo:
             "--duration-log.disable", "true",
             *extra_args,
         ]
+        t0 = time.perf_counter()
         try:
             if Sumo._running:
                 libsumo.simulation.load(args)
             else:
                 libsumo.start(["sumo", *args])
                 Sumo._running = True
+            self.load_time_s += time.perf_counter() - t0
         except libsumo.TraCIException as exc:
             Sumo._running = False
             raise SimulationError(f"SUMO could not load {net_file} with {route_file}: {exc}; "
@@ -126,10 +135,13 @@ class Sumo:
 
     def step(self) -> list[Collision]:
         """Advance one step; return the collisions SUMO detected in it."""
+        t0 = time.perf_counter()
         try:
             libsumo.simulationStep()
         except libsumo.TraCIException as exc:
             raise SimulationError(f"SUMO failed to step: {exc}") from None
+        self.step_time_s += time.perf_counter() - t0
+        self.steps += 1
         return [Collision(c.collider, c.victim, c.type, c.lane) for c in libsumo.simulation.getCollisions()]
 
     def time_s(self) -> float:

@@ -1,0 +1,69 @@
+"""Benchmark: the co-simulation's own cost per SUMO step, and heuristic episodes per second on one core.
+
+    python eval/bench_cosim.py [--episodes N] [--repeats R]
+
+Runs heuristic-2 episodes against the SUMO-driven human over all three scenarios and both
+settings, reusing one SUMO process (``simulation.load`` per episode). It separates the time inside
+libsumo (``simulationStep``, ``load``) from everything else the loop does (observing, planning,
+applying actions, recording, the TMTC of the trace), and reports medians over the repeats.
+The last line holds the figures as key=value.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from pathlib import Path
+
+from sumo_ipl import cosim, scenario
+from sumo_ipl.human import make_human
+from sumo_ipl.planning import make_planner
+from sumo_ipl.sumo import Sumo
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def one_batch(scenarios, n_episodes: int, seed0: int) -> dict:
+    sim = Sumo()
+    sim.step_time_s = sim.load_time_s = 0.0
+    sim.steps = 0
+    t0 = time.perf_counter()
+    for i in range(n_episodes):
+        sc = scenarios[i % len(scenarios)]
+        cosim.run_episode(sc, make_planner("heuristic-2"), make_human("sumo"),
+                          setting=("safe", "unsafe")[(i // len(scenarios)) % 2], seed=seed0 + i, sim=sim)
+    wall = time.perf_counter() - t0
+    ours = wall - sim.step_time_s - sim.load_time_s
+    return {"wall_s": wall, "episodes_per_s": n_episodes / wall, "steps": sim.steps,
+            "overhead_us_per_step": 1e6 * ours / sim.steps,
+            "sumo_step_us": 1e6 * sim.step_time_s / sim.steps,
+            "load_ms_per_episode": 1e3 * sim.load_time_s / n_episodes}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--episodes", type=int, default=300, help="episodes per repeat (default 300)")
+    ap.add_argument("--repeats", type=int, default=5, help="repeats; medians are reported (default 5)")
+    args = ap.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core
+    scenarios = [scenario.load(ROOT / "networks" / f"{n}.net.xml") for n in ("intersection", "lane_merge", "lane_switch")]
+    one_batch(scenarios, 6, 10_000)  # warm-up: start SUMO, fill caches
+    runs = []
+    for r in range(args.repeats):
+        res = one_batch(scenarios, args.episodes, 1000 * r)
+        runs.append(res)
+        print(f"repeat {r}: {res['episodes_per_s']:.1f} episodes/s, {res['steps'] / args.episodes:.0f} steps/episode, "
+              f"ours {res['overhead_us_per_step']:.1f} us/step, simulationStep {res['sumo_step_us']:.1f} us/step, "
+              f"load {res['load_ms_per_episode']:.2f} ms/episode")
+    med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+    print(f"median over {args.repeats} repeats of {args.episodes} episodes (one core):")
+    print(" ".join(f"{k}={med[k]:.2f}" for k in ("episodes_per_s", "overhead_us_per_step", "sumo_step_us",
+                                                 "load_ms_per_episode")) +
+          f" ratio_overhead_to_step={med['overhead_us_per_step'] / med['sumo_step_us']:.2f}")
+
+
+if __name__ == "__main__":
+    main()
