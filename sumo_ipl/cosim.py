@@ -12,6 +12,7 @@ import math
 import time
 from collections import deque
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import pandas as pd
@@ -19,7 +20,7 @@ import pandas as pd
 from . import metrics
 from .errors import InputError, SimulationError
 from .human.base import HumanDriver
-from .planning.base import Planner
+from .planning.base import Decision, Planner
 from .scenario import InitialState, Scenario, SETTINGS
 from .sumo import Sumo
 from .world import HISTORY_LEN, INTENTIONS, Observation, RobotAction, euler_step
@@ -54,8 +55,13 @@ def episode_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator
 
 def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, setting: str = "safe",
                 intention: str = "random", seed: int = 0, initial: InitialState | None = None,
-                sim: Sumo | None = None, sumo_args: tuple[str, ...] = ()) -> Episode:
-    """Run one episode in SUMO and return it. ``sim`` reuses a running SUMO (one per process)."""
+                sim: Sumo | None = None, sumo_args: tuple[str, ...] = (),
+                on_decision: Callable[[Sumo, Observation, Decision], None] | None = None) -> Episode:
+    """Run one episode in SUMO and return it.
+
+    ``sim`` reuses a running SUMO (one per process); ``sumo_args`` are extra SUMO options (e.g. the
+    SSM device); ``on_decision`` is called after every decision (e.g. to colour the cars in sumo-gui).
+    """
     if setting not in SETTINGS:
         raise InputError(f"unknown setting {setting!r}; use one of {', '.join(SETTINGS)}")
     if intention not in (*INTENTIONS, "random"):
@@ -118,6 +124,8 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
             a_h = human.act(obs) if human.external else math.nan
             if action.lane_delta:
                 _switch(sim, scenario, planner, ego.id, e.lane_index + action.lane_delta)
+            if on_decision is not None:
+                on_decision(sim, obs, chosen)
             row |= {"plan_time_s": plan_time, **info}
             row["decision"] = decision
         room = d_r if (scenario.lane_switch and e.lane_index == ego.depart_lane) else math.inf

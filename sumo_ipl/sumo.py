@@ -53,11 +53,22 @@ class Collision:
 
 
 class Sumo:
-    """The process's one SUMO simulation."""
+    """The process's one SUMO simulation.
 
-    _running = False  # class-wide: libsumo has one simulation per process
+    ``gui=True`` runs sumo-gui through TraCI instead (libsumo's GUI is experimental); the API is the
+    same, so everything below works with either backend.
+    """
 
-    def __init__(self) -> None:
+    _running: dict[str, bool] = {"libsumo": False, "traci": False}  # class-wide: one per process
+
+    def __init__(self, gui: bool = False) -> None:
+        self.gui = gui
+        if gui:
+            import traci  # noqa: PLC0415  (only the GUI path needs the TraCI client)
+
+            self._api, self._key, self._binary = traci, "traci", "sumo-gui"
+        else:
+            self._api, self._key, self._binary = libsumo, "libsumo", "sumo"
         #: Wall time [s] spent inside libsumo's ``simulationStep`` and ``load``/``start`` (benchmarks).
         self.step_time_s = 0.0
         self.load_time_s = 0.0
@@ -82,32 +93,39 @@ class Sumo:
         ]
         t0 = time.perf_counter()
         try:
-            if Sumo._running:
-                libsumo.simulation.load(args)
+            if Sumo._running[self._key]:
+                self._api.simulation.load(args)
             else:
-                libsumo.start(["sumo", *args])
-                Sumo._running = True
+                self._api.start([self._sumo_binary(), *args])
+                Sumo._running[self._key] = True
             self.load_time_s += time.perf_counter() - t0
-        except libsumo.TraCIException as exc:
-            Sumo._running = False
+        except (self._api.TraCIException, self._api.FatalTraCIError) as exc:
+            Sumo._running[self._key] = False
             raise SimulationError(f"SUMO could not load {net_file} with {route_file}: {exc}; "
                                   "check both files with `sumo -n NET -r ROUTES`") from None
+
+    def _sumo_binary(self) -> str:
+        import sumo as sumo_pkg  # the eclipse-sumo wheel: its binaries, no SUMO_HOME needed
+
+        from pathlib import Path
+
+        return str(Path(sumo_pkg.SUMO_HOME) / "bin" / self._binary)
 
     def insert(self, vehicle_id: str, route_id: str, vtype: str, lane: int, pos_m: float,
                speed_mps: float) -> None:
         """Add a car at an exact lane position and speed (replacing the route file's own copy)."""
         try:
-            if vehicle_id in libsumo.vehicle.getLoadedIDList():
-                libsumo.vehicle.remove(vehicle_id)  # the route file's copy, not yet inserted
-            libsumo.vehicle.add(vehicle_id, route_id, typeID=vtype, depart="now",
+            if vehicle_id in self._api.vehicle.getLoadedIDList():
+                self._api.vehicle.remove(vehicle_id)  # the route file's copy, not yet inserted
+            self._api.vehicle.add(vehicle_id, route_id, typeID=vtype, depart="now",
                                 departLane=str(lane), departPos=repr(pos_m), departSpeed=repr(speed_mps))
-        except libsumo.TraCIException as exc:
+        except self._api.TraCIException as exc:
             raise SimulationError(f"SUMO refused to add {vehicle_id!r} (route {route_id!r}, vType "
                                   f"{vtype!r}): {exc}; check the route file") from None
 
     def check_departed(self, *vehicle_ids: str) -> None:
         """Raise unless every car is on the road (``vehicle.add`` can be silently delayed)."""
-        live = set(libsumo.vehicle.getIDList())
+        live = set(self._api.vehicle.getIDList())
         missing = [v for v in vehicle_ids if v not in live]
         if missing:
             raise SimulationError(f"SUMO did not insert {missing} at the requested state; the initial "
@@ -115,20 +133,20 @@ class Sumo:
 
     def take_control(self, vehicle_id: str) -> None:
         """Full external control: SUMO applies our accelerations and lane changes and nothing else."""
-        libsumo.vehicle.setSpeedMode(vehicle_id, SPEED_MODE_EXTERNAL)
-        libsumo.vehicle.setLaneChangeMode(vehicle_id, LANE_CHANGE_MODE_EXTERNAL)
+        self._api.vehicle.setSpeedMode(vehicle_id, SPEED_MODE_EXTERNAL)
+        self._api.vehicle.setLaneChangeMode(vehicle_id, LANE_CHANGE_MODE_EXTERNAL)
 
     def set_accel(self, vehicle_id: str, accel_mps2: float, duration_s: float) -> None:
         """Hold an acceleration for the next step (SUMO's model takes over when it runs out)."""
-        libsumo.vehicle.setAcceleration(vehicle_id, accel_mps2, duration_s)
+        self._api.vehicle.setAcceleration(vehicle_id, accel_mps2, duration_s)
 
     def change_lane(self, vehicle_id: str, lane_index: int, duration_s: float) -> None:
         """Force a lane change (executed in the next step)."""
-        libsumo.vehicle.changeLane(vehicle_id, lane_index, duration_s)
+        self._api.vehicle.changeLane(vehicle_id, lane_index, duration_s)
 
     def read(self, vehicle_id: str) -> CarState:
         """The car's current state."""
-        v = libsumo.vehicle
+        v = self._api.vehicle
         x, y = v.getPosition(vehicle_id)
         return CarState(x, y, v.getAngle(vehicle_id), v.getSpeed(vehicle_id), v.getAcceleration(vehicle_id),
                         v.getLaneID(vehicle_id), v.getLaneIndex(vehicle_id), v.getLanePosition(vehicle_id))
@@ -137,19 +155,23 @@ class Sumo:
         """Advance one step; return the collisions SUMO detected in it."""
         t0 = time.perf_counter()
         try:
-            libsumo.simulationStep()
-        except libsumo.TraCIException as exc:
+            self._api.simulationStep()
+        except self._api.TraCIException as exc:
             raise SimulationError(f"SUMO failed to step: {exc}") from None
         self.step_time_s += time.perf_counter() - t0
         self.steps += 1
-        return [Collision(c.collider, c.victim, c.type, c.lane) for c in libsumo.simulation.getCollisions()]
+        return [Collision(c.collider, c.victim, c.type, c.lane) for c in self._api.simulation.getCollisions()]
 
     def time_s(self) -> float:
         """Simulation time [s]."""
-        return libsumo.simulation.getTime()
+        return self._api.simulation.getTime()
 
     def close(self) -> None:
         """Close the simulation (safe to call twice)."""
-        if Sumo._running:
-            libsumo.close()
-            Sumo._running = False
+        if Sumo._running[self._key]:
+            self._api.close()
+            Sumo._running[self._key] = False
+
+    def set_color(self, vehicle_id: str, rgba: tuple[int, int, int, int]) -> None:
+        """Colour a car (seen in sumo-gui)."""
+        self._api.vehicle.setColor(vehicle_id, rgba)
