@@ -53,16 +53,21 @@ def register_planner(name: str, factory: Callable[..., Planner]) -> None:
     PLANNERS[name] = factory
 
 
-def make_planner(name: str) -> Planner:
-    """A new planner by name; ``heuristic-K`` sets the heuristic's K."""
+def make_planner(name: str, **params) -> Planner:
+    """A new planner by name, with keyword parameters for its constructor (e.g. ``beta``);
+    ``heuristic-K`` sets the heuristic's K."""
     m = re.fullmatch(r"(heuristic)-(\d+)", name)
     if m:
         k = int(m.group(2))
         if not 0 <= k <= 20:
             raise InputError(f"heuristic-{k}: K must be in 0..20 decisions")
-        return PLANNERS["heuristic"](k=k)
+        return PLANNERS["heuristic"](k=k, **params)
     try:
-        return PLANNERS[name]()
+        factory = PLANNERS[name]
     except KeyError:
         raise InputError(f"unknown planner {name!r}; choose one of "
                          f"{', '.join(sorted(PLANNERS))} (or heuristic-K)") from None
+    try:
+        return factory(**params)
+    except TypeError as exc:
+        raise InputError(f"planner {name!r} does not take parameters {sorted(params)} ({exc})") from None

@@ -1,0 +1,144 @@
+"""The study's Markdown report: each of the paper's findings beside ours, with paired statistics.
+
+Paired tests, since every planner met the same runs: near-miss rates by McNemar's exact test
+(a two-sided binomial test on the discordant pairs), time costs by the Wilcoxon signed-rank test.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+from scipy import stats
+
+from .choose import episode_cost
+from .figures import DAILY_TRAFFIC_NEAR_MISS
+from .summary import episodes_frame, to_markdown
+
+ALPHA = 0.05
+
+
+def _paired(df: pd.DataFrame, sc: str, st: str, a: str, b: str) -> pd.DataFrame:
+    sel = df[(df.scenario == sc) & (df.setting == st) & (df.outcome != "error")]
+    x = sel[sel.reported == a].set_index("run")
+    y = sel[sel.reported == b].set_index("run")
+    return x.join(y, how="inner", lsuffix="_a", rsuffix="_b")
+
+
+def mcnemar_p(pairs: pd.DataFrame) -> float:
+    """Two-sided exact McNemar p-value for near-miss (a) vs near-miss (b)."""
+    a, b = pairs.near_miss_a.astype(bool), pairs.near_miss_b.astype(bool)
+    n01, n10 = int((~a & b).sum()), int((a & ~b).sum())
+    if n01 + n10 == 0:
+        return 1.0
+    return float(stats.binomtest(n10, n01 + n10, 0.5).pvalue)
+
+
+def wilcoxon_p(pairs: pd.DataFrame) -> float:
+    """Two-sided Wilcoxon signed-rank p-value on paired time costs."""
+    ca = pairs.apply(lambda r: episode_cost({k[:-2]: v for k, v in r.items() if k.endswith("_a")}), axis=1)
+    cb = pairs.apply(lambda r: episode_cost({k[:-2]: v for k, v in r.items() if k.endswith("_b")}), axis=1)
+    d = (ca - cb).to_numpy()
+    if len(d) < 2 or (d == 0).all():
+        return 1.0
+    return float(stats.wilcoxon(ca, cb, zero_method="zsplit").pvalue)
+
+
+def _cost(df, sc, st, p) -> float:
+    sel = df[(df.scenario == sc) & (df.setting == st) & (df.reported == p) & (df.outcome != "error")]
+    return float(sel.apply(lambda r: episode_cost(r.to_dict()), axis=1).mean()) if len(sel) else math.nan
+
+
+def _nm(table, sc, st, p) -> float:
+    r = table[(table.scenario == sc) & (table.setting == st) & (table.planner == p)]
+    return float(r.near_miss_rate.iloc[0]) if len(r) else math.nan
+
+
+def _verdict(ok: bool | None) -> str:
+    return "n/a" if ok is None else ("**holds**" if ok else "**does not hold**")
+
+
+def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
+    """The Markdown report."""
+    df = episodes_frame(records)
+    scenarios = list(dict.fromkeys(table.scenario)) if len(table) else []
+    have = set(table.planner) if len(table) else set()
+    lines = [f"# Study `{meta.get('config', {}).get('name', '?')}`: the paper's findings beside ours", "",
+             f"Episodes: {len(df)} (main phase). beta = {meta.get('beta')}, chosen by a sweep on IPL; "
+             f"heuristic k = {meta.get('heuristic_k')} (best of {meta.get('config', {}).get('heuristic_k')}). "
+             "Paired tests (same runs for every planner): McNemar exact for near-misses, Wilcoxon "
+             f"signed-rank for time cost (T(goal), a failure counting as the time limit); alpha = {ALPHA}.", ""]
+
+    def finding(title: str, rows: list[tuple[str, bool | None, str]]) -> None:
+        lines.append(f"## {title}")
+        lines.append("")
+        lines.append("| task | verdict | evidence |")
+        lines.append("|---|---|---|")
+        for task, ok, ev in rows:
+            lines.append(f"| {task} | {_verdict(ok)} | {ev} |")
+        lines.append("")
+
+    # 1. Safe: active exploration (IPL, IPL-G) reaches the goal faster than myopic and heuristic.
+    rows = []
+    for sc in scenarios:
+        if not {"ipl", "ipl-g", "myopic", "heuristic"} <= have:
+            rows.append((sc, None, "needs myopic, heuristic, ipl and ipl-g"))
+            continue
+        ev, ok = [], True
+        for a in ("ipl", "ipl-g"):
+            for b in ("myopic", "heuristic"):
+                pairs = _paired(df, sc, "safe", a, b)
+                ca, cb, p = _cost(df, sc, "safe", a), _cost(df, sc, "safe", b), wilcoxon_p(pairs)
+                ok &= ca < cb and p < ALPHA
+                ev.append(f"{a} {ca:.2f} s vs {b} {cb:.2f} s (p={p:.2g})")
+        rows.append((sc, ok, "; ".join(ev)))
+    finding("Safe to explore: IPL and IPL-G reach the goal faster than myopic and heuristic", rows)
+
+    # 2. Safe: near-miss rate < 0.02 for every planner.
+    rows = []
+    for sc in scenarios:
+        rates = {p: _nm(table, sc, "safe", p) for p in ("myopic", "heuristic", "ipl", "ipl-g") if p in have}
+        rows.append((sc, all(r < 0.02 for r in rates.values()) if rates else None,
+                     ", ".join(f"{p} {r:.3f}" for p, r in rates.items())))
+    finding("Safe to explore: near-miss rate below 0.02 for all planners", rows)
+
+    # 3. Unsafe: IPL is the fastest but has many near-misses (above 0.35 at the intersection).
+    rows = []
+    for sc in scenarios:
+        if "ipl" not in have:
+            rows.append((sc, None, "needs ipl"))
+            continue
+        costs = {p: _cost(df, sc, "unsafe", p) for p in ("myopic", "heuristic", "ipl", "ipl-g") if p in have}
+        fastest = min(costs, key=costs.get)
+        nm = _nm(table, sc, "unsafe", "ipl")
+        ok = fastest == "ipl" and (nm > DAILY_TRAFFIC_NEAR_MISS if sc == "intersection" else True)
+        rows.append((sc, ok, f"fastest: {fastest} ({', '.join(f'{p} {c:.2f} s' for p, c in costs.items())}); "
+                     f"IPL near-miss rate {nm:.3f}"))
+    finding("Unsafe to explore: IPL is fastest, with many near-misses (above 0.35 at the intersection)", rows)
+
+    # 4. Unsafe: IPL-G has significantly fewer near-misses than IPL in every task.
+    rows = []
+    for sc in scenarios:
+        if not {"ipl", "ipl-g"} <= have:
+            rows.append((sc, None, "needs ipl and ipl-g"))
+            continue
+        pairs = _paired(df, sc, "unsafe", "ipl-g", "ipl")
+        a, b, p = _nm(table, sc, "unsafe", "ipl-g"), _nm(table, sc, "unsafe", "ipl"), mcnemar_p(pairs)
+        rows.append((sc, a < b and p < ALPHA, f"IPL-G {a:.3f} vs IPL {b:.3f} (McNemar p={p:.2g}, {len(pairs)} pairs)"))
+    finding("Unsafe to explore: IPL-G has significantly fewer near-misses than IPL", rows)
+
+    # 5. Unsafe: heuristic-2 has many near-misses.
+    rows = []
+    h2 = "heuristic" if meta.get("heuristic_k") == 2 else "heuristic-2"
+    for sc in scenarios:
+        if h2 not in have:
+            rows.append((sc, None, "heuristic-2 not run"))
+            continue
+        nm = _nm(table, sc, "unsafe", h2)
+        best_ipl_g = _nm(table, sc, "unsafe", "ipl-g") if "ipl-g" in have else math.nan
+        rows.append((sc, nm > DAILY_TRAFFIC_NEAR_MISS or (not math.isnan(best_ipl_g) and nm > 2 * best_ipl_g),
+                     f"heuristic-2 {nm:.3f} (IPL-G {best_ipl_g:.3f}, daily traffic {DAILY_TRAFFIC_NEAR_MISS})"))
+    finding("Unsafe to explore: heuristic-2 has many near-misses (above daily traffic, or twice IPL-G's)", rows)
+
+    lines += ["## Summary table", "", to_markdown(table)]
+    return "\n".join(lines) + "\n"

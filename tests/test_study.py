@@ -1,0 +1,143 @@
+"""Studies: paired seeds, resumable results, the same table on 1 worker, N workers and a Dask cluster."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from sumo_ipl.cli import main
+from sumo_ipl.study import load_config, run_study
+from sumo_ipl.study.outputs import write_outputs
+from sumo_ipl.study.runner import main_tasks, read_records
+from sumo_ipl.study.summary import summary_table, wilson
+
+from conftest import NETWORKS
+
+STUDY = f"""
+name = "tiny"
+networks = "{NETWORKS}"
+scenarios = ["intersection", "lane_switch"]
+planners = ["heuristic", "go"]
+runs = 4
+seed = 3
+human = "sumo"
+[heuristic]
+k = [1, 2]
+"""
+
+
+@pytest.fixture
+def study_file(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text(STUDY)
+    return path
+
+
+def _table(out):
+    t = summary_table(read_records(out))
+    return t.drop(columns=["plan_ms_median"]).sort_values(["scenario", "setting", "planner"]).reset_index(drop=True)
+
+
+def test_every_planner_meets_the_same_runs(study_file):
+    cfg = load_config(study_file)
+    tasks = main_tasks(cfg, beta=None)
+    by_run = {}
+    for t in tasks:
+        by_run.setdefault((t.scenario, t.setting, t.run), set()).add((t.seed, t.intention))
+    assert all(len(v) == 1 for v in by_run.values())  # paired: one seed and intention per run
+    assert len(tasks) == 2 * 2 * 4 * 3  # scenarios x settings x runs x (heuristic-1, heuristic-2, go)
+    # Dropping a scenario leaves the other scenario's seeds unchanged.
+    fewer = main_tasks(load_config(study_file, scenarios=["lane_switch"]), beta=None)
+    assert {(t.key, t.seed) for t in fewer} <= {(t.key, t.seed) for t in tasks}
+
+
+def test_study_writes_records_table_figures_report(study_file, tmp_path):
+    out = tmp_path / "out"
+    assert main(["eval", str(study_file), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    recs = read_records(out)
+    assert len(recs) == 48 and all(r["outcome"] in ("goal", "collision", "timeout") for r in recs)
+    for name in ("summary.csv", "summary.md", "report.md", "fig7_performance.png", "study.json"):
+        assert (out / name).is_file(), name
+    meta = json.loads((out / "study.json").read_text())
+    assert meta["heuristic_k"] in (1, 2)
+    table = pd.read_csv(out / "summary.csv")
+    assert {"heuristic", "go"} <= set(table.planner)
+    # Running again without --resume is refused; with it, nothing is redone.
+    assert main(["eval", str(study_file), "--out", str(out), "--no-progress"]) == 2
+    assert main(["eval", str(study_file), "--out", str(out), "--resume", "--no-progress"]) == 0
+    assert len(read_records(out)) == 48
+
+
+def test_one_worker_equals_two_workers(study_file, tmp_path):
+    cfg = load_config(study_file)
+    run_study(cfg, tmp_path / "one", workers=1, bar=False)
+    run_study(cfg, tmp_path / "two", workers=2, bar=False)
+    pd.testing.assert_frame_equal(_table(tmp_path / "one"), _table(tmp_path / "two"))
+
+
+def test_killed_study_resumes_to_the_same_table(study_file, tmp_path):
+    ref, killed = tmp_path / "ref", tmp_path / "killed"
+    run_study(load_config(study_file), ref, workers=1, bar=False)
+    cmd = [sys.executable, "-m", "sumo_ipl.cli", "eval", str(study_file), "--out", str(killed),
+           "--workers", "1", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline and len(read_records(killed)) < 10:
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    partial = len(read_records(killed))
+    assert 0 < partial < 48
+    # A kill can leave half a line; resuming ignores it and redoes nothing that was complete.
+    with (killed / "episodes.jsonl").open("a") as fh:
+        fh.write('{"key": "main/half')
+    run_study(load_config(study_file), killed, workers=1, resume=True, bar=False)
+    assert len(read_records(killed)) == 48
+    pd.testing.assert_frame_equal(_table(ref), _table(killed))
+
+
+def test_dask_cluster_gives_the_local_table(study_file, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    cfg = load_config(study_file, scenarios=["intersection"])
+    run_study(cfg, tmp_path / "local", workers=1, bar=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        run_study(cfg, tmp_path / "dask", scheduler=cluster.scheduler_address, bar=False)
+    pd.testing.assert_frame_equal(_table(tmp_path / "local"), _table(tmp_path / "dask"))
+    pids = {r["worker_pid"] for r in read_records(tmp_path / "dask")}
+    assert len(pids) == 2  # one SUMO per worker process, both used
+
+
+def test_a_crashing_episode_is_recorded_and_the_study_goes_on(study_file, tmp_path):
+    bad = study_file.read_text().replace('human = "sumo"', 'human = "nobody"')
+    study_file.write_text(bad)
+    out = tmp_path / "out"
+    recs = run_study(load_config(study_file), out, workers=1, bar=False)
+    assert len(recs) == 48 and all(r["outcome"] == "error" for r in recs)
+    assert "unknown human driver 'nobody'" in recs[0]["error"]
+    write_outputs(recs, out)
+
+
+def test_wilson_interval():
+    lo, hi = wilson(0, 200)
+    assert lo == pytest.approx(0.0, abs=1e-12) and hi == pytest.approx(0.01884, abs=1e-4)
+    lo, hi = wilson(70, 200)  # p = 0.35
+    assert lo == pytest.approx(0.2873, abs=1e-3) and hi == pytest.approx(0.4184, abs=1e-3)
+
+
+@pytest.mark.parametrize("edit, message", [
+    ("runs = 4", "runs = 0"),
+    ('scenarios = ["intersection", "lane_switch"]', 'scenarios = ["moon"]'),
+    ("seed = 3", "seed = -3"),
+    ("seed = 3", "sed = 3"),
+])
+def test_bad_study_files(study_file, tmp_path, capsys, edit, message):
+    study_file.write_text(study_file.read_text().replace(edit, message))
+    assert main(["eval", str(study_file), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
