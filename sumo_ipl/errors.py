@@ -17,3 +17,7 @@ class SimulationError(SumoIplError):
 
 class ModelError(SumoIplError):
     """A model file is missing, corrupt, or does not match what the code expects."""
+
+
+class TraceError(InputError, ValueError):
+    """A trace lacks columns or holds values the metrics cannot use (also a ValueError)."""

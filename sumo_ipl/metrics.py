@@ -18,11 +18,13 @@ footprints first touch if both cars keep their current velocity.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 import pandas as pd
+
+from .errors import TraceError
 
 __all__ = [
     "NEAR_MISS_THRESHOLD_S",
@@ -168,20 +170,23 @@ def _axis_intervals(d_k, v_k, reach, moving, overlap_now):
 def _require_columns(trace: pd.DataFrame, columns: Iterable[str]) -> None:
     missing = [c for c in columns if c not in trace.columns]
     if missing:
-        raise ValueError(f"trace is missing required column(s): {missing}")
+        raise TraceError(f"trace is missing required column(s): {missing}")
 
 
 def _finite_column(trace: pd.DataFrame, column: str) -> np.ndarray:
-    values = trace[column].to_numpy(dtype=np.float64)
+    try:
+        values = trace[column].to_numpy(dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TraceError(f"trace column {column!r} is not numeric: {exc}") from None
     if not np.isfinite(values).all():
-        raise ValueError(f"trace column {column!r} has non-finite values")
+        raise TraceError(f"trace column {column!r} has non-finite values")
     return values
 
 
 def _bool_column(trace: pd.DataFrame, column: str) -> np.ndarray:
     # A missing flag would silently become True under astype(bool).
     if trace[column].isna().any():
-        raise ValueError(f"trace column {column!r} has missing values")
+        raise TraceError(f"trace column {column!r} has missing values")
     return trace[column].to_numpy(dtype=bool)
 
 
@@ -189,9 +194,10 @@ def tmtc_series(trace: pd.DataFrame) -> pd.Series:
     """TMTC [s] between ego and human car on every row of the trace."""
     _require_columns(trace, TMTC_COLUMNS)
     values = [_finite_column(trace, c) for c in TMTC_COLUMNS]
-    for column in (*CAR_COLUMNS["ego"][4:], *CAR_COLUMNS["human"][4:]):
-        if (trace[column].to_numpy(dtype=np.float64) <= 0).any():
-            raise ValueError(f"trace column {column!r} has non-positive values")
+    for column, v in zip(TMTC_COLUMNS, values):
+        # A footprint needs a real extent; zero or negative sizes are a logging bug.
+        if column.endswith(("_length_m", "_width_m")) and (v <= 0).any():
+            raise TraceError(f"trace column {column!r} has non-positive values")
     return pd.Series(tmtc_s(*values), index=trace.index, name="tmtc_s", dtype=np.float64)
 
 
@@ -208,7 +214,7 @@ def near_miss(trace: pd.DataFrame, threshold_s: float = NEAR_MISS_THRESHOLD_S) -
     positions also counts as a near miss.
     """
     if not threshold_s >= 0:  # also rejects NaN
-        raise ValueError(f"threshold_s must be >= 0, got {threshold_s!r}")
+        raise TraceError(f"threshold_s must be >= 0, got {threshold_s!r}")
     return bool(min_tmtc_s(trace) < threshold_s)
 
 
@@ -244,7 +250,7 @@ def summarize(trace: pd.DataFrame, threshold_s: float = NEAR_MISS_THRESHOLD_S) -
     # Check every column first, so one error names everything that is missing.
     _require_columns(trace, ["time_s", *TMTC_COLUMNS, "collision", "at_goal"])
     if not threshold_s >= 0:
-        raise ValueError(f"threshold_s must be >= 0, got {threshold_s!r}")
+        raise TraceError(f"threshold_s must be >= 0, got {threshold_s!r}")
     m = min_tmtc_s(trace)
     return EpisodeMetrics(
         t_goal_s=time_to_goal_s(trace),

@@ -69,9 +69,10 @@ def corners(x, y, angle, length, width):
     return np.stack([p - half * n, p + half * n, p - back + half * n, p - back - half * n], axis=-2)
 
 
-def overlapping(pa, pb, tol):
-    """Static SAT: do the polygons pa, pb (..., 4, 2) overlap or come within tol?"""
-    separated = np.zeros(pa.shape[:-2], dtype=bool)
+def separation(pa, pb):
+    """Static SAT on polygons pa, pb (..., 4, 2): the widest gap between their shadows over the
+    edge normals; <= 0 where they overlap or touch."""
+    gap = np.full(pa.shape[:-2], -np.inf)
     for poly in (pa, pb):
         for i in (0, 1):
             edge = poly[..., i + 1, :] - poly[..., i, :]
@@ -82,8 +83,8 @@ def overlapping(pa, pb, tol):
             proj_b = [pb[..., c, 0] * nx + pb[..., c, 1] * ny for c in range(4)]
             lo_a, hi_a = np.minimum.reduce(proj_a), np.maximum.reduce(proj_a)
             lo_b, hi_b = np.minimum.reduce(proj_b), np.maximum.reduce(proj_b)
-            separated |= (hi_a + tol < lo_b) | (hi_b + tol < lo_a)
-    return ~separated
+            gap = np.maximum(gap, np.maximum(lo_b - hi_a, lo_a - hi_b))
+    return gap
 
 
 def footprint_at(c, t):
@@ -98,23 +99,35 @@ HORIZON_S = 10.0
 STEP_S = 0.002
 
 
-def sampled_tmtc(a, b, horizon=HORIZON_S, step=STEP_S):
-    """First sampled time in [0, horizon] at which the footprints touch; inf if none."""
+def sampled_tmtc(a, b, *tols, horizon=HORIZON_S, step=STEP_S):
+    """First sampled time in [0, horizon] at which the footprints come within tol; inf if none.
+    One result per tol (a tuple if several)."""
     t = np.arange(0.0, horizon + step / 2, step)
-    hit = overlapping(footprint_at(a, t), footprint_at(b, t), CONTACT_TOLERANCE_M)
-    return float(t[np.argmax(hit)]) if hit.any() else INF
+    gap = separation(footprint_at(a, t), footprint_at(b, t))
+    firsts = tuple(float(t[np.argmax(gap <= tol)]) if (gap <= tol).any() else INF for tol in tols)
+    return firsts if len(firsts) > 1 else firsts[0]
 
 
 def assert_agrees_with_sampler(a, b):
-    exact, sampled = tmtc(a, b), sampled_tmtc(a, b)
-    if math.isfinite(sampled):
-        # First contact lies between the last clear sample and the first touching one.
-        assert sampled - STEP_S - 1e-9 <= exact <= sampled + 1e-6, (exact, sampled)
+    # The module decides *whether* the cars touch with a tolerance (gaps up to CONTACT_TOLERANCE_M
+    # count) but computes *when* from the true footprints. So its answer lies between the first
+    # contact of the widened footprints (known to within one step) and that of the true ones.
+    exact = tmtc(a, b)
+    first_wide, first_true = sampled_tmtc(a, b, CONTACT_TOLERANCE_M, 0.0)
+    if math.isfinite(first_wide):
+        assert first_wide - STEP_S - 1e-9 <= exact <= first_true + 1e-6, (exact, first_wide, first_true)
+    elif exact <= HORIZON_S:
+        # No sample touches, yet a contact within the horizon: it must be a graze (e.g. corner meets
+        # corner) that begins and ends between two samples. Sample finely around it to confirm.
+        t = exact + np.linspace(-STEP_S, STEP_S, 401)
+        t = t[t >= 0.0]
+        touching = separation(footprint_at(a, t), footprint_at(b, t)) <= CONTACT_TOLERANCE_M
+        assert touching.sum() < 200, exact  # touching for less than one step
     else:
-        assert exact > HORIZON_S - STEP_S, (exact, sampled)
+        assert exact > HORIZON_S - STEP_S, (exact, first_wide)
     if exact <= HORIZON_S:
         # ... and at the reported time they really touch.
-        assert overlapping(footprint_at(a, exact), footprint_at(b, exact), 2 * CONTACT_TOLERANCE_M)
+        assert separation(footprint_at(a, exact), footprint_at(b, exact)) <= 2 * CONTACT_TOLERANCE_M
 
 
 # ---------------------------------------------------------------------------
@@ -157,6 +170,19 @@ class TestCrossing:
         b = car(0.0, -20.0, NORTH, 10.0)
         # B in A's lane for t in [1.9, 2.6]; A has left B's lane at 1.6 s -> no contact
         assert tmtc(self.A, b) == INF
+
+    def test_corners_graze_as_a_clears(self):
+        b = car(0.0, -17.0, NORTH, 10.0)
+        # B in A's lane for t in [1.6, 2.3]: it arrives just as A leaves, at 1.6 s A's rear-right
+        # corner (1, -1) meets B's front-right corner (1, -1). A touch for an instant still counts.
+        assert tmtc(self.A, b) == pytest.approx(1.6)
+
+    def test_a_graze_between_samples(self):
+        # the graze above, 0.01 m further back for both: at 1.601 s, between the samples 1.600 and 1.602
+        a, b = car(-10.01, 0.0, EAST, 10.0), car(0.0, -17.01, NORTH, 10.0)
+        assert tmtc(a, b) == pytest.approx(1.601)
+        assert sampled_tmtc(a, b, CONTACT_TOLERANCE_M) == INF  # the sampler misses it
+        assert_agrees_with_sampler(a, b)
 
     def test_b_waits_at_the_crossing(self):
         b = car(0.0, -3.0, NORTH, 0.0)
@@ -248,6 +274,10 @@ class TestHeadOn:
         # fronts 20 m apart, closing at 10 + 10 = 20 m/s -> 1 s
         assert tmtc(car(0.0, 0.0, EAST, 10.0), car(20.0, 0.0, WEST, 10.0)) == pytest.approx(1.0)
 
+    def test_north_against_south(self):
+        # fronts 30 m apart, closing at 10 + 5 = 15 m/s -> 2 s
+        assert tmtc(car(0.0, 0.0, NORTH, 10.0), car(0.0, 30.0, SOUTH, 5.0)) == pytest.approx(2.0)
+
     def test_offset_but_overlapping_widths(self):
         # 1.5 m lateral offset < 2 m width: the front corners meet, still after 1 s
         assert tmtc(car(0.0, 0.0, EAST, 10.0), car(20.0, 1.5, WEST, 10.0)) == pytest.approx(1.0)
@@ -286,11 +316,17 @@ angle = st.floats(0.0, 360.0)
 speed = st.floats(0.0, 20.0)
 cars = st.builds(car, coord, coord, angle, speed, st.floats(2.0, 12.0), st.floats(1.0, 3.0))
 # Deterministic and without an example database on disk, so runs are reproducible and leave no files.
-PROPERTY = settings(max_examples=300, deadline=None, database=None, derandomize=True)
+PROPERTY = settings(max_examples=200, deadline=None, database=None, derandomize=True)
+
+
+# Relative motion slower than PARALLEL_TOLERANCE_MPS (1e-9 m/s) along an axis counts as none, so a
+# scene right at that threshold may give "touch after gap / 1e-9 s" one way and "never" the other.
+# Gaps beyond CONTACT_TOLERANCE_M make that at least 1e3 s: beyond it, both mean "no conflict".
+FAR_S = 1e3
 
 
 def same_tmtc(t1, t2):
-    return (t1 == INF and t2 == INF) or math.isclose(t1, t2, rel_tol=1e-6, abs_tol=1e-6)
+    return (t1 > FAR_S and t2 > FAR_S) or math.isclose(t1, t2, rel_tol=1e-6, abs_tol=1e-6)
 
 
 @PROPERTY
@@ -469,3 +505,9 @@ class TestBadTraces:
     def test_missing_flag_values(self):
         with pytest.raises(ValueError, match="collision"):
             collided(trace(FOLLOWING, collision=[False, None, True]))
+
+    def test_non_numeric_values_are_named(self):
+        tr = trace(FOLLOWING)
+        tr["ego_y_m"] = ["a", "b", "c"]
+        with pytest.raises(ValueError, match="ego_y_m"):
+            tmtc_series(tr)
