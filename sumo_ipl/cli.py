@@ -5,9 +5,10 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 from typing import Sequence
 
-from .errors import SumoIplError
+from .errors import InputError, SumoIplError
 
 EXIT_USAGE = 2
 
@@ -24,7 +25,7 @@ def _fmt_s(x: float) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from . import cosim, scenario, trace
+    from . import cli_viz, cosim, scenario, trace
     from .human import make_human
     from .planning import make_planner
 
@@ -32,7 +33,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         trace.check_path(args.trace)
     sc = scenario.load(args.network, args.routes, args.scenario)
     planner, human = make_planner(args.planner), make_human(args.human)
-    ep = cosim.run_episode(sc, planner, human, setting=args.setting, intention=args.intention, seed=args.seed)
+    viz = cli_viz.prepare_run(args, sc)  # checks --rerun/--gui before SUMO starts
+    ep = cosim.run_episode(sc, planner, human, setting=args.setting, intention=args.intention, seed=args.seed, **viz)
     m = ep.metrics
     print(f"{sc.name}: setting {ep.setting}, {ep.intention} human ({ep.human}), planner {args.planner}, seed {ep.seed}")
     print(f"  outcome    {ep.outcome}")
@@ -43,7 +45,110 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.trace:
         path = trace.save(ep.trace, args.trace, timing=args.timing)
         print(f"  trace      {path} ({len(ep.trace)} rows, one per SUMO step)")
+    cli_viz.after_run(args, ep, sc, viz)
     return 0
+
+
+def _scenario_networks(args) -> dict:
+    from . import scenario
+
+    return {name: scenario.load(Path(args.networks) / f"{name}.net.xml") for name in args.scenarios}
+
+
+def cmd_collect(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .human import schema
+    from .human.collect import collect_scenario
+
+    out = Path(args.out)
+    if not out.is_dir():
+        raise InputError(f"output folder {str(out)!r} does not exist; create it or pass --out DIR")
+    scenarios = _scenario_networks(args)
+    total = len(scenarios) * args.participants * args.runs * 2
+    with tqdm(total=total, desc="collect", unit="episode", file=sys.stderr) as bar:
+        for name, sc in scenarios.items():
+            bar.set_postfix_str(name)
+            df, meta = collect_scenario(sc, args.participants, args.runs, args.seed, progress=bar)
+            path = schema.write(df, out / f"{name}.demos.parquet", meta)
+            tqdm.write(f"{path}: {df['episode'].nunique()} synthetic interactions, {len(df)} decisions "
+                       f"({', '.join(f'{k} {v}' for k, v in meta['outcomes'].items())})", file=sys.stderr)
+    return 0
+
+
+def _read_demos(args) -> tuple[dict, dict]:
+    from .human import schema
+
+    src = Path(args.data)
+    data, metas = {}, {}
+    if src.is_dir():
+        for name in args.scenarios:
+            cands = [src / f"{name}.demos{ext}" for ext in schema.FORMATS]
+            found = [c for c in cands if c.is_file()]
+            if not found:
+                raise InputError(f"no demonstrations for {name} in {str(src)!r} (looked for {cands[0].name} or "
+                                 f"{cands[1].name}); run `sumo-ipl collect` or pass --data FILE")
+            df, meta = schema.read(found[0])
+            data[name], metas[name] = df[df["scenario"] == name], meta
+    else:
+        df, meta = schema.read(src)
+        for name in args.scenarios:
+            rows = df[df["scenario"] == name]
+            if len(rows):
+                data[name], metas[name] = rows, meta
+        if not data:
+            raise InputError(f"{str(src)!r} holds scenarios {sorted(set(df['scenario']))}, none of "
+                             f"{', '.join(args.scenarios)}; pass --scenarios NAME")
+    for name, df in data.items():
+        if df.empty:
+            raise InputError(f"the demonstrations for {name} have no rows of scenario {name!r}; fix the scenario column")
+    return data, metas
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .bins import Bins
+    from .human.train import TrainConfig, plot_fig3, train
+    from .world import LANE_SWITCH_ACTIONS, SPEED_ACTIONS
+
+    data, metas = _read_demos(args)
+    args.scenarios = list(data)
+    scenarios = _scenario_networks(args)
+    actions = {n: LANE_SWITCH_ACTIONS if sc.lane_switch else SPEED_ACTIONS for n, sc in scenarios.items()}
+    config = TrainConfig(tuple(args.ks), args.n_fit, 0.2, args.seed, Bins())
+    models_dir, eval_dir = Path(args.models), Path(args.eval)
+    eval_dir.mkdir(parents=True, exist_ok=True)
+    with tqdm(desc="train GPs", unit="fit", file=sys.stderr) as bar:
+        mse = train(data, actions, models_dir, config, workers=args.workers, progress=bar, data_meta=metas)
+    from .human.tables import _atomic_write
+
+    csv = eval_dir / "fig3_mse.csv"
+    _atomic_write(csv, lambda tmp: mse.to_csv(tmp, index=False, float_format="%.6f"))
+    plot_fig3(mse, eval_dir / "fig3_mse.png")
+    print(mse.to_string(index=False, float_format=lambda x: f"{x:.4f}"))
+    print(f"models written to {models_dir}/ ({', '.join(args.scenarios)}); Fig. 3 to {csv} and {eval_dir / 'fig3_mse.png'}")
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        val = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if val < 1:
+        raise argparse.ArgumentTypeError(f"{val} must be at least 1")
+    return val
+
+
+def _k(text: str) -> int:
+    try:
+        val = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"history length {text!r} is not an integer") from None
+    if not 0 <= val <= 8:
+        raise argparse.ArgumentTypeError(f"history length {val} must be in 0..8")
+    return val
 
 
 def _seed(text: str) -> int:
@@ -57,6 +162,7 @@ def _seed(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import cli_viz
     from .human import HUMANS
     from .planning import PLANNERS
 
@@ -83,7 +189,47 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--trace", help="save the trace (one row per SUMO step) as .parquet or .csv")
     run.add_argument("--timing", action="store_true",
                      help="keep the planner's wall-clock time in the trace (then the file differs run to run)")
+    cli_viz.add_run_options(run)
     run.set_defaults(func=cmd_run)
+
+    all_scenarios = ("intersection", "lane_merge", "lane_switch")
+    col = sub.add_parser("collect", help="generate synthetic demonstrations in SUMO (D_H and D_G)", description=(
+        "Generate SYNTHETIC demonstrations: SUMO drives the human car with one vType per participant and "
+        "intention (aggressive and conservative overlap between participants), a careful rule-based expert "
+        "drives the robot car. Writes <out>/<scenario>.demos.parquet in the public schema "
+        "(docs/human_model.md), one row per decision, with how it was made in the file's metadata."))
+    col.add_argument("--scenarios", nargs="+", choices=all_scenarios, default=list(all_scenarios),
+                     help="scenarios to record (default: all three)")
+    col.add_argument("--participants", type=_positive_int, default=10, help="synthetic participants (default: 10, as the paper)")
+    col.add_argument("--runs", type=_positive_int, default=8, help="runs per participant and intention (default: 8, as the paper)")
+    col.add_argument("--seed", type=_seed, default=0, help="seed of participants, initial states and SUMO (default: 0)")
+    col.add_argument("--networks", default="networks", help="folder of the scenarios' .net.xml (default: networks)")
+    col.add_argument("--out", default="data", help="output folder (default: data)")
+    col.set_defaults(func=cmd_collect)
+
+    tr = sub.add_parser("train", help="fit the GP human models and write the policy and safe-probability tables",
+                        description=(
+        "Fit a GP per intention and scenario on demonstrations (ours from `sumo-ipl collect`, or your own "
+        "file in the documented schema), sweep the history length k for the paper's Fig. 3, and write "
+        "models/<scenario>.{policy,safe,gp}.npz + .json and eval/fig3_mse.{csv,png}."))
+    tr.add_argument("--data", default="data", help="folder with <scenario>.demos.parquet|csv, or one demonstration "
+                    "file (Parquet or CSV, any scenarios) (default: data)")
+    tr.add_argument("--scenarios", nargs="+", default=list(all_scenarios),
+                    help="scenarios to train (default: all three; with a single --data file, those it holds)")
+    tr.add_argument("--networks", default="networks", help="folder of the scenarios' .net.xml (default: networks)")
+    tr.add_argument("--models", default="models", help="output folder of the models (default: models)")
+    tr.add_argument("--eval", default="eval", help="output folder of the Fig. 3 CSV and PNG (default: eval)")
+    tr.add_argument("--seed", type=_seed, default=0, help="seed of the 80/20 split, subsample and GP (default: 0)")
+    tr.add_argument("--n-fit", type=_positive_int, default=800, dest="n_fit",
+                    help="training rows per GP fit, a seeded subsample (GP fitting is O(n^3)) (default: 800)")
+    tr.add_argument("--ks", type=_k, nargs="+", default=[0, 1, 2, 3, 4],
+                    help="history lengths of the Fig. 3 sweep; the model uses k = 2 (default: 0 1 2 3 4)")
+    tr.add_argument("--workers", type=_positive_int, default=1, help="processes fitting GPs in parallel (default: 1)")
+    tr.set_defaults(func=cmd_train)
+    from .study.cli import add_command as add_eval_command
+
+    add_eval_command(sub)
+    cli_viz.add_commands(sub)
     return parser
 
 

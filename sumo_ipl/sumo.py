@@ -175,3 +175,7 @@ class Sumo:
     def set_color(self, vehicle_id: str, rgba: tuple[int, int, int, int]) -> None:
         """Colour a car (seen in sumo-gui)."""
         self._api.vehicle.setColor(vehicle_id, rgba)
+
+    def color(self, vehicle_id: str) -> tuple[int, int, int, int]:
+        """A car's colour (RGBA) as SUMO holds it."""
+        return tuple(int(c) for c in self._api.vehicle.getColor(vehicle_id))

@@ -3,5 +3,6 @@
 from .base import HumanDriver, make_human, HUMANS
 from .sumo_driver import SumoHuman
 from .simple import ConstantSpeedHuman
+from .learned import GPHuman, TableHuman
 
-__all__ = ["HumanDriver", "SumoHuman", "ConstantSpeedHuman", "make_human", "HUMANS"]
+__all__ = ["HumanDriver", "SumoHuman", "ConstantSpeedHuman", "TableHuman", "GPHuman", "make_human", "HUMANS"]

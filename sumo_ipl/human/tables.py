@@ -117,20 +117,31 @@ def _atomic_write(path: Path, write) -> None:
     os.close(fd)
     try:
         write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a model file is an ordinary file
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
 
 
+def _write_npz(path: str, arrays: dict) -> None:
+    """Like ``np.savez_compressed`` but byte-for-byte reproducible: numpy stamps each zip member with
+    the current time, so the same arrays gave a different file (and checksum) on every run."""
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name, arr in arrays.items():
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            with zf.open(info, "w", force_zip64=True) as fh:
+                np.lib.format.write_array(fh, np.asarray(arr), allow_pickle=False)
+
+
 def _save(path: Path, kind: str, arrays: dict, meta: dict) -> None:
     path = Path(path)
     meta = {"format": kind, "format_version": FORMAT_VERSION, **meta}
 
-    def write_npz(tmp):
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-    _atomic_write(path, write_npz)
+    _atomic_write(path, lambda tmp: _write_npz(tmp, arrays))
     meta["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
     side = path.with_suffix(".json")
     _atomic_write(side, lambda tmp: Path(tmp).write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n"))

@@ -1,0 +1,135 @@
+"""Benchmark the intention POMDP-lite planner: time per decision and agreement with a deep reference.
+
+For each scenario, real SUMO episodes (``cosim.run_episode``; both settings, both intentions) are run
+with the planner; every decision's planning time comes from the trace's ``plan_time_s`` (the
+co-simulation times each ``plan`` call; belief update included). From the decisions of those episodes
+a sample of states (with the belief the planner held there) is drawn, and the planner's choice is
+compared with that of the same planner searching much deeper (default: 7 one-decision levels, 3.5 s,
+729 times the leaves of the default 4 levels). Ends with one line of ``key=value`` figures.
+
+    /work/venv/bin/python eval/bench_planner.py [--states 100] [--episodes 6] [--planner ipl-g]
+
+One core: run it alone (``taskset -c 0`` to pin it); numpy's thread pools are limited to one thread.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from sumo_ipl import cosim, scenario  # noqa: E402
+from sumo_ipl.human import HUMANS, make_human  # noqa: E402
+from sumo_ipl.planning import PLANNERS  # noqa: E402
+from sumo_ipl.planning.ipl import IntentionPlanner  # noqa: E402
+from sumo_ipl.planning.search import SearchConfig  # noqa: E402
+from sumo_ipl.sumo import Sumo  # noqa: E402
+from sumo_ipl.world import INTENTIONS  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+NAMES = ("intersection", "lane_merge", "lane_switch")
+
+
+def _levels(text: str) -> tuple[int, ...]:
+    return tuple(int(x) for x in text.split(","))
+
+
+def sample_states(sc, planner_name, human_name, episodes, sim):
+    """Run episodes; return per-decision plan times [s] and the (observation, belief) of every decision."""
+    times, states = [], []
+    for setting in ("safe", "unsafe"):
+        for intention in INTENTIONS:
+            for seed in range(episodes):
+                planner = PLANNERS[planner_name]()
+                seen = []
+                plan = planner.plan
+
+                def recording_plan(obs, plan=plan, planner=planner, seen=seen):
+                    d = plan(obs)
+                    seen.append((obs, planner.belief_.probs.copy(), d.action))
+                    return d
+
+                planner.plan = recording_plan
+                ep = cosim.run_episode(sc, planner, make_human(human_name), setting=setting,
+                                       intention=intention, seed=seed, sim=sim)
+                times += list(ep.trace["plan_time_s"].dropna())
+                states += seen
+    return np.array(times), states
+
+
+def choice(planner: IntentionPlanner, obs, belief):
+    planner.belief_.probs = belief.copy()
+    q, _ = planner.q_values(obs)
+    best = max(planner.actions(), key=lambda a: q[a])
+    return best, q
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--states", type=int, default=100, help="sampled states per scenario for the agreement")
+    ap.add_argument("--episodes", type=int, default=6, help="episodes per setting and intention")
+    ap.add_argument("--planner", default="ipl-g", choices=("ipl-g", "ipl", "myopic"))
+    ap.add_argument("--human", default="table" if "table" in HUMANS else "sumo")
+    ap.add_argument("--reference", type=_levels, default=(1,) * 7, help="levels of the reference search")
+    ap.add_argument("--also", type=_levels, default=(1, 1, 2, 2), help="another budget to compare")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scenarios", default=",".join(NAMES))
+    args = ap.parse_args(argv)
+
+    sim = Sumo()
+    rng = np.random.default_rng(args.seed)
+    default = SearchConfig()
+    figures: dict[str, str] = {}
+    all_times, all_agree, all_agree_also = [], [], []
+    for name in args.scenarios.split(","):
+        sc = scenario.load(ROOT / "networks" / f"{name}.net.xml")
+        times, states = sample_states(sc, args.planner, args.human, args.episodes, sim)
+        pick = rng.choice(len(states), size=min(args.states, len(states)), replace=False)
+        base = PLANNERS[args.planner]()
+        ref = PLANNERS[args.planner](config=SearchConfig(level_decisions=args.reference))
+        also = PLANNERS[args.planner](config=SearchConfig(level_decisions=args.also))
+        for p in (base, ref, also):
+            p.reset(sc, np.random.default_rng(0))
+        agree, agree_also, regret, ref_s = [], [], [], []
+        for i in pick:
+            obs, belief, taken = states[i]
+            a, _ = choice(base, obs, belief)
+            assert a is taken  # the benchmark re-plans exactly what the episode decided
+            t0 = time.perf_counter()
+            r, q_ref = choice(ref, obs, belief)
+            ref_s.append(time.perf_counter() - t0)
+            b, _ = choice(also, obs, belief)
+            agree.append(a is r)
+            agree_also.append(b is r)
+            regret.append(q_ref[r] - q_ref[a])
+        agree, agree_also = np.array(agree), np.array(agree_also)
+        med, p99 = np.median(times) * 1e3, np.percentile(times, 99) * 1e3
+        print(f"{name}: {len(times)} decisions in {4 * args.episodes} episodes; plan time median {med:.2f} ms, "
+              f"p99 {p99:.2f} ms, max {times.max() * 1e3:.2f} ms; agreement with levels {args.reference} "
+              f"on {len(pick)} states: {agree.mean():.1%} (levels {args.also}: {agree_also.mean():.1%}); "
+              f"mean regret {np.mean(regret):.3f} (max {np.max(regret):.3f}) in reference Q; "
+              f"reference {np.median(ref_s) * 1e3:.0f} ms/state", flush=True)
+        figures |= {f"{name}_median_ms": f"{med:.2f}", f"{name}_p99_ms": f"{p99:.2f}",
+                    f"{name}_agreement": f"{agree.mean():.3f}"}
+        all_times.append(times)
+        all_agree.append(agree)
+        all_agree_also.append(agree_also)
+    times, agree, agree_also = np.concatenate(all_times), np.concatenate(all_agree), np.concatenate(all_agree_also)
+    figures = {"planner": args.planner, "levels": "-".join(map(str, default.level_decisions)),
+               "median_ms": f"{np.median(times) * 1e3:.2f}", "p99_ms": f"{np.percentile(times, 99) * 1e3:.2f}",
+               "agreement": f"{agree.mean():.3f}", "agreement_levels_" + "-".join(map(str, args.also)):
+               f"{agree_also.mean():.3f}", "decisions": str(times.size), "states": str(agree.size), **figures}
+    print(" ".join(f"{k}={v}" for k, v in figures.items()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

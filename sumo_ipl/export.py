@@ -1,0 +1,168 @@
+"""Exporting a trace for other tools: SUMO's FCD XML (read by sumolib and traceExporter), Parquet, CSV.
+
+FCD ("floating car data") is what ``sumo --fcd-output`` writes: one ``<timestep time="..">`` per
+step holding one ``<vehicle id x y angle type speed pos lane slope/>`` per car, with SUMO's meaning
+of every attribute (x, y = front-bumper centre [m]; angle = heading [deg], 0 = north, clockwise;
+pos = front bumper along the lane [m]). Every write is atomic (temporary file + ``os.replace``), so
+an error leaves no half-written file; :func:`export` is what ``sumo-ipl export`` and a study call.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+from typing import Iterable, Iterator, Mapping
+from xml.sax.saxutils import quoteattr
+
+import pandas as pd
+
+from . import trace as trace_io
+from .errors import InputError
+from .scenario import Scenario
+
+CARS = ("ego", "human")
+#: ``--format`` -> the file ending it writes.
+FORMATS = {"fcd": ".fcd.xml", "parquet": ".parquet", "csv": ".csv"}
+FCD_COLUMNS = ("time_s", *(f"{c}_{q}" for c in CARS for q in ("x_m", "y_m", "angle_deg", "speed_mps", "lane")))
+
+
+def require_columns(trace: pd.DataFrame, columns: Iterable[str]) -> None:
+    """Raise :class:`InputError` unless ``trace`` has rows and every one of ``columns``."""
+    missing = [c for c in columns if c not in trace.columns]
+    if missing:
+        raise InputError(f"the trace lacks column(s) {', '.join(missing)}; give a trace written by "
+                         "`sumo-ipl run --trace`")
+    if trace.empty:
+        raise InputError("the trace has no rows; give a trace written by `sumo-ipl run --trace`")
+
+
+def default_output(trace_path: str | Path, fmt: str) -> Path:
+    """Where ``sumo-ipl export TRACE --format FMT`` writes without ``-o``: next to the trace."""
+    trace_path = Path(trace_path)
+    return trace_path.with_name(trace_path.name.removesuffix(trace_path.suffix) + _ending(fmt))
+
+
+def export(trace: pd.DataFrame, path: str | Path, fmt: str, scenario: Scenario | None = None) -> Path:
+    """Write ``trace`` to ``path`` as ``fmt`` (fcd, parquet or csv); ``scenario`` refines the FCD."""
+    _ending(fmt)
+    if fmt == "fcd":
+        return to_fcd(trace, path, scenario=scenario)
+    path = Path(path)
+    if path.suffix.lower() != FORMATS[fmt]:
+        raise InputError(f"output {str(path)!r} must end in {FORMATS[fmt]} for --format {fmt}")
+    return trace_io.save(trace, path, timing=True)  # keep every column, plan_time_s included
+
+
+def to_fcd(trace: pd.DataFrame, path: str | Path, *, scenario: Scenario | None = None,
+           vehicle_ids: Mapping[str, str] | None = None, vtypes: Mapping[str, str] | None = None,
+           precision: int = 2) -> Path:
+    """Write ``trace`` as SUMO FCD XML (as ``sumo --fcd-output`` would, ``--precision`` digits).
+
+    Vehicle ids and vTypes come from ``vehicle_ids``/``vtypes`` (role ``ego``/``human`` -> name),
+    else from ``scenario`` (the human's vType is the SUMO-driven one of its intention when the
+    trace shows SUMO drove it), else they are the role names. ``pos`` is the trace's
+    ``{car}_lane_pos_m`` column when present, else it is measured on the scenario's network; without
+    either it is left out (SUMO's readers do not need it).
+    """
+    path = check_xml_path(path)
+    require_columns(trace, FCD_COLUMNS)
+    ids = dict(vehicle_ids or ({"ego": scenario.ego.id, "human": scenario.human.id} if scenario else {c: c for c in CARS}))
+    types = dict(vtypes or _vtypes(trace, scenario))
+    pos = {car: _lane_positions(trace, car, scenario) for car in CARS}
+    f = f"{{:.{precision}f}}"
+    fmt_time = "{:.2f}" if precision <= 2 else f  # SUMO writes times with 2 decimals at least
+
+    def timesteps():
+        yield '<?xml version="1.0" encoding="UTF-8"?>\n'
+        yield "<!-- written by sumo-ipl export (sumo_ipl.export.to_fcd) from a co-simulation trace -->\n"
+        yield ('<fcd-export xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
+               'xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/fcd_file.xsd">\n')
+        cols = {c: trace[c].tolist() for c in FCD_COLUMNS}
+        for i, t in enumerate(cols["time_s"]):
+            yield f'    <timestep time="{fmt_time.format(t)}">\n'
+            for car in CARS:
+                attrs = [("id", ids[car]), ("x", f.format(cols[f"{car}_x_m"][i])),
+                         ("y", f.format(cols[f"{car}_y_m"][i])), ("angle", f.format(cols[f"{car}_angle_deg"][i])),
+                         ("type", types[car]), ("speed", f.format(cols[f"{car}_speed_mps"][i]))]
+                if pos[car] is not None:
+                    attrs.append(("pos", f.format(pos[car][i])))
+                attrs += [("lane", str(cols[f"{car}_lane"][i])), ("slope", f.format(0.0))]
+                yield "        <vehicle " + " ".join(f"{k}={quoteattr(str(v))}" for k, v in attrs) + "/>\n"
+            yield "    </timestep>\n"
+        yield "</fcd-export>\n"
+
+    return _atomic_write(path, timesteps())
+
+
+def check_xml_path(path: str | Path) -> Path:
+    """Validate an FCD output path: ``.xml`` (``.fcd.xml`` by convention) in an existing folder."""
+    path = Path(path)
+    if path.suffix.lower() != ".xml":
+        raise InputError(f"FCD file {str(path)!r} must end in .xml (e.g. episode.fcd.xml)")
+    if not path.parent.resolve().is_dir():
+        raise InputError(f"folder {str(path.parent)!r} for the FCD file does not exist; create it first")
+    return path
+
+
+def _ending(fmt: str) -> str:
+    try:
+        return FORMATS[fmt]
+    except KeyError:
+        raise InputError(f"unknown export format {fmt!r}; use one of {', '.join(FORMATS)}") from None
+
+
+def _vtypes(trace: pd.DataFrame, scenario: Scenario | None) -> dict[str, str]:
+    if scenario is None:
+        return {c: c for c in CARS}
+    human = scenario.human_vtype
+    sumo_drove = "a_H_mps2" in trace and trace["a_H_mps2"].isna().all()  # cosim: a_H is NaN when SUMO drives
+    if sumo_drove and "intention" in trace:
+        human = scenario.human_sumo_vtypes.get(str(trace["intention"].iloc[0]), human)
+    return {"ego": scenario.ego.vtype, "human": human}
+
+
+def _lane_positions(trace: pd.DataFrame, car: str, scenario: Scenario | None) -> list[float] | None:
+    if f"{car}_lane_pos_m" in trace:
+        return trace[f"{car}_lane_pos_m"].astype(float).tolist()
+    if scenario is None:
+        return None
+    import sumolib
+
+    net = sumolib.net.readNet(str(scenario.network_path), withInternal=True)
+    out = []
+    for lane_id, x, y in zip(trace[f"{car}_lane"], trace[f"{car}_x_m"], trace[f"{car}_y_m"]):
+        try:
+            lane = net.getLane(str(lane_id))
+        except KeyError:
+            raise InputError(f"lane {lane_id!r} of the trace is not in network {scenario.network_path.name}; "
+                             "give the network the trace was run on") from None
+        out.append(min(max(lane.getClosestLanePosAndDist((x, y))[0], 0.0), lane.getLength()))
+    return out
+
+
+def _atomic_write(path: Path, chunks: Iterable[str]) -> Path:
+    with atomic_file(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        for chunk in chunks:
+            fh.write(chunk)
+    return path
+
+
+@contextlib.contextmanager
+def atomic_file(path: Path) -> Iterator[Path]:
+    """A temporary path next to ``path`` to write to; it becomes ``path`` only if the block succeeds.
+
+    The file gets the permissions a plain ``open`` would give (``mkstemp`` makes it owner-only).
+    """
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,96 @@
+"""Synthetic demonstrations: participants (SUMO drivers) meet the careful expert in SUMO; D_H and D_G.
+
+For every scenario, ``participants`` x ``runs`` x 2 intentions episodes (the paper's design: 10 x 8
+x 2 = 160 interactions per task, section 4.1). Runs alternate between the scenario's "safe" and
+"unsafe" initial-state ranges. Each decision row of an episode's trace becomes one demonstration
+row (:mod:`sumo_ipl.human.schema`): x_t, and a_R_t, a_H_t = the realised mean accelerations over
+the decision period that starts at t -- exactly the pair the co-simulation puts into the history
+at the next decision, so a learned human sees at run time what it was trained on.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from importlib.metadata import version
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import cosim
+from ..scenario import Scenario
+from ..sumo import Sumo
+from ..world import INTENTIONS
+from . import participants as parts
+from .expert import ExpertPlanner
+
+SCENARIOS = ("intersection", "lane_merge", "lane_switch")
+
+
+def episode_rows(ep: cosim.Episode, scenario: Scenario) -> pd.DataFrame:
+    """The demonstration rows of one episode: every decision with at least one step after it.
+
+    The accelerations are (v(t + period) - v(t)) / period; where the episode ended inside the last
+    period (the goal reached, a collision), over what remains of it (at least one SUMO step).
+    """
+    tr = ep.trace.set_index("step")
+    spd, last = scenario.steps_per_decision, int(tr.index.max())
+    steps = [s for s in tr.index if s % spd == 0 and s < last]
+    ends = [min(s + spd, last) for s in steps]
+    now, nxt = tr.loc[steps], tr.loc[ends]
+    period = (np.asarray(ends) - np.asarray(steps)) * scenario.step_length_s
+    return pd.DataFrame({
+        "decision": np.arange(len(steps), dtype=np.int64),
+        "t_s": now["time_s"].to_numpy(float),
+        "d_H_m": now["d_H_m"].to_numpy(float), "d_R_m": now["d_R_m"].to_numpy(float),
+        "v_H_mps": now["human_speed_mps"].to_numpy(float), "v_R_mps": now["ego_speed_mps"].to_numpy(float),
+        "a_R_mps2": (nxt["ego_speed_mps"].to_numpy(float) - now["ego_speed_mps"].to_numpy(float)) / period,
+        "a_H_mps2": (nxt["human_speed_mps"].to_numpy(float) - now["human_speed_mps"].to_numpy(float)) / period,
+        "action_R": now["action_R"].to_numpy(str),
+    })
+
+
+def collect_scenario(scenario: Scenario, n_participants: int = 10, runs: int = 8, seed: int = 0,
+                     progress=None) -> tuple[pd.DataFrame, dict]:
+    """Run the demonstrations of one scenario; return the rows and their provenance metadata."""
+    rng = np.random.default_rng(np.random.SeedSequence([seed, SCENARIOS.index(scenario.name)
+                                                        if scenario.name in SCENARIOS else 99]))
+    people = parts.draw(n_participants, rng)
+    frames, sim, episode = [], Sumo(), 0
+    with tempfile.TemporaryDirectory(prefix="sumo-ipl-collect-") as tmp:
+        sc = parts.routes_with_participants(scenario, people, Path(tmp))
+        for p in people:
+            for intention in INTENTIONS:
+                human = parts.ParticipantHuman(p)
+                for run in range(runs):
+                    ep_seed = int(rng.integers(2**31))
+                    setting = "safe" if run % 2 == 0 else "unsafe"
+                    ep = cosim.run_episode(sc, ExpertPlanner(), human, setting=setting, intention=intention,
+                                           seed=ep_seed, sim=sim)
+                    rows = episode_rows(ep, sc)
+                    rows.insert(0, "scenario", scenario.name)
+                    rows.insert(1, "episode", episode)
+                    rows.insert(2, "participant", p.id)
+                    rows.insert(3, "intention", intention)
+                    rows["setting"], rows["outcome"], rows["seed"] = setting, ep.outcome, ep_seed
+                    frames.append(rows)
+                    episode += 1
+                    if progress is not None:
+                        progress.update(1)
+    df = pd.concat(frames, ignore_index=True)
+    meta = {
+        "synthetic": True,
+        "how_made": ("Synthetic, not recorded from people: SUMO drove the human car with one vType per "
+                     "participant and intention (sumo_ipl.human.participants: temperament u ~ U(0,1), "
+                     "boldness 0.4+0.6u aggressive / 0.6u conservative mapped to accel, tau, minGap, "
+                     "jmTimegapMinor, impatience, jmIgnoreFoeProb, lcCooperative, lcAssertive, sigma); "
+                     "the robot car was driven by sumo_ipl.human.expert.ExpertPlanner (careful rules, "
+                     "randomised probing, margin and hesitation); runs alternate safe/unsafe settings."),
+        "scenario": scenario.name, "participants": n_participants, "runs_per_intention": runs,
+        "episodes": episode, "seed": seed, "sumo_ipl_version": version("sumo-ipl"), "sumo": "libsumo " + version("libsumo"),
+        "participant_params": {p.id: {"temperament": p.temperament, "sigma": p.sigma,
+                                      **{i: parts.vtype_params(p.boldness(i), p.sigma) for i in INTENTIONS}}
+                               for p in people},
+        "outcomes": {k: int(v) for k, v in df.groupby("episode")["outcome"].first().value_counts().sort_index().items()},
+    }
+    return df, meta

@@ -1,0 +1,141 @@
+"""The learned human drivers: ``table`` (the policy table, the default) and ``gp`` (the GP itself).
+
+At each decision the driver finds its input from the current Observation -- x = (d_H, d_R, v_H,
+v_R) and the last k realised (a_R, a_H) pairs, zero-padded (section 4.2) -- and applies an
+acceleration drawn with the episode's own random stream from N(mean, std^2) for its intention:
+the table's Gaussian at the cell (``table``) or the GP's prediction at the exact input (``gp``,
+slower; for checking the table). The draw is clipped to the range of a_H seen in training, so a
+tail draw never asks for more than the demonstrated drivers did. Models are read from the models
+folder beside the scenario's network (``models/<scenario>.policy.npz``, ``.gp.npz``), validated,
+and cached per process.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..errors import ModelError
+from ..scenario import Scenario
+from ..world import HISTORY_LEN, Observation
+from .base import HumanDriver, register_human
+from .tables import PolicyTable, default_models_dir, load_policy, model_paths
+
+if TYPE_CHECKING:
+    from .gp import HumanGP
+
+_CACHE: dict[tuple, object] = {}
+
+
+def _cached(path: Path, loader):
+    try:  # a changed array file or metadata sidecar is read again (and validated again)
+        key = (str(path.resolve()), loader.__name__,
+               *((st.st_mtime_ns, st.st_size) for st in (path.stat(), path.with_suffix(".json").stat())))
+    except OSError:
+        key = None
+    if key is None or key not in _CACHE:
+        value = loader(path)
+        if key is not None:
+            _CACHE[key] = value
+        return value
+    return _CACHE[key]
+
+
+def _check_scenario(meta: dict, path: Path, scenario: Scenario) -> None:
+    trained_for = meta.get("scenario")
+    if trained_for != scenario.name:
+        raise ModelError(f"{str(path)!r} was trained for scenario {trained_for!r}, not {scenario.name!r}; "
+                         "restore the right file or retrain with `sumo-ipl train`")
+
+
+def policy_for(scenario: Scenario, models_dir: Path | None = None) -> PolicyTable:
+    """The validated policy table of ``scenario`` (from ``models_dir``, default: beside its network)."""
+    path = model_paths(models_dir or default_models_dir(scenario.network_path), scenario.name)[0]
+    table = _cached(path, load_policy)
+    _check_scenario(table.meta, path, scenario)
+    if table.bins.history_len > HISTORY_LEN:
+        raise ModelError(f"{str(path)!r} uses history length {table.bins.history_len}, the co-simulation keeps "
+                         f"{HISTORY_LEN}; retrain with k <= {HISTORY_LEN}")
+    return table
+
+
+def gp_for(scenario: Scenario, models_dir: Path | None = None) -> "tuple[dict[str, HumanGP], dict]":
+    """The rebuilt GPs of ``scenario`` and their metadata."""
+    from .gp import load_gp  # scikit-learn is only imported when the GP is really used
+
+    path = (models_dir or default_models_dir(scenario.network_path)) / f"{scenario.name}.gp.npz"
+    models, meta = _cached(path, load_gp)
+    _check_scenario(meta, path, scenario)
+    if int(meta["k"]) > HISTORY_LEN:
+        raise ModelError(f"{str(path)!r} uses history length {meta['k']} > {HISTORY_LEN}; retrain")
+    return models, meta
+
+
+def _clip(a: float, meta: dict, intention: str) -> float:
+    lo, hi = meta.get("a_H_range_mps2", {}).get(intention, (-np.inf, np.inf))
+    return float(np.clip(a, lo, hi))
+
+
+class TableHuman(HumanDriver):
+    """Drives by the policy table: a_H ~ N(mean[theta, cell], std[theta, cell]^2)."""
+
+    name = "table"
+
+    def __init__(self, models_dir: str | Path | None = None):
+        self.models_dir = Path(models_dir) if models_dir else None
+
+    def vtype(self, scenario: Scenario, intention: str) -> str:
+        policy_for(scenario, self.models_dir)  # refuse a bad model before SUMO inserts anything
+        return super().vtype(scenario, intention)
+
+    def reset(self, scenario, intention, rng) -> None:
+        super().reset(scenario, intention, rng)
+        self.table = policy_for(scenario, self.models_dir)
+        self.i = self.table.intention_index(intention)
+
+    def gaussian(self, obs: Observation) -> tuple[float, float]:
+        """(mean, std) [m/s^2] of the table at the observation's cell."""
+        b = self.table.bins
+        c = int(b.cell(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, b.padded_history(obs.history)))
+        return float(self.table.mean_mps2[self.i, c]), float(self.table.std_mps2[self.i, c])
+
+    def act(self, obs: Observation) -> float:
+        mean, std = self.gaussian(obs)
+        return _clip(self.rng.normal(mean, std), self.table.meta, self.intention)
+
+
+class GPHuman(HumanDriver):
+    """Drives by the GP at the exact input (x_t, h_t^k): slower than the table, for checking it."""
+
+    name = "gp"
+
+    def __init__(self, models_dir: str | Path | None = None):
+        self.models_dir = Path(models_dir) if models_dir else None
+
+    def vtype(self, scenario: Scenario, intention: str) -> str:
+        gp_for(scenario, self.models_dir)
+        return super().vtype(scenario, intention)
+
+    def reset(self, scenario, intention, rng) -> None:
+        super().reset(scenario, intention, rng)
+        models, self.meta = gp_for(scenario, self.models_dir)
+        self.gp, self.k = models[intention], int(self.meta["k"])
+
+    def gaussian(self, obs: Observation) -> tuple[float, float]:
+        hist = np.zeros((self.k, 2))
+        recent = list(obs.history)[-self.k:] if self.k else []
+        if recent:
+            hist[self.k - len(recent):] = recent
+        g = np.concatenate([[obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps], hist.reshape(-1)])
+        mean, std = self.gp.predict(g[None, :])
+        return float(mean[0]), float(std[0])
+
+    def act(self, obs: Observation) -> float:
+        mean, std = self.gaussian(obs)
+        return _clip(self.rng.normal(mean, std), self.meta, self.intention)
+
+
+register_human("table", TableHuman)
+register_human("gp", GPHuman)

@@ -1,0 +1,194 @@
+"""Training (section 4.2-4.3): GP per intention and scenario, the k sweep of Fig. 3, and the tables.
+
+For every scenario and intention: split the interactions (episodes) 80/20 with a seeded generator
+(by episode, never by row, so no interaction is in both sets), draw a fixed-size subsample of the
+training rows (GP fitting costs O(n^3): ``n_fit`` rows keep every fit to seconds on 2 cores), fit
+a :class:`~sumo_ipl.human.gp.HumanGP` for each k in ``ks`` and measure train MSE (on the fitted
+rows) and test MSE (on every row of the test interactions). The k = bins.history_len GP is the
+human model: it is tabulated at every cell's query point (:mod:`sumo_ipl.human.cells`) into the
+policy table, and saved itself (``.gp.npz``) for ``--human gp``. The expert's (x, a_R) of every
+interaction, both intentions, give the safe-probability table.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from importlib.metadata import version
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..bins import Bins
+from ..errors import InputError
+from ..world import INTENTIONS, RobotAction
+from . import cells, schema
+from .gp import HumanGP, save_gp
+from .tables import PolicyTable, SafeTable, class_probs, model_paths, save_policy, save_safe
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What training does; every field lands in the models' metadata."""
+
+    ks: tuple[int, ...] = (0, 1, 2, 3, 4)  # history lengths of the Fig. 3 sweep
+    n_fit: int = 800  # training rows per GP fit (a seeded subsample of the training interactions)
+    test_fraction: float = 0.2
+    seed: int = 0
+    bins: Bins = field(default_factory=Bins)
+
+    def to_dict(self) -> dict:
+        return {"ks": list(self.ks), "n_fit": self.n_fit, "test_fraction": self.test_fraction, "seed": self.seed}
+
+
+def data_hash(df: pd.DataFrame) -> str:
+    """sha256 of the schema columns of ``df`` as canonical CSV (what the models were trained on)."""
+    return hashlib.sha256(df[list(schema.COLUMNS)].to_csv(index=False, float_format="%.9g").encode()).hexdigest()
+
+
+def split_episodes(episodes: np.ndarray, test_fraction: float, rng: np.random.Generator) -> tuple[set, set]:
+    """(train, test) sets of episode ids; at least one of each when there are two or more episodes."""
+    eps = np.array(sorted(set(episodes.tolist())))
+    if len(eps) < 2:
+        raise InputError(f"only {len(eps)} interaction(s) for one intention; at least 2 are needed for an 80/20 split")
+    perm = rng.permutation(eps)
+    n_test = min(max(1, int(round(test_fraction * len(eps)))), len(eps) - 1)
+    return set(perm[n_test:].tolist()), set(perm[:n_test].tolist())
+
+
+def design(df: pd.DataFrame, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """GP input g = (x_t, h_t^k) and target a_H[t] of every row (eq. of section 4.2, zero-padded)."""
+    d = schema.with_history(df, k)
+    cols = list(schema.STATE_COLUMNS) + schema.history_columns(k)
+    return d[cols].to_numpy(float), d["a_H_mps2"].to_numpy(float)
+
+
+def _fit(task: dict) -> dict:
+    m = HumanGP(task["k"], random_state=task["seed"]).fit(task["X"], task["y"])
+    train_mse = float(np.mean((m.predict(task["X"])[0] - task["y"]) ** 2))
+    test_mse = float(np.mean((m.predict(task["X_test"])[0] - task["y_test"]) ** 2))
+    return {**{k: task[k] for k in ("scenario", "intention", "k")}, "model": m, "train_mse": train_mse,
+            "test_mse": test_mse, "n_fit": int(len(task["y"])), "n_test": int(len(task["y_test"]))}
+
+
+def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[list[dict], dict]:
+    """The GP fits of one scenario (each intention x each k) and the rows they train on."""
+    tasks, train_rows = [], {}
+    for i_int, intention in enumerate(INTENTIONS):
+        rows = df[df["intention"] == intention]
+        if rows.empty:
+            raise InputError(f"no {intention} interactions for scenario {scenario}; record both intentions")
+        rng = np.random.default_rng(np.random.SeedSequence([config.seed, i_int]))
+        train_eps, test_eps = split_episodes(rows["episode"].to_numpy(), config.test_fraction, rng)
+        is_train = rows["episode"].isin(train_eps).to_numpy()
+        pick = np.flatnonzero(is_train)
+        if len(pick) > config.n_fit:
+            pick = np.sort(rng.choice(pick, size=config.n_fit, replace=False))
+        train_rows[intention] = rows.iloc[np.flatnonzero(is_train)]
+        for k in config.ks:
+            X, y = design(rows, k)
+            tasks.append({"scenario": scenario, "intention": intention, "k": k, "X": X[pick], "y": y[pick],
+                          "X_test": X[~is_train], "y_test": y[~is_train], "seed": config.seed})
+    return tasks, train_rows
+
+
+def policy_table(models: dict[str, HumanGP], bins: Bins, points: dict, meta: dict) -> PolicyTable:
+    """Tabulate the GPs at every cell's query point: mean, std and class probabilities (section 4.2)."""
+    grid = cells.query_grid(bins, points)
+    mean, std = zip(*(models[i].predict(grid) for i in INTENTIONS))
+    mean, std = np.stack(mean), np.stack(std)
+    return PolicyTable(bins, INTENTIONS, mean, std, class_probs(mean, std, bins), meta)
+
+
+def safe_table(df: pd.DataFrame, bins: Bins, actions: tuple[RobotAction, ...], meta: dict) -> SafeTable:
+    """n(x, a_R) over state cells and the scenario's actions from D_G; p_G is the Beta posterior (section 4.3)."""
+    names = tuple(a.value for a in actions)
+    other = sorted(set(df["action_R"]) - set(names))
+    if other:
+        raise InputError(f"demonstrations of {meta.get('scenario')} use robot action(s) {other}, which this "
+                         f"scenario does not have ({', '.join(names)}); fix the action_R column")
+    state = bins.state_cell(*(df[c].to_numpy(float) for c in schema.STATE_COLUMNS))
+    act = np.array([names.index(a) for a in df["action_R"]], dtype=int)
+    counts = np.zeros((bins.n_states, len(names)))
+    np.add.at(counts, (state, act), 1.0)
+    return SafeTable(bins, names, counts, meta=meta)
+
+
+def train(data: dict[str, pd.DataFrame], actions: dict[str, tuple[RobotAction, ...]], models_dir: Path,
+          config: TrainConfig = TrainConfig(), workers: int = 1, progress=None,
+          data_meta: dict | None = None) -> pd.DataFrame:
+    """Train every scenario of ``data`` (validated demonstrations), write models/, return the Fig. 3 rows."""
+    k_model = config.bins.history_len
+    ks = tuple(sorted(set(config.ks) | {k_model}))
+    config = TrainConfig(ks, config.n_fit, config.test_fraction, config.seed, config.bins)
+    tasks, train_rows = [], {}
+    for sc, df in data.items():
+        t, rows = fit_tasks(df, sc, config)
+        tasks += t
+        train_rows[sc] = rows
+    if progress is not None:
+        progress.reset(total=len(tasks))
+    results = []
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            for r in pool.map(_fit, tasks):
+                results.append(r)
+                if progress is not None:
+                    progress.update(1)
+    else:
+        for task in tasks:
+            results.append(_fit(task))
+            if progress is not None:
+                progress.update(1)
+
+    models_dir.mkdir(parents=True, exist_ok=True)
+    for sc, df in data.items():
+        models = {r["intention"]: r["model"] for r in results if r["scenario"] == sc and r["k"] == k_model}
+        rows = pd.concat([train_rows[sc][i] for i in INTENTIONS])
+        points = cells.cell_points(config.bins, rows)
+        common = {"scenario": sc, "data_sha256": data_hash(df), "sumo_ipl_version": version("sumo-ipl"),
+                  "n_interactions": int(df["episode"].nunique()), "n_rows": int(len(df)),
+                  "train": config.to_dict(), "synthetic": bool((data_meta or {}).get(sc, {}).get("synthetic", False))}
+        policy_meta = {**common, "k": k_model, "cell_points": points,
+                       "kernel": {i: models[i].params_ for i in INTENTIONS},
+                       "y_mean_mps2": {i: models[i].y_mean_ for i in INTENTIONS},
+                       "a_H_range_mps2": {i: [float(train_rows[sc][i]["a_H_mps2"].min()),
+                                              float(train_rows[sc][i]["a_H_mps2"].max())] for i in INTENTIONS},
+                       "gp_file": f"{sc}.gp.npz"}
+        policy_path, safe_path = model_paths(models_dir, sc)
+        save_gp(models, models_dir / f"{sc}.gp.npz",
+                {**common, "bins": config.bins.to_dict(), "cell_points": points,
+                 "a_H_range_mps2": policy_meta["a_H_range_mps2"]})
+        save_policy(policy_table(models, config.bins, points, policy_meta), policy_path)
+        save_safe(safe_table(df, config.bins, actions[sc], {**common, "n_pairs": int(len(df))}), safe_path)
+    return pd.DataFrame([{k: r[k] for k in ("scenario", "intention", "k", "train_mse", "test_mse", "n_fit", "n_test")}
+                         for r in results]).sort_values(["scenario", "intention", "k"]).reset_index(drop=True)
+
+
+def plot_fig3(mse: pd.DataFrame, path: Path) -> None:
+    """Train and test MSE against k, one panel per scenario and intention (the paper's Fig. 3)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scen = list(dict.fromkeys(mse["scenario"]))
+    fig, axes = plt.subplots(len(scen), len(INTENTIONS), figsize=(7, 2.4 * len(scen)), squeeze=False, sharex=True)
+    for r, sc in enumerate(scen):
+        for c, intention in enumerate(INTENTIONS):
+            ax = axes[r][c]
+            d = mse[(mse["scenario"] == sc) & (mse["intention"] == intention)]
+            ax.plot(d["k"], d["train_mse"], "o-", label="train")
+            ax.plot(d["k"], d["test_mse"], "s-", label="test")
+            ax.set_title(f"{sc}, {intention}", fontsize=9)
+            ax.set_ylabel("MSE [(m/s$^2$)$^2$]", fontsize=8)
+            ax.set_ylim(bottom=0)
+            if r == len(scen) - 1:
+                ax.set_xlabel("history length k")
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle("GP prediction error of a_H against k (synthetic SUMO demonstrations)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, metadata={"Software": None})
+    plt.close(fig)

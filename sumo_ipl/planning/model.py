@@ -1,0 +1,231 @@
+"""The planner's own model of the world: dynamics, conflict zone, robot reward, and leaf estimate.
+
+Everything here is vectorised numpy over search nodes and knows nothing of the belief.
+
+Dynamics. :func:`euler_steps` is :func:`sumo_ipl.world.euler_step` (SUMO's Euler update, the rule
+the co-simulation applies every SUMO step) applied element-wise to arrays, with the same operations in
+the same order, so that for the same inputs it gives the same numbers (tests check this bit for bit).
+An action is held for a decision period of ``scenario.steps_per_decision`` SUMO steps.
+
+Conflict zone (derived from the scenario's car footprints, :meth:`ConflictModel.from_scenario`):
+
+- crossing (paths cross at an angle, intersection): the ego covers the human's path while its front is
+  within ``W_H/2 + margin`` before the colliding point and its rear not yet ``W_H/2 + margin`` past it,
+  i.e. ``-(L_R + W_H/2 + m) < d_R < W_H/2 + m`` (exact for a right-angle crossing of rectangles), and
+  the same for the human with the ego's width. A collision is both inside at the same SUMO step.
+- merge (the paths join and share a lane after the point): both fronts are at the point or past it
+  (``d < W/2 + m``) and the longitudinal gap is below a car length plus the margin,
+  ``-(L_H + m) < d_H - d_R < L_R + m``.
+- lane switch (the ego's lane ends; its goal is the human's lane): the ego is never on the human's lane
+  before it switches, so only a switch can collide: switching while ``-(L_H + m) < d_H - d_R < L_R + m``
+  is a collision, any other switch reaches the goal.
+
+Robot reward r_R (per decision, discounted by ``gamma`` per decision):
+
+- time: ``-TIME_COST_PER_S`` per second not at the goal. The task is to arrive soon; every decision
+  spent waiting costs the same.
+- goal: ``+GOAL_REWARD`` once, on reaching the goal. With time alone, never arriving would only cost
+  ``TIME_COST_PER_S * period / (1 - gamma)`` (10 with the defaults); the goal reward makes arriving
+  worth it even when the discount makes far-off time costs small.
+- collision: ``-COLLISION_COST`` once, and the episode ends. It is chosen so that a collision is never
+  worth the risk: the most any plan can gain in r_R plus the exploration bonus is below
+  ``GOAL_REWARD + TIME_COST_PER_S * period / (1 - gamma) + beta * 2 / (1 - gamma)``, so a collision
+  probability of a few percent already outweighs every gain.
+- no progress term: time and goal already rank a sooner arrival higher; a reward per metre would
+  count the same thing twice and pay the ego for driving into the conflict zone.
+
+Leaf estimate (the value of a state at the search horizon, r_R only, no bonus): the human is assumed to
+keep its speed; the ego either goes (accelerates to its goal at ``ACCEL_MPS2``, allowed when it does not
+overlap the human in the conflict zone) or waits (enters the zone when the human has left it; possible
+when it can still stop before the zone). The better one's time to goal T is turned into value with
+:func:`value_of_arrival`; when neither is possible the leaf is a collision. Lane switch: switch now if the
+gap allows, else the sooner of getting a car length ahead of the human (accelerating, before the lane
+ends) or letting it pass (braking).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scenario import Scenario
+from ..world import ACCEL_MPS2, DECEL_MPS2
+
+TIME_COST_PER_S = 1.0
+GOAL_REWARD = 20.0
+COLLISION_COST = 1000.0
+#: Clearance [m] added to the footprints: SUMO's minGap of the route files' vTypes for gaps along a
+#: lane, half a metre across paths (SUMO flags contact of the footprints, with mingap-factor 0).
+GAP_MARGIN_M = 2.0
+CROSS_MARGIN_M = 0.5
+
+CROSSING, MERGE, LANE_SWITCH = "crossing", "merge", "lane_switch"
+
+
+@dataclass(frozen=True)
+class Reward:
+    """r_R's weights (see the module docstring for the reasons)."""
+
+    time_cost_per_s: float = TIME_COST_PER_S
+    goal: float = GOAL_REWARD
+    collision: float = COLLISION_COST
+
+
+@dataclass(frozen=True)
+class ConflictModel:
+    """When predicted states collide, when the ego is at its goal, and the cars' limits."""
+
+    kind: str
+    ego_front_m: float  # the ego is in the crossing zone for -ego_back_m < d_R < ego_front_m
+    ego_back_m: float
+    human_front_m: float
+    human_back_m: float
+    gap_ahead_m: float  # along a lane: collision for -gap_behind_m < d_H - d_R < gap_ahead_m
+    gap_behind_m: float
+    goal_d_r_m: float  # crossing/merge: at the goal once d_R <= goal_d_r_m
+    ego_max_speed_mps: float
+    human_max_speed_mps: float
+    dt_s: float
+    steps_per_decision: int
+
+    @classmethod
+    def from_scenario(cls, sc: Scenario, cross_margin_m: float = CROSS_MARGIN_M,
+                      gap_margin_m: float = GAP_MARGIN_M) -> "ConflictModel":
+        if sc.lane_switch:
+            kind = LANE_SWITCH
+        else:
+            shared = {l for l in sc.ego_path.lane_ids if not l.startswith(":")} & set(sc.human_path.lane_ids)
+            kind = MERGE if shared else CROSSING
+        e, h = sc.ego, sc.human
+        return cls(
+            kind=kind,
+            ego_front_m=h.width_m / 2 + cross_margin_m, ego_back_m=e.length_m + h.width_m / 2 + cross_margin_m,
+            human_front_m=e.width_m / 2 + cross_margin_m, human_back_m=h.length_m + e.width_m / 2 + cross_margin_m,
+            gap_ahead_m=e.length_m + gap_margin_m, gap_behind_m=h.length_m + gap_margin_m,
+            goal_d_r_m=-(e.length_m + sc.goal_clearance_m),
+            ego_max_speed_mps=e.max_speed_mps, human_max_speed_mps=h.max_speed_mps,
+            dt_s=sc.step_length_s, steps_per_decision=sc.steps_per_decision,
+        )
+
+    @property
+    def period_s(self) -> float:
+        return self.dt_s * self.steps_per_decision
+
+    def collide(self, d_h: np.ndarray, d_r: np.ndarray) -> np.ndarray:
+        """Do cars at these (broadcast) distances touch? (crossing and merge; lane switch: never on
+        different lanes, see :meth:`switch_collides`)."""
+        d_h, d_r = np.asarray(d_h), np.asarray(d_r)
+        if self.kind == CROSSING:
+            return ((d_r < self.ego_front_m) & (d_r > -self.ego_back_m)
+                    & (d_h < self.human_front_m) & (d_h > -self.human_back_m))
+        if self.kind == MERGE:
+            gap = d_h - d_r
+            return ((d_r < self.ego_front_m) & (d_h < self.human_front_m)
+                    & (gap < self.gap_ahead_m) & (gap > -self.gap_behind_m))
+        return np.zeros(np.broadcast(d_h, d_r).shape, dtype=bool)
+
+    def switch_collides(self, d_h: np.ndarray, d_r: np.ndarray) -> np.ndarray:
+        """Lane switch: would a switch now put the ego onto the human?"""
+        gap = np.asarray(d_h) - np.asarray(d_r)
+        return (gap < self.gap_ahead_m) & (gap > -self.gap_behind_m)
+
+
+def euler_steps(v_mps: np.ndarray, a_mps2, n_steps: int, dt_s: float, v_max_mps,
+                room_m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``n_steps`` SUMO steps of :func:`sumo_ipl.world.euler_step`, element-wise (broadcasting).
+
+    Returns (speeds, cumulative distances) after each step, shape ``broadcast shape + (n_steps,)``.
+    ``room_m`` is the distance left to a lane end at the start (the car stops there; ``inf``: no end),
+    as the co-simulation passes it every step.
+    """
+    v, a = np.broadcast_arrays(np.asarray(v_mps, dtype=float), np.asarray(a_mps2, dtype=float))
+    speeds = np.empty(v.shape + (n_steps,))
+    dist = np.empty(v.shape + (n_steps,))
+    x = np.zeros(v.shape)
+    for k in range(n_steps):
+        v = np.minimum(np.maximum(v + a * dt_s, 0.0), v_max_mps)
+        if room_m is not None:
+            v = np.minimum(v, np.maximum(room_m - x, 0.0) / dt_s)
+        x = x + v * dt_s
+        speeds[..., k] = v
+        dist[..., k] = x
+    return speeds, dist
+
+
+def travel_time_s(v0_mps: np.ndarray, dist_m: np.ndarray, accel_mps2: float, v_max_mps: float) -> np.ndarray:
+    """Time to cover ``dist_m`` (>= 0) from ``v0`` accelerating at ``accel_mps2`` > 0 up to ``v_max``."""
+    v0 = np.minimum(v0_mps, v_max_mps)
+    s = np.maximum(dist_m, 0.0)
+    t_acc = (v_max_mps - v0) / accel_mps2
+    s_acc = (v0 + v_max_mps) / 2 * t_acc
+    t1 = (np.sqrt(v0 * v0 + 2 * accel_mps2 * np.minimum(s, s_acc)) - v0) / accel_mps2
+    return np.where(s <= s_acc, t1, t_acc + (s - s_acc) / v_max_mps)
+
+
+def value_of_arrival(t_s: np.ndarray, reward: Reward, gamma: float, period_s: float) -> np.ndarray:
+    """The discounted r_R of paying the time cost until ``t_s`` (inf: never) and then reaching the goal."""
+    n = np.asarray(t_s, dtype=float) / period_s
+    g = np.power(gamma, n)
+    return -reward.time_cost_per_s * period_s * (1 - g) / (1 - gamma) + g * reward.goal
+
+
+def _const_speed_time(dist_m: np.ndarray, v_mps: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(dist_m <= 0, 0.0, dist_m / v_mps)
+    return np.where(np.isnan(t), np.inf, t)
+
+
+def leaf_value(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gamma: float) -> np.ndarray:
+    """The estimated r_R value of non-terminal states at the search horizon (module docstring).
+
+    Broadcasts its inputs; what depends on one car only is computed at that car's shape, so
+    ``d_h[None, :]`` against ``d_r[:, None]`` costs one pass over the robot's and the human's states
+    plus a few joint comparisons.
+    """
+    if cm.kind == LANE_SWITCH:
+        return _leaf_lane_switch(cm, d_h, d_r, v_h, v_r, reward, gamma)
+    vmax = cm.ego_max_speed_mps
+    d_h, d_r, v_h, v_r = (np.asarray(x, dtype=float) for x in (d_h, d_r, v_h, v_r))
+    t_h_in = _const_speed_time(d_h - cm.human_front_m, v_h)
+    t_h_out = _const_speed_time(d_h + cm.human_back_m, v_h)
+    t_in = travel_time_s(v_r, d_r - cm.ego_front_m, ACCEL_MPS2, vmax)
+    t_goal = travel_time_s(v_r, d_r - cm.goal_d_r_m, ACCEL_MPS2, vmax)
+    t_out = np.minimum(travel_time_s(v_r, d_r + cm.ego_back_m, ACCEL_MPS2, vmax), t_goal)
+    go_ok = ~((t_in < t_h_out) & (t_h_in < t_out))
+    wait_ok = v_r * v_r / (2 * -DECEL_MPS2) < d_r - cm.ego_front_m  # can still stop before the zone
+    v_go = value_of_arrival(t_goal, reward, gamma, cm.period_s)
+    # waiting arrives at max(t_goal, t_h_out + time from the zone entry at rest); value falls with time
+    t_from_entry = travel_time_s(np.zeros(()), cm.ego_front_m - cm.goal_d_r_m, ACCEL_MPS2, vmax)
+    v_wait = np.minimum(v_go, value_of_arrival(t_h_out + t_from_entry, reward, gamma, cm.period_s))
+    return np.where(go_ok, v_go, np.where(wait_ok, v_wait, -reward.collision))
+
+
+def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gamma: float) -> np.ndarray:
+    vmax, a = cm.ego_max_speed_mps, ACCEL_MPS2
+    rel = d_h - d_r  # > 0: the human is behind the ego
+    # get ahead: gain need_m on the human (human at constant speed) before the lane ends
+    need = np.maximum(cm.gap_ahead_m - rel, 0.0)
+    dv = v_r - v_h
+    t_acc = (vmax - v_r) / a
+    t1 = (np.sqrt(np.maximum(dv * dv + 2 * a * need, 0.0)) - dv) / a
+    gain_acc = dv * t_acc + a * t_acc * t_acc / 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t2 = np.where(vmax > v_h, t_acc + (need - gain_acc) / (vmax - v_h), np.inf)
+    t_ahead = np.where(t1 <= t_acc, t1, t2)
+    with np.errstate(invalid="ignore"):  # 0 * inf where the ego never gets ahead: compared False below
+        x_ahead = np.where(t_ahead <= t_acc, v_r * t_ahead + a * t_ahead * t_ahead / 2,
+                           v_r * t_acc + a * t_acc * t_acc / 2 + vmax * (t_ahead - t_acc))
+    t_ahead = np.where(x_ahead <= d_r, t_ahead, np.inf)
+    # fall behind: brake to a stop (at the lane end at the latest) and let the human pass
+    need2 = np.maximum(rel + cm.gap_behind_m, 0.0)
+    b = -DECEL_MPS2
+    t_stop = v_r / b
+    dvh = v_h - v_r
+    t3 = (np.sqrt(np.maximum(dvh * dvh + 2 * b * need2, 0.0)) - dvh) / b
+    x_stop = np.minimum(v_r * v_r / (2 * b), np.maximum(d_r, 0.0))
+    t4 = _const_speed_time(need2 + x_stop, v_h)
+    t_behind = np.where(t3 <= t_stop, t3, t4)
+    t = np.minimum(t_ahead, t_behind)
+    now = ~cm.switch_collides(d_h, d_r)
+    return np.where(now, reward.goal, value_of_arrival(t, reward, gamma, cm.period_s))

@@ -1,0 +1,89 @@
+"""Demonstration files: collecting in real SUMO, the public schema, and refusing bad files clearly."""
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sumo_ipl import cli, scenario
+from sumo_ipl.errors import InputError
+from sumo_ipl.human import schema
+from sumo_ipl.human.collect import collect_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def demos():
+    sc = scenario.load(ROOT / "networks" / "intersection.net.xml")
+    return collect_scenario(sc, n_participants=2, runs=2, seed=3)
+
+
+def test_collect_records_every_decision_in_the_schema(demos):
+    df, meta = demos
+    assert list(df.columns[: len(schema.COLUMNS)]) == list(schema.COLUMNS)
+    assert df["episode"].nunique() == 2 * 2 * 2  # participants x runs x intentions
+    assert set(df["intention"]) == {"aggressive", "conservative"}
+    assert meta["synthetic"] is True and "Synthetic" in meta["how_made"]
+    schema.validate(df)  # consecutive decisions, finite values, known actions
+
+
+def test_accelerations_are_what_the_next_history_entry_holds(demos):
+    """a_X at decision t = (v_X(t+1) - v_X(t)) / period: the pair cosim puts into h at t+1."""
+    df, _ = demos
+    ep = df[df["episode"] == 0]
+    dv = np.diff(ep["v_H_mps"].to_numpy()) / 0.5
+    assert np.allclose(ep["a_H_mps2"].to_numpy()[:-1], dv, atol=1e-9)
+
+
+def test_same_seed_same_file_byte_for_byte(demos, tmp_path):
+    df, meta = demos
+    sc = scenario.load(ROOT / "networks" / "intersection.net.xml")
+    df2, meta2 = collect_scenario(sc, n_participants=2, runs=2, seed=3)
+    a, b = schema.write(df, tmp_path / "a.parquet", meta), schema.write(df2, tmp_path / "b.parquet", meta2)
+    assert a.read_bytes() == b.read_bytes()
+    back, m = schema.read(a)
+    assert m["synthetic"] is True and len(back) == len(df)
+
+
+def test_history_is_zero_padded_from_previous_rows(demos):
+    df, _ = demos
+    h = schema.with_history(df, 2)
+    ep = h[h["episode"] == 1].reset_index(drop=True)
+    assert ep.loc[0, ["a_R_lag2", "a_H_lag2", "a_R_lag1", "a_H_lag1"]].tolist() == [0.0] * 4
+    assert ep.loc[2, "a_H_lag2"] == ep.loc[0, "a_H_mps2"] and ep.loc[2, "a_R_lag1"] == ep.loc[1, "a_R_mps2"]
+
+
+@pytest.mark.parametrize("breakage, message", [
+    (lambda d: d.drop(columns=["v_H_mps"]), "lacks column.*v_H_mps"),
+    (lambda d: d.assign(a_H_mps2=d["a_H_mps2"].where(d.index != 3)), "a_H_mps2 has 1 empty, NaN"),
+    (lambda d: d.assign(v_R_mps=d["v_R_mps"] * 3.6 + 50), "v_R_mps .* outside the possible range.*km/h"),
+    (lambda d: d.assign(intention="sleepy"), "unknown value.*sleepy"),
+    (lambda d: d.assign(action_R="honk"), "action_R has unknown"),
+    (lambda d: d.drop(index=2), "not 0, 1, 2"),
+    (lambda d: d.assign(t_s="soon"), "t_s has .* non-numeric"),
+])
+def test_bad_demonstrations_are_refused_with_the_fix(demos, breakage, message):
+    df, _ = demos
+    with pytest.raises(InputError, match=message):
+        schema.validate(breakage(df.copy()))
+
+
+def test_cli_train_refuses_a_bad_file_with_one_line(demos, tmp_path, capsys):
+    df, _ = demos
+    path = tmp_path / "mine.csv"
+    df.drop(columns=["d_R_m"]).to_csv(path, index=False)
+    code = cli.main(["train", "--data", str(path), "--scenarios", "intersection", "--models", str(tmp_path / "m"),
+                     "--eval", str(tmp_path), "--networks", str(ROOT / "networks")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "lacks column(s) d_R_m" in err
+    assert not (tmp_path / "m").exists()
+
+
+def test_truncated_parquet_is_refused(demos, tmp_path):
+    df, meta = demos
+    path = schema.write(df, tmp_path / "d.parquet", meta)
+    path.write_bytes(path.read_bytes()[:500])
+    with pytest.raises(InputError, match="could not be read"):
+        schema.read(path)

@@ -1,0 +1,163 @@
+"""GP, tables and the learned drivers: tiny models trained here, the shipped ones in models/, real SUMO."""
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sumo_ipl import cli, cosim, scenario
+from sumo_ipl.bins import Bins
+from sumo_ipl.errors import ModelError
+from sumo_ipl.human import make_human, schema
+from sumo_ipl.human.cells import query_grid
+from sumo_ipl.human.collect import collect_scenario
+from sumo_ipl.human.gp import load_gp
+from sumo_ipl.human.tables import load_policy, load_safe
+from sumo_ipl.human.train import TrainConfig, safe_table, split_episodes, train
+from sumo_ipl.planning import make_planner
+from sumo_ipl.world import LANE_SWITCH_ACTIONS, SPEED_ACTIONS
+
+ROOT = Path(__file__).resolve().parent.parent
+NET = ROOT / "networks" / "intersection.net.xml"
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """Tiny intersection models: 2 participants x 2 runs, 60 rows per GP fit, k in {0, 2}."""
+    sc = scenario.load(NET)
+    df, meta = collect_scenario(sc, n_participants=2, runs=2, seed=5)
+    out = tmp_path_factory.mktemp("models")
+    mse = train({"intersection": schema.validate(df)}, {"intersection": SPEED_ACTIONS}, out,
+                TrainConfig(ks=(0, 2), n_fit=60, seed=1), data_meta={"intersection": meta})
+    return out, df, mse
+
+
+def test_table_entries_equal_the_gp_at_the_documented_cell_points(tiny):
+    out, _, _ = tiny
+    table = load_policy(out / "intersection.policy.npz")
+    models, meta = load_gp(out / "intersection.gp.npz")  # rebuilt with optimizer=None from the file
+    grid = query_grid(table.bins, table.meta["cell_points"])
+    assert grid.shape == (3**8, 8)
+    assert np.array_equal(table.bins.cell(*grid[:, :4].T, grid[:, 4:]), np.arange(3**8))  # each point in its cell
+    for i, intention in enumerate(table.intentions):
+        mean, std = models[intention].predict(grid)
+        assert np.allclose(table.mean_mps2[i], mean, atol=1e-9) and np.allclose(table.std_mps2[i], std, atol=1e-9)
+    assert table.meta["kernel"]["aggressive"].keys() == {"amplitude", "sigma_d", "sigma_v", "sigma_a", "noise"}
+    assert table.meta["data_sha256"] == meta["data_sha256"] and table.meta["sumo_ipl_version"]
+
+
+def test_cell_points_of_closed_bins_are_midpoints(tiny):
+    points = load_policy(tiny[0] / "intersection.policy.npz").meta["cell_points"]
+    assert points["d_H_m"][:2] == [2.5, 12.5] and points["v_R_mps"][:2] == [0.5, 3.0]
+    assert points["a_R_mps2"][1] == 0.0 and points["d_R_m"][2] >= 20.0 and points["a_H_mps2"][0] < -0.2
+
+
+def test_fig3_rows_and_split_by_interaction(tiny):
+    _, df, mse = tiny
+    assert set(mse["k"]) == {0, 2} and (mse[["train_mse", "test_mse"]] >= 0).all().all()
+    train_eps, test_eps = split_episodes(df["episode"].to_numpy(), 0.2, np.random.default_rng(0))
+    assert not train_eps & test_eps and train_eps | test_eps == set(df["episode"])
+
+
+def test_training_is_reproducible_byte_for_byte(tiny, tmp_path):
+    out, df, _ = tiny
+    train({"intersection": schema.validate(df)}, {"intersection": SPEED_ACTIONS}, tmp_path,
+          TrainConfig(ks=(0, 2), n_fit=60, seed=1), data_meta={"intersection": {"synthetic": True}})
+    for name in ("intersection.policy.npz", "intersection.safe.npz", "intersection.gp.npz"):
+        assert (tmp_path / name).read_bytes() == (out / name).read_bytes()
+
+
+def test_p_g_equals_the_closed_form_on_a_hand_made_data_set():
+    bins = Bins()
+    rows = pd.DataFrame({"d_H_m": [30.0, 30.0, 30.0, 2.0], "d_R_m": [30.0, 30.0, 30.0, 2.0],
+                         "v_H_mps": [6.0, 6.0, 6.0, 0.5], "v_R_mps": [2.0, 2.0, 2.0, 0.5],
+                         "action_R": ["accelerate", "accelerate", "keep", "switch_left"]})
+    table = safe_table(rows, bins, LANE_SWITCH_ACTIONS, {})
+    far = bins.state_cell(30.0, 30.0, 6.0, 2.0)
+    near = bins.state_cell(2.0, 2.0, 0.5, 0.5)
+    p = table.p_safe
+    assert p[far, 0] == pytest.approx((0.05 + 2) / (0.05 + 5 + 2))  # (alpha + n) / (alpha + beta + n)
+    assert p[far, 1] == pytest.approx((0.05 + 1) / (0.05 + 5 + 1))
+    assert p[near, 3] == pytest.approx(1.05 / 6.05)
+    untouched = np.ones_like(p, bool)
+    untouched[far, :2] = untouched[near, 3] = False
+    assert np.allclose(p[untouched], 0.05 / 5.05)
+    with pytest.raises(Exception, match="switch_left"):
+        safe_table(rows, bins, SPEED_ACTIONS, {"scenario": "intersection"})
+
+
+def test_shipped_models_load_and_have_the_scenarios_actions():
+    for name, n_actions in (("intersection", 3), ("lane_merge", 3), ("lane_switch", 5)):
+        policy = load_policy(ROOT / "models" / f"{name}.policy.npz")
+        safe = load_safe(ROOT / "models" / f"{name}.safe.npz")
+        assert policy.mean_mps2.shape == (2, 3**8) and policy.meta["scenario"] == name
+        assert safe.counts.shape == (81, n_actions) and safe.counts.sum() == safe.meta["n_pairs"]
+
+
+def test_shipped_conservative_human_slows_down_when_a_collision_is_near_and_the_aggressive_does_not():
+    """Paper Fig. 4: both cars 5-20 m from the crossing, the human fast (> 5 m/s), the robot moving
+    (1-5 m/s), nobody has changed speed lately."""
+    table = load_policy(ROOT / "models" / "intersection.policy.npz")
+    b = table.bins
+    cell = b.cell(12.0, 12.0, 7.0, 3.0, b.padded_history([(0.0, 0.0), (0.0, 0.0)]))
+    agg, cons = table.mean_mps2[table.intention_index("aggressive"), cell], table.mean_mps2[table.intention_index("conservative"), cell]
+    assert cons < -0.2 <= agg  # conservative: "decelerate" bin; aggressive: keeps going
+    assert agg - cons > 1.0  # m/s^2: told apart by one observation, what the planner's belief needs
+
+
+@pytest.mark.parametrize("human", ["table", "gp"])
+def test_learned_humans_drive_in_sumo_reproducibly(human):
+    sc = scenario.load(NET)
+    eps = [cosim.run_episode(sc, make_planner("heuristic"), make_human(human), intention="conservative", seed=4)
+           for _ in range(2)]
+    a, b = (e.trace.drop(columns=["plan_time_s"]) for e in eps)  # wall-clock time differs by nature
+    assert a.equals(b) and a["a_H_mps2"].notna().iloc[:-1].all()
+
+
+def _checkout(tmp_path: Path) -> Path:
+    for d in ("networks", "routes"):
+        shutil.copytree(ROOT / d, tmp_path / d, ignore=shutil.ignore_patterns("*.py"))
+    shutil.copytree(ROOT / "models", tmp_path / "models")
+    return tmp_path / "networks" / "intersection.net.xml"
+
+
+def _run(net, capsys, human="table"):
+    code = cli.main(["run", str(net), "--human", human])
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda m: (m / "intersection.policy.npz").write_bytes((m / "intersection.policy.npz").read_bytes()[:1000]),
+     "does not match the checksum"),
+    (lambda m: (m / "intersection.policy.json").write_text("{not json"), "not valid JSON"),
+    (lambda m: [shutil.copy(m / f"lane_merge.policy.{e}", m / f"intersection.policy.{e}") for e in ("npz", "json")],
+     "trained for scenario 'lane_merge'"),
+    (lambda m: (m / "intersection.policy.npz").unlink(), "not found; run `sumo-ipl train`"),
+])
+def test_bad_model_file_gives_exit_2_and_one_line(tmp_path, capsys, damage, message):
+    net = _checkout(tmp_path)
+    assert _run(net, capsys)[0] == 0
+    damage(tmp_path / "models")
+    code, err = _run(net, capsys)
+    assert code == 2 and err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+def test_corrupt_gp_file_gives_exit_2(tmp_path, capsys):
+    net = _checkout(tmp_path)
+    meta = tmp_path / "models" / "intersection.gp.json"
+    meta.write_text(meta.read_text().replace('"format_version": 1', '"format_version": 99'))
+    code, err = _run(net, capsys, "gp")
+    assert code == 2 and "format version 99" in err
+
+
+def test_training_on_a_user_csv_in_the_schema(tiny, tmp_path, capsys):
+    _, df, _ = tiny
+    path = tmp_path / "recorded.csv"
+    df[list(schema.COLUMNS)].to_csv(path, index=False)  # what a user with real data would write
+    code = cli.main(["train", "--data", str(path), "--models", str(tmp_path / "models"), "--eval", str(tmp_path),
+                     "--networks", str(ROOT / "networks"), "--n-fit", "40", "--ks", "2"])
+    assert code == 0, capsys.readouterr().err
+    assert load_policy(tmp_path / "models" / "intersection.policy.npz").meta["synthetic"] is False
+    assert (tmp_path / "fig3_mse.csv").is_file() and (tmp_path / "fig3_mse.png").is_file()

@@ -1,0 +1,173 @@
+"""IPL-G / IPL / myopic on constructed states with synthetic tables (no SUMO here)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sumo_ipl import scenario
+from sumo_ipl.errors import InputError, ModelError
+from sumo_ipl.human.tables import SafeTable, model_paths, save_policy
+from sumo_ipl.planning import PLANNERS, make_planner
+from sumo_ipl.planning.ipl import IntentionPlanner
+from sumo_ipl.planning.synthetic import synthetic_policy, synthetic_safe
+from sumo_ipl.world import Observation, RobotAction
+
+NETS = Path(__file__).resolve().parent.parent / "networks"
+EXPLORE = {RobotAction.ACCELERATE, RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT}
+POLICY = synthetic_policy()
+
+
+@pytest.fixture(scope="module")
+def scenarios():
+    return {n: scenario.load(NETS / f"{n}.net.xml") for n in ("intersection", "lane_merge", "lane_switch")}
+
+
+def planner(sc, name, **kw):
+    p = IntentionPlanner(policy=POLICY, safe=synthetic_safe(lane_switch=sc.lane_switch), beta=kw.pop("beta", 1.0),
+                         guided=name == "ipl-g", name=name, **kw)
+    if name == "myopic":
+        p = IntentionPlanner(policy=POLICY, beta=0.0, name=name, **kw)
+    p.reset(sc, np.random.default_rng(0))
+    return p
+
+
+def obs(sc, d_h, d_r, v_h, v_r, history=(), decision=0):
+    return Observation(0.5 * decision, d_h, d_r, v_h, v_r, tuple(history), sc.ego.depart_lane,
+                       sc.human.depart_lane, sc.human_passed(d_h, d_r), False, decision)
+
+
+def test_registered_and_constructible_without_arguments():
+    for name in ("ipl-g", "ipl", "myopic"):
+        assert name in PLANNERS
+        assert make_planner(name).name == name
+    assert make_planner("myopic").beta == 0.0 and not make_planner("ipl").guided
+
+
+# Safe states (robot slow or far): IPL accelerates to see how the human reacts; myopic holds back.
+@pytest.mark.parametrize("net, state", [("intersection", (20.0, 28.0, 5.0, 3.0)),
+                                        ("lane_switch", (52.0, 48.0, 5.0, 3.0))])
+def test_in_a_safe_state_ipl_explores_where_myopic_waits(scenarios, net, state):
+    sc = scenarios[net]
+    o = obs(sc, *state)
+    assert planner(sc, "ipl").plan(o).action in EXPLORE
+    assert planner(sc, "ipl-g").plan(o).action in EXPLORE  # the synthetic expert explores when slow
+    assert planner(sc, "myopic").plan(o).action not in EXPLORE
+
+
+# Unsafe states (robot near and fast, where the synthetic expert never accelerates): IPL still explores,
+# IPL-G does not.
+@pytest.mark.parametrize("net, state, history", [("intersection", (14.0, 16.0, 4.0, 7.0), ((1.0, 0.0),)),
+                                                 ("lane_merge", (12.0, 16.0, 5.0, 5.0), ((1.0, 0.0),)),
+                                                 ("lane_switch", (16.0, 18.0, 5.0, 6.0), ((1.0, 0.0),))])
+def test_in_an_unsafe_state_ipl_g_does_not_explore_where_ipl_does(scenarios, net, state, history):
+    sc = scenarios[net]
+    o = obs(sc, *state, history=history, decision=len(history))
+    ipl, ipl_g = planner(sc, "ipl"), planner(sc, "ipl-g")
+    d_ipl, d_g = ipl.plan(o), ipl_g.plan(o)
+    assert d_ipl.action in EXPLORE
+    assert d_g.action not in EXPLORE
+    p_acc = ipl_g.guide_[int(ipl_g.index_.state_code(*state)), ipl_g.actions().index(RobotAction.ACCELERATE)]
+    assert p_acc < 0.01  # the reason: the expert never accelerated there
+
+
+def _random_states(sc, rng, n):
+    for _ in range(n):
+        hist = [tuple(rng.choice([-2.0, 0.0, 1.0], 2)) for _ in range(rng.integers(0, 3))]
+        yield obs(sc, rng.uniform(-8, 40), rng.uniform(0.5, 40), rng.uniform(0, 8), rng.uniform(0, 8),
+                  hist, len(hist)), rng.dirichlet([1, 1])
+
+
+@pytest.mark.parametrize("net", ["intersection", "lane_merge", "lane_switch"])
+def test_beta_zero_is_exactly_myopic_and_unit_p_g_is_exactly_ipl(scenarios, net):
+    sc = scenarios[net]
+    ones = synthetic_safe(lane_switch=sc.lane_switch)
+    ones = SafeTable(ones.bins, ones.actions, ones.counts, alpha=1e9, beta=1e-9)  # p_G == 1.0 in float64
+    assert np.all(ones.p_safe == 1.0)
+    myopic, ipl = planner(sc, "myopic"), planner(sc, "ipl")
+    g0 = IntentionPlanner(policy=POLICY, safe=synthetic_safe(lane_switch=sc.lane_switch), beta=0.0, guided=True)
+    g1 = IntentionPlanner(policy=POLICY, safe=ones, beta=1.0, guided=True)
+    for p in (g0, g1):
+        p.reset(sc, np.random.default_rng(0))
+    differ = 0
+    for o, b in _random_states(sc, np.random.default_rng(1), 80):
+        for p in (myopic, ipl, g0, g1):
+            p.belief_.probs = b.copy()
+        q_m, q_0 = myopic.q_values(o)[0], g0.q_values(o)[0]
+        q_i, q_1 = ipl.q_values(o)[0], g1.q_values(o)[0]
+        assert q_0 == q_m and q_1 == q_i
+        differ += max(q_i, key=q_i.get) != max(q_m, key=q_m.get)
+    if not sc.lane_switch:  # (random lane-switch states are mostly "switch now" for every setting)
+        assert differ > 0  # the bonus does change choices, so the equalities above are not vacuous
+
+
+def test_decision_info_for_the_trace(scenarios):
+    sc = scenarios["intersection"]
+    p = planner(sc, "ipl-g")
+    d = p.plan(obs(sc, 20.0, 28.0, 5.0, 3.0))
+    for key in ("belief_conservative", "bonus", "p_G", "q_value", "exploration_value", "search_nodes"):
+        assert isinstance(d.info[key], float)
+    assert d.info["belief_conservative"] == 0.5
+    assert 0 < d.info["p_G"] <= 1 and d.info["bonus"] >= 0
+    assert d.info["exploration_value"] > 0  # it explores for the bonus of the decisions after this one
+
+
+def test_belief_update_uses_the_cell_the_human_acted_in(scenarios):
+    sc = scenarios["intersection"]
+    p = planner(sc, "ipl")
+    p.plan(obs(sc, 25.0, 30.0, 5.0, 3.0, ((1.0, 0.0),), decision=1))  # the robot pushed
+    d = p.plan(obs(sc, 22.5, 28.0, 4.0, 3.5, ((1.0, 0.0), (1.0, -2.0)), decision=2))  # the human braked
+    # P(decelerate | pushed): conservative ~1, the synthetic aggressive 0.21 -> 0.5 / (0.5 + 0.105)
+    assert d.info["belief_conservative"] == pytest.approx(0.826, abs=0.01)
+    p2 = planner(sc, "ipl")
+    p2.plan(obs(sc, 25.0, 30.0, 5.0, 3.0, ((1.0, 0.0),), decision=1))
+    d2 = p2.plan(obs(sc, 22.5, 28.0, 5.0, 3.5, ((1.0, 0.0), (1.0, 0.0)), decision=2))  # it did not
+    assert d2.info["belief_conservative"] < 0.1
+
+
+def test_same_inputs_same_decisions(scenarios):
+    sc = scenarios["lane_switch"]
+    runs = []
+    for _ in range(2):
+        p = planner(sc, "ipl-g")
+        runs.append([p.plan(o) for o, _ in _random_states(sc, np.random.default_rng(5), 20)])
+    assert runs[0] == runs[1]
+
+
+def test_lane_switch_switches_towards_the_human_lane_only(scenarios):
+    sc = scenarios["lane_switch"]
+    p = planner(sc, "ipl-g")
+    assert set(p.actions()) >= {RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT}
+    d = p.plan(obs(sc, 45.0, 20.0, 5.0, 5.0))  # the human 25 m behind: switch now
+    assert d.action.lane_delta == sc.target_lane_index - sc.ego.depart_lane
+    q, _ = p.q_values(obs(sc, 45.0, 20.0, 5.0, 5.0))
+    wrong = RobotAction.SWITCH_RIGHT if d.action is RobotAction.SWITCH_LEFT else RobotAction.SWITCH_LEFT
+    assert q[wrong] == -np.inf
+    assert p.plan(obs(sc, 20.5, 20.0, 5.0, 5.0)).action.lane_delta == 0  # side by side: no switch
+
+
+def test_no_plan_drives_into_a_certain_collision(scenarios):
+    sc = scenarios["intersection"]
+    for name in ("ipl-g", "ipl", "myopic"):
+        # the human in the zone from 0.3 s to 1.9 s; the ego, 6 m before the point at 4 m/s, would enter it
+        # at 1.0 s if it accelerated, and can still stop before it
+        assert planner(sc, name).plan(obs(sc, 3.0, 6.0, 5.0, 4.0)).action is RobotAction.DECELERATE
+
+
+def test_missing_or_corrupt_models_name_the_fix(scenarios, tmp_path):
+    sc = scenarios["intersection"]
+    with pytest.raises(ModelError, match="sumo-ipl train"):
+        IntentionPlanner(models_dir=tmp_path).reset(sc, np.random.default_rng(0))
+    policy_path, safe_path = model_paths(tmp_path, sc.name)
+    save_policy(POLICY, policy_path)
+    IntentionPlanner(models_dir=tmp_path, guided=False).reset(sc, np.random.default_rng(0))  # IPL: no p_G needed
+    with pytest.raises(ModelError, match="sumo-ipl train"):
+        IntentionPlanner(models_dir=tmp_path).reset(sc, np.random.default_rng(0))  # IPL-G needs the safe table
+    policy_path.write_bytes(policy_path.read_bytes()[:-10])
+    with pytest.raises(ModelError, match="retrain"):
+        IntentionPlanner(models_dir=tmp_path, guided=False).reset(sc, np.random.default_rng(0))
+
+
+def test_bad_settings_are_refused():
+    with pytest.raises(InputError, match="beta"):
+        IntentionPlanner(beta=-1.0)

@@ -1,0 +1,116 @@
+"""The planner's world model: SUMO's update rule, conflict zones from the footprints, table indices, leaf."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+
+from sumo_ipl import scenario
+from sumo_ipl.bins import Bins
+from sumo_ipl.planning.model import (CROSSING, GAP_MARGIN_M, LANE_SWITCH, MERGE, ConflictModel, Reward,
+                                     euler_steps, leaf_value, travel_time_s, value_of_arrival)
+from sumo_ipl.planning.search import TableIndex
+from sumo_ipl.world import euler_step
+
+NETS = Path(__file__).resolve().parent.parent / "networks"
+
+
+@pytest.fixture(scope="module")
+def scenarios():
+    return {n: scenario.load(NETS / f"{n}.net.xml") for n in ("intersection", "lane_merge", "lane_switch")}
+
+
+@given(st.floats(0, 10), st.sampled_from([1.0, 0.0, -2.0]), st.floats(0, 40), st.booleans())
+def test_euler_steps_is_world_euler_step_bit_for_bit(v0, a, room0, with_room):
+    speeds, dist = euler_steps(np.array([v0]), a, 5, 0.1, 8.33, np.array([room0]) if with_room else None)
+    v, x = v0, 0.0
+    for k in range(5):
+        v, dx = euler_step(v, a, 0.1, 8.33, room0 - x if with_room else float("inf"))
+        x = x + dx
+        assert speeds[0, k] == v
+        assert dist[0, k] == x
+
+
+def test_conflict_kinds_and_zone_sizes_come_from_the_scenario(scenarios):
+    kinds = {n: ConflictModel.from_scenario(sc).kind for n, sc in scenarios.items()}
+    assert kinds == {"intersection": CROSSING, "lane_merge": MERGE, "lane_switch": LANE_SWITCH}
+    sc = scenarios["intersection"]
+    cm = ConflictModel.from_scenario(sc, cross_margin_m=0.0)
+    assert cm.ego_front_m == sc.human.width_m / 2
+    assert cm.ego_back_m == sc.ego.length_m + sc.human.width_m / 2
+    assert cm.gap_ahead_m == sc.ego.length_m + GAP_MARGIN_M
+    assert cm.goal_d_r_m == -(sc.ego.length_m + sc.goal_clearance_m)
+    assert cm.steps_per_decision == 5 and cm.dt_s == 0.1
+
+
+def test_crossing_collides_only_when_both_cover_the_point(scenarios):
+    cm = ConflictModel.from_scenario(scenarios["intersection"])
+    assert cm.collide(0.0, 0.0)
+    assert cm.collide(-3.0, 0.5)
+    assert not cm.collide(10.0, 0.0)  # the human still far
+    assert not cm.collide(-8.0, 0.0)  # the human's rear past the ego's path
+
+
+def test_merge_and_switch_need_a_longitudinal_overlap(scenarios):
+    merge = ConflictModel.from_scenario(scenarios["lane_merge"])
+    assert merge.collide(-1.0, -3.0)  # both past the point, 2 m apart
+    assert not merge.collide(-12.0, -2.0)  # the human 10 m ahead
+    assert not merge.collide(15.0, -1.0)  # the human not there yet
+    sw = ConflictModel.from_scenario(scenarios["lane_switch"])
+    assert not sw.collide(20.0, 20.0)  # different lanes before a switch
+    assert sw.switch_collides(21.0, 20.0) and sw.switch_collides(16.0, 20.0)
+    assert not sw.switch_collides(30.0, 20.0) and not sw.switch_collides(10.0, 20.0)
+
+
+@given(st.lists(st.floats(-10, 60), min_size=4, max_size=4), st.lists(st.floats(-3, 3), min_size=4, max_size=4))
+def test_table_index_matches_bins_cell(x, hist):
+    bins = Bins()
+    ix = TableIndex.from_bins(bins)
+    d_h, d_r, v_h, v_r = x[0], x[1], abs(x[2]) / 6, abs(x[3]) / 6
+    rp, hp = ix.history_parts(np.array(hist))
+    state = int(ix.state_code(d_h, d_r, v_h, v_r))
+    assert state == int(bins.state_cell(d_h, d_r, v_h, v_r))
+    assert state * ix.n_hist + rp + hp == int(bins.cell(d_h, d_r, v_h, v_r, np.array(hist)))
+    assert ix.shift(np.int64(rp + hp), 3 * int(ix.accel_class(hist[0])) + int(ix.accel_class(hist[1]))) \
+        == sum(ix.history_parts(np.array(hist[2:] + hist[:2])))
+
+
+@given(st.floats(0, 8.33), st.floats(0, 100))
+def test_travel_time_matches_a_fine_simulation(v0, s):
+    t = float(travel_time_s(np.array(v0), np.array(s), 1.0, 8.33))
+    dt, v, x, n = 1e-3, v0, 0.0, 0
+    while x < s:
+        v = min(v + dt, 8.33)
+        x += v * dt
+        n += 1
+    assert t == pytest.approx(n * dt, abs=0.02)
+
+
+def test_value_of_arrival_prefers_sooner_and_any_arrival_to_never():
+    rw = Reward()
+    v = value_of_arrival(np.array([0.0, 5.0, 10.0, np.inf]), rw, 0.95, 0.5)
+    assert v[0] == rw.goal
+    assert np.all(np.diff(v) < 0)
+    assert v[-1] == pytest.approx(-rw.time_cost_per_s * 0.5 / 0.05)
+
+
+def test_leaf_goes_on_a_free_road_waits_when_blocked_and_flags_a_certain_collision(scenarios):
+    cm, rw = ConflictModel.from_scenario(scenarios["intersection"]), Reward()
+    free = leaf_value(cm, -20.0, 20.0, 5.0, 5.0, rw, 0.95)  # the human has passed
+    t_goal = float(travel_time_s(np.array(5.0), np.array(20.0 - cm.goal_d_r_m), 1.0, cm.ego_max_speed_mps))
+    assert free == pytest.approx(value_of_arrival(t_goal, rw, 0.95, 0.5))
+    blocked = leaf_value(cm, 10.0, 20.0, 5.0, 5.0, rw, 0.95)  # both arrive together; the ego can stop
+    assert -rw.collision < blocked < free
+    doomed = leaf_value(cm, 2.0, 2.0, 5.0, 7.0, rw, 0.95)  # both at the point, too fast to stop
+    assert doomed == -rw.collision
+
+
+def test_lane_switch_leaf(scenarios):
+    cm, rw = ConflictModel.from_scenario(scenarios["lane_switch"]), Reward()
+    assert leaf_value(cm, 40.0, 20.0, 5.0, 5.0, rw, 0.95) == rw.goal  # gap 20 m: switch now
+    side_by_side = leaf_value(cm, 20.0, 20.0, 5.0, 5.0, rw, 0.95)
+    assert -rw.collision < side_by_side < rw.goal
+    # broadcasting over robot x human states gives the element-wise answers
+    grid = leaf_value(cm, np.array([[40.0, 20.0]]), np.array([[20.0], [30.0]]), 5.0, 5.0, rw, 0.95)
+    assert grid.shape == (2, 2) and grid[0, 0] == rw.goal
