@@ -22,7 +22,7 @@ from .errors import InputError, SimulationError
 from .human.base import HumanDriver
 from .planning.base import Decision, Planner
 from .scenario import InitialState, Scenario, SETTINGS
-from .sumo import Sumo
+from .sumo import LANE_CHANGE_MODE_EXTERNAL, Sumo
 from .world import HISTORY_LEN, INTENTIONS, Observation, RobotAction, euler_step
 
 OUTCOMES = ("goal", "collision", "timeout")
@@ -56,11 +56,13 @@ def episode_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator
 def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, setting: str = "safe",
                 intention: str = "random", seed: int = 0, initial: InitialState | None = None,
                 sim: Sumo | None = None, sumo_args: tuple[str, ...] = (),
-                on_decision: Callable[[Sumo, Observation, Decision], None] | None = None) -> Episode:
+                on_decision: Callable[[Sumo, Observation, Decision], None] | None = None,
+                ego_lane_change_mode: int = LANE_CHANGE_MODE_EXTERNAL) -> Episode:
     """Run one episode in SUMO and return it.
 
     ``sim`` reuses a running SUMO (one per process); ``sumo_args`` are extra SUMO options (e.g. the
-    SSM device); ``on_decision`` is called after every decision (e.g. to colour the cars in sumo-gui).
+    SSM device); ``on_decision`` is called after every decision (e.g. to colour the cars in sumo-gui);
+    ``ego_lane_change_mode`` hands the ego's lane changes to SUMO (the demonstrations' expert).
     """
     if setting not in SETTINGS:
         raise InputError(f"unknown setting {setting!r}; use one of {', '.join(SETTINGS)}")
@@ -81,7 +83,7 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
     sim.insert(hum.id, hum.route_id, human.vtype(scenario, intention), hum.depart_lane, pos_h, initial.v_H_mps)
     sim.step()
     sim.check_departed(ego.id, hum.id)
-    sim.take_control(ego.id)
+    sim.take_control(ego.id, lane_change_mode=ego_lane_change_mode)
     if human.external:
         sim.take_control(hum.id)
     planner.reset(scenario, planner_rng)
@@ -149,7 +151,7 @@ def _car(prefix: str, s, spec) -> dict:
     return {
         f"{prefix}_x_m": s.x_m, f"{prefix}_y_m": s.y_m, f"{prefix}_angle_deg": s.angle_deg,
         f"{prefix}_speed_mps": s.speed_mps, f"{prefix}_accel_mps2": s.accel_mps2,
-        f"{prefix}_lane": s.lane_id, f"{prefix}_length_m": spec.length_m, f"{prefix}_width_m": spec.width_m,
+        f"{prefix}_lane": s.lane_id, f"{prefix}_lane_pos_m": s.lane_pos_m, f"{prefix}_length_m": spec.length_m, f"{prefix}_width_m": spec.width_m,
     }
 
 

@@ -64,7 +64,7 @@ def to_fcd(trace: pd.DataFrame, path: str | Path, *, scenario: Scenario | None =
     else from ``scenario`` (the human's vType is the SUMO-driven one of its intention when the
     trace shows SUMO drove it), else they are the role names. ``pos`` is the trace's
     ``{car}_lane_pos_m`` column when present, else it is measured on the scenario's network; without
-    either it is left out (SUMO's readers do not need it).
+    either it is left out (``sumolib.output.parse`` and traceExporter read the file without it).
     """
     path = check_xml_path(path)
     require_columns(trace, FCD_COLUMNS)

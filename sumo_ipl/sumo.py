@@ -26,6 +26,10 @@ from .errors import SimulationError
 SPEED_MODE_EXTERNAL = 32
 #: Lane-change mode 0: SUMO never changes lanes by itself, and a requested change ignores others.
 LANE_CHANGE_MODE_EXTERNAL = 0
+#: SUMO's default lane-change mode (1621): its own strategic lane changes, made only into a safe gap.
+#: A car that needs to change this way also asks the follower in the target lane to make room, which
+#: a cooperative driver (high lcCooperative) does -- unlike mode 0, where nobody knows of the wish.
+LANE_CHANGE_MODE_SUMO = 1621
 
 
 @dataclass(frozen=True)
@@ -131,10 +135,11 @@ class Sumo:
             raise SimulationError(f"SUMO did not insert {missing} at the requested state; the initial "
                                   "position may lie off the lane: narrow the scenario's setting ranges")
 
-    def take_control(self, vehicle_id: str) -> None:
-        """Full external control: SUMO applies our accelerations and lane changes and nothing else."""
+    def take_control(self, vehicle_id: str, lane_change_mode: int = LANE_CHANGE_MODE_EXTERNAL) -> None:
+        """Full external control: SUMO applies our accelerations and lane changes and nothing else
+        (``lane_change_mode=LANE_CHANGE_MODE_SUMO`` leaves the lane changes to SUMO)."""
         self._api.vehicle.setSpeedMode(vehicle_id, SPEED_MODE_EXTERNAL)
-        self._api.vehicle.setLaneChangeMode(vehicle_id, LANE_CHANGE_MODE_EXTERNAL)
+        self._api.vehicle.setLaneChangeMode(vehicle_id, lane_change_mode)
 
     def set_accel(self, vehicle_id: str, accel_mps2: float, duration_s: float) -> None:
         """Hold an acceleration for the next step (SUMO's model takes over when it runs out)."""

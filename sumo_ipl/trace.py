@@ -13,6 +13,7 @@ applied from that state to the next row; the last row, where the episode ended, 
 | ``{ego,human}_speed_mps`` | m/s | speed |
 | ``{ego,human}_accel_mps2`` | m/s^2 | acceleration SUMO reports for the last step |
 | ``{ego,human}_lane`` | - | SUMO lane id |
+| ``{ego,human}_lane_pos_m`` | m | front bumper's position along that lane (SUMO ``pos``) |
 | ``{ego,human}_length_m``, ``_width_m`` | m | footprint |
 | ``d_H_m``, ``d_R_m`` | m | distance of each front bumper to the colliding point along its path (< 0: past it) |
 | ``action_R`` | - | the ego's action in force (``accelerate`` ...; empty on the last row) |

@@ -89,7 +89,7 @@ def test_sumo_trace_exporter_reads_the_fcd(sumo_and_ours, tmp_path):
     assert [float(r[2]) for r in ego] == pytest.approx(ep.trace["ego_x_m"].tolist(), abs=0.005)
 
 
-def test_fcd_without_scenario_uses_role_names_and_no_pos(sumo_and_ours, tmp_path):
+def test_fcd_without_scenario_uses_role_names(sumo_and_ours, tmp_path):
     ep, _, _ = sumo_and_ours
     path = export.to_fcd(ep.trace, tmp_path / "plain.fcd.xml")
     steps = list(sumolib.output.parse(str(path), "timestep"))  # sumolib's full (non-regex) reader
@@ -97,7 +97,11 @@ def test_fcd_without_scenario_uses_role_names_and_no_pos(sumo_and_ours, tmp_path
     ego, human = steps[0].vehicle
     assert (ego.id, ego.type, human.id, human.type) == ("ego", "ego", "human", "human")
     assert float(ego.x) == pytest.approx(ep.trace["ego_x_m"].iloc[0], abs=0.005)
-    assert ego.getAttributeSecure("pos", None) is None  # not measurable without the network
+    assert float(ego.pos) == pytest.approx(ep.trace["ego_lane_pos_m"].iloc[0], abs=0.005)  # from the trace
+    # An older trace without the lane-position columns: pos is not measurable without the network.
+    old = ep.trace.drop(columns=["ego_lane_pos_m", "human_lane_pos_m"])
+    ego = next(iter(sumolib.output.parse(str(export.to_fcd(old, tmp_path / "old.fcd.xml")), "timestep"))).vehicle[0]
+    assert ego.getAttributeSecure("pos", None) is None
 
 
 @pytest.mark.parametrize("fmt", ["parquet", "csv"])

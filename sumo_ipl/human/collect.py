@@ -19,7 +19,7 @@ import pandas as pd
 
 from .. import cosim
 from ..scenario import Scenario
-from ..sumo import Sumo
+from ..sumo import LANE_CHANGE_MODE_EXTERNAL, LANE_CHANGE_MODE_SUMO, Sumo
 from ..world import INTENTIONS
 from . import participants as parts
 from .expert import ExpertPlanner
@@ -46,8 +46,17 @@ def episode_rows(ep: cosim.Episode, scenario: Scenario) -> pd.DataFrame:
         "v_H_mps": now["human_speed_mps"].to_numpy(float), "v_R_mps": now["ego_speed_mps"].to_numpy(float),
         "a_R_mps2": (nxt["ego_speed_mps"].to_numpy(float) - now["ego_speed_mps"].to_numpy(float)) / period,
         "a_H_mps2": (nxt["human_speed_mps"].to_numpy(float) - now["human_speed_mps"].to_numpy(float)) / period,
-        "action_R": now["action_R"].to_numpy(str),
+        # A lane change SUMO made for the expert (lane-switch) is the expert's switch at that decision.
+        "action_R": np.where(nxt["ego_lane"].to_numpy(str) != now["ego_lane"].to_numpy(str),
+                             np.where(_lane_index(nxt["ego_lane"]) > _lane_index(now["ego_lane"]),
+                                      "switch_left", "switch_right"),
+                             now["action_R"].to_numpy(str)),
     })
+
+
+def _lane_index(lanes: pd.Series) -> np.ndarray:
+    """SUMO lane index from lane ids such as ``road_1`` (internal lanes ``:P_0_0`` included)."""
+    return lanes.str.rsplit("_", n=1).str[-1].astype(int).to_numpy()
 
 
 def collect_scenario(scenario: Scenario, n_participants: int = 10, runs: int = 8, seed: int = 0,
@@ -57,6 +66,7 @@ def collect_scenario(scenario: Scenario, n_participants: int = 10, runs: int = 8
                                                         if scenario.name in SCENARIOS else 99]))
     people = parts.draw(n_participants, rng)
     frames, sim, episode = [], Sumo(), 0
+    lc_mode = LANE_CHANGE_MODE_SUMO if scenario.lane_switch else LANE_CHANGE_MODE_EXTERNAL
     with tempfile.TemporaryDirectory(prefix="sumo-ipl-collect-") as tmp:
         sc = parts.routes_with_participants(scenario, people, Path(tmp))
         for p in people:
@@ -66,7 +76,7 @@ def collect_scenario(scenario: Scenario, n_participants: int = 10, runs: int = 8
                     ep_seed = int(rng.integers(2**31))
                     setting = "safe" if run % 2 == 0 else "unsafe"
                     ep = cosim.run_episode(sc, ExpertPlanner(), human, setting=setting, intention=intention,
-                                           seed=ep_seed, sim=sim)
+                                           seed=ep_seed, sim=sim, ego_lane_change_mode=lc_mode)
                     rows = episode_rows(ep, sc)
                     rows.insert(0, "scenario", scenario.name)
                     rows.insert(1, "episode", episode)
