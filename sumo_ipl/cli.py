@@ -32,7 +32,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.trace:
         trace.check_path(args.trace)
     sc = scenario.load(args.network, args.routes, args.scenario)
-    planner, human = make_planner(args.planner), make_human(args.human)
+    params = {} if args.beta is None else {"beta": args.beta}
+    planner, human = make_planner(args.planner, **params), make_human(args.human)
     viz = cli_viz.prepare_run(args, sc)  # checks --rerun/--gui before SUMO starts
     ep = cosim.run_episode(sc, planner, human, setting=args.setting, intention=args.intention, seed=args.seed, **viz)
     m = ep.metrics
@@ -151,6 +152,16 @@ def _k(text: str) -> int:
     return val
 
 
+def _beta(text: str) -> float:
+    try:
+        val = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"beta {text!r} is not a number") from None
+    if not (math.isfinite(val) and val >= 0):
+        raise argparse.ArgumentTypeError(f"beta {val} must be a finite number >= 0")
+    return val
+
+
 def _seed(text: str) -> int:
     try:
         val = int(text)
@@ -182,9 +193,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="initial-state ranges: 'safe' or 'unsafe' to explore (default: safe)")
     run.add_argument("--intention", choices=("aggressive", "conservative", "random"), default="random",
                      help="the human's intention (default: random, drawn from the seed)")
-    run.add_argument("--planner", default="heuristic",
-                     help=f"ego planner: {', '.join(sorted(PLANNERS))}, or heuristic-K (default: heuristic = heuristic-2)")
-    run.add_argument("--human", default="sumo", help=f"human driver: {', '.join(sorted(HUMANS))} (default: sumo)")
+    run.add_argument("--planner", default="ipl-g",
+                     help=f"ego planner: {', '.join(sorted(PLANNERS))}, or heuristic-K (default: ipl-g)")
+    run.add_argument("--beta", type=_beta, help="exploration weight of ipl-g / ipl (default: the planner's, "
+                     "chosen by the paper study's sweep)")
+    run.add_argument("--human", default="table", help=f"human driver: {', '.join(sorted(HUMANS))} (default: table, "
+                     "the learned policy table in models/)")
     run.add_argument("--seed", type=_seed, default=0, help="seed of the initial state, intention, drivers and SUMO (default: 0)")
     run.add_argument("--trace", help="save the trace (one row per SUMO step) as .parquet or .csv")
     run.add_argument("--timing", action="store_true",

@@ -156,9 +156,7 @@ def _car(prefix: str, s, spec) -> dict:
 
 
 def _switch(sim: Sumo, scenario: Scenario, planner: Planner, ego_id: str, lane_index: int) -> None:
-    n_lanes = len({lid for lid, off in scenario.ego_path.offsets_m.items()
-                   if off == 0.0 and not lid.startswith(":")})
-    if not scenario.lane_switch or not 0 <= lane_index < n_lanes:
+    if not scenario.lane_switch or not 0 <= lane_index < scenario.ego_start_lanes:
         raise SimulationError(f"planner {planner.name!r} asked for lane {lane_index}, which this "
                               f"scenario ({scenario.name}) does not offer; fix the planner's action set")
     sim.change_lane(ego_id, lane_index, scenario.decision_period_s)

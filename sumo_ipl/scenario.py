@@ -81,6 +81,7 @@ class Scenario:
     ego_path: geometry.Path
     human_path: geometry.Path
     conflict: geometry.Conflict
+    ego_start_lanes: int = 1  # lanes of the ego's first edge (lane-switch: where it may switch)
 
     @property
     def steps_per_decision(self) -> int:
@@ -206,6 +207,7 @@ def load(network: str | Path, routes: str | Path | None = None,
         time_limit_s=_positive(doc, "time_limit_s", where),
         ego=ego, human=human, human_vtype=human_vtype, human_sumo_vtypes=sumo_vtypes,
         settings=settings, ego_path=ego_path, human_path=human_path, conflict=conflict,
+        ego_start_lanes=len(net.getEdge(ego.edges[0]).getLanes()),
     )
     for name, setting in settings.items():  # the extremes of every range must fit the network
         for pick in (0, 1):

@@ -122,3 +122,19 @@ def test_heuristic_explores_then_waits_for_an_aggressive_human(scenarios):
     acts = decisions.action_R.tolist()
     assert acts[:2] == ["accelerate", "accelerate"]  # k = 2 exploring decisions
     assert acts[2] == "decelerate"  # the constant-speed human did not slow down: wait
+
+
+def test_a_planner_asking_for_a_lane_that_does_not_exist_is_refused(scenarios):
+    from sumo_ipl.errors import SimulationError
+    from sumo_ipl.planning.base import Decision, Planner
+    from sumo_ipl.world import RobotAction
+
+    class Right(Planner):
+        name = "right"
+
+        def plan(self, obs):
+            return Decision(RobotAction.SWITCH_RIGHT)
+
+    for name in ("lane_switch", "intersection"):
+        with pytest.raises(SimulationError, match="asked for lane -1"):
+            cosim.run_episode(scenarios[name], Right(), make_human("constant"), seed=0)

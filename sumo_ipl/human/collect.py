@@ -47,16 +47,18 @@ def episode_rows(ep: cosim.Episode, scenario: Scenario) -> pd.DataFrame:
         "a_R_mps2": (nxt["ego_speed_mps"].to_numpy(float) - now["ego_speed_mps"].to_numpy(float)) / period,
         "a_H_mps2": (nxt["human_speed_mps"].to_numpy(float) - now["human_speed_mps"].to_numpy(float)) / period,
         # A lane change SUMO made for the expert (lane-switch) is the expert's switch at that decision.
-        "action_R": np.where(nxt["ego_lane"].to_numpy(str) != now["ego_lane"].to_numpy(str),
-                             np.where(_lane_index(nxt["ego_lane"]) > _lane_index(now["ego_lane"]),
-                                      "switch_left", "switch_right"),
-                             now["action_R"].to_numpy(str)),
+        "action_R": _with_lane_changes(now["ego_lane"], nxt["ego_lane"], now["action_R"].to_numpy(str)),
     })
 
 
-def _lane_index(lanes: pd.Series) -> np.ndarray:
-    """SUMO lane index from lane ids such as ``road_1`` (internal lanes ``:P_0_0`` included)."""
-    return lanes.str.rsplit("_", n=1).str[-1].astype(int).to_numpy()
+def _with_lane_changes(lane_now: pd.Series, lane_next: pd.Series, actions: np.ndarray) -> np.ndarray:
+    """``actions``, with ``switch_left``/``switch_right`` where the ego moved to another lane of the
+    same edge (SUMO lane ids are ``<edge>_<index>``, indices counted from the right)."""
+    now, nxt = lane_now.str.rsplit("_", n=1), lane_next.str.rsplit("_", n=1)
+    same_edge = now.str[0].to_numpy() == nxt.str[0].to_numpy()
+    i_now, i_next = now.str[-1].astype(int).to_numpy(), nxt.str[-1].astype(int).to_numpy()
+    switched = same_edge & (i_now != i_next)
+    return np.where(switched, np.where(i_next > i_now, "switch_left", "switch_right"), actions)
 
 
 def collect_scenario(scenario: Scenario, n_participants: int = 10, runs: int = 8, seed: int = 0,
