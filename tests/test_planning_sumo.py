@@ -77,7 +77,7 @@ def test_same_seed_same_trace(checkout):
 def test_cli_run_with_each_planner(checkout, net):
     for name in ("ipl-g", "ipl", "myopic"):
         out = subprocess.run([sys.executable, "-m", "sumo_ipl.cli", "run", str(checkout / "networks" / f"{net}.net.xml"),
-                              "--planner", name, "--setting", "unsafe", "--seed", "2"],
+                              "--planner", name, "--human", "sumo", "--setting", "unsafe", "--seed", "2"],
                              capture_output=True, text=True, timeout=120)
         if out.returncode and "No module named sumo_ipl.cli.__main__" in out.stderr:
             pytest.skip("sumo_ipl.cli is not runnable with -m")
@@ -102,12 +102,7 @@ def test_belief_moves_towards_the_true_intention_of_a_synthetic_human(checkout, 
 REAL = [n for n in NAMES if all(p.is_file() for p in model_paths(ROOT / "models", n))]
 
 
-@pytest.mark.parametrize("net", [
-    "intersection", "lane_merge",
-    pytest.param("lane_switch", marks=pytest.mark.xfail(
-        strict=False, reason="with the current learned lane-switch tables the episodes end within 1-7 decisions "
-        "and both learned humans produce identical traces (nothing to infer); revisit with retrained tables")),
-])
+@pytest.mark.parametrize("net", ["intersection", "lane_merge", "lane_switch"])
 def test_belief_moves_towards_the_true_intention_of_the_learned_human(net):
     """The issue's criterion with the real tables (issue 3) and the learned human (`--human table`)."""
     if net not in REAL:
