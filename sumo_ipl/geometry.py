@@ -168,3 +168,22 @@ def lane_end(net: sumolib.net.Net, ego: Path, human: Path) -> Conflict:
 
 
 CONFLICT_KINDS = {"path_crossing": path_crossing, "lane_end": lane_end}
+
+
+def zone_entry_m(path: Path, other: Path, s_conflict_m: float, reach_m: float, step_m: float = 0.1,
+                 look_back_m: float = 80.0) -> float:
+    """How far before the colliding point [m] a car on ``path`` first comes within ``reach_m`` of the
+    other path's centreline (``reach_m`` = half the sum of the two cars' widths: from there on their
+    footprints can touch). For a right-angle crossing this is about ``reach_m``; where two lanes
+    converge into a merge it is metres more, since the cars touch before the lanes join.
+    """
+    shape = list(path.shape)
+    other_shape = list(other.shape)
+    total = geomhelper.polyLength(shape)
+    s = max(s_conflict_m - look_back_m, 0.0)
+    while s < s_conflict_m:
+        x, y = geomhelper.positionAtShapeOffset(shape, min(s, total))
+        if geomhelper.distancePointToPolygon((x, y), other_shape, perpendicular=False) < reach_m:
+            return s_conflict_m - s
+        s += step_m
+    return 0.0

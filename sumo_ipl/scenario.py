@@ -7,6 +7,7 @@ network, and derives the colliding point from the geometry (:mod:`sumo_ipl.geome
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 import xml.etree.ElementTree as ET
@@ -82,6 +83,10 @@ class Scenario:
     human_path: geometry.Path
     conflict: geometry.Conflict
     ego_start_lanes: int = 1  # lanes of the ego's first edge (lane-switch: where it may switch)
+    #: Distance d_R / d_H [m] at which each car's footprint can first touch the other's path (its lane
+    #: centreline within half the two widths): about half a width at a crossing, more at a merge.
+    ego_zone_entry_m: float = 0.0
+    human_zone_entry_m: float = 0.0
 
     @property
     def steps_per_decision(self) -> int:
@@ -209,6 +214,11 @@ def load(network: str | Path, routes: str | Path | None = None,
         settings=settings, ego_path=ego_path, human_path=human_path, conflict=conflict,
         ego_start_lanes=len(net.getEdge(ego.edges[0]).getLanes()),
     )
+    if conflict_kind == "path_crossing":
+        reach = (ego.width_m + human.width_m) / 2
+        sc = dataclasses.replace(
+            sc, ego_zone_entry_m=geometry.zone_entry_m(ego_path, human_path, conflict.s_ego_m, reach),
+            human_zone_entry_m=geometry.zone_entry_m(human_path, ego_path, conflict.s_human_m, reach))
     for name, setting in settings.items():  # the extremes of every range must fit the network
         for pick in (0, 1):
             corner = InitialState(**{k: setting.ranges[k][pick] for k in STATE_KEYS})

@@ -112,3 +112,16 @@ def test_a_route_that_does_not_fit_the_network_is_refused(tmp_path):
     bad.write_text(routes)
     with pytest.raises(InputError, match="route edge 'nowhere' is not in the network"):
         scenario.load(NETWORKS / "intersection.net.xml", routes=bad)
+
+
+def test_contact_zone_entry_from_the_geometry(scenarios):
+    # Right-angle crossing: the footprints (1.8 m wide) can touch once the ego's centreline is within
+    # (1.8 + 1.8) / 2 = 1.8 m of the human's, i.e. 1.8 m before the point (to the 0.1 m sampling step).
+    inter = scenarios["intersection"]
+    assert inter.ego_zone_entry_m == pytest.approx(1.8, abs=0.11)
+    assert inter.human_zone_entry_m == pytest.approx(1.8, abs=0.11)
+    # Merge: the ramp converges over the junction, so the cars can touch metres before the lanes join
+    # (SUMO's own collision in tests/test_ssm.py comes about 11.5 m before the point).
+    merge = scenarios["lane_merge"]
+    assert 8.0 < merge.ego_zone_entry_m < 15.0
+    assert merge.human_zone_entry_m == pytest.approx(merge.ego_zone_entry_m, abs=1.0)

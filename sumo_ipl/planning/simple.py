@@ -52,9 +52,15 @@ class HeuristicPlanner(_RulePlanner):
     def reset(self, scenario, rng) -> None:
         super().reset(scenario, rng)
         self.human_slowed = False
+        self.v_h_start_mps = None
 
     def plan(self, obs: Observation) -> Decision:
-        if obs.history and obs.history[-1][1] < SLOWED_DOWN_MPS2:
+        # "The human slowed down": its mean acceleration since the start of the episode fell below
+        # the decelerate bin edge. A mean over the whole exploration, not one noisy decision period.
+        if self.v_h_start_mps is None:
+            self.v_h_start_mps, self.t_start_s = obs.v_h_mps, obs.time_s
+        elapsed = obs.time_s - self.t_start_s
+        if elapsed > 0 and (obs.v_h_mps - self.v_h_start_mps) / elapsed < SLOWED_DOWN_MPS2:
             self.human_slowed = True
         if obs.decision < self.k:
             return Decision(RobotAction.ACCELERATE, {"exploring": 1.0})
