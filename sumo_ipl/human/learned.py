@@ -2,9 +2,16 @@
 
 At each decision the driver finds its input from the current Observation -- x = (d_H, d_R, v_H,
 v_R) and the last k realised (a_R, a_H) pairs, zero-padded (section 4.2) -- and applies an
-acceleration drawn with the episode's own random stream from N(mean, std^2) for its intention:
-the table's Gaussian at the cell (``table``) or the GP's prediction at the exact input (``gp``,
-slower; for checking the table). The draw is clipped to the range of a_H seen in training, so a
+acceleration drawn with the episode's own random stream from N(mean, s^2) for its intention, the
+mean being the table's at the cell (``table``) or the GP's prediction at the exact input (``gp``,
+slower; for checking the table).
+
+The spread s is the GP's *noise* standard deviation (its WhiteKernel term: how much the demonstrated
+drivers varied around the learned function), not its full predictive std. The predictive std also
+holds the model's own uncertainty where data is sparse (up to 2 m/s^2 here); drawing it anew at every
+decision made the simulated human jerk between -3.5 and +2 m/s^2 from one half second to the next,
+which no driver does. ``noise="predictive"`` restores the full std. The planner's model of the human
+(the policy table's class probabilities) keeps the full predictive std either way. The draw is clipped to the range of a_H seen in training, so a
 tail draw never asks for more than the demonstrated drivers did. Models are read from the models
 folder beside the scenario's network (``models/<scenario>.policy.npz``, ``.gp.npz``), validated,
 and cached per process.
@@ -73,6 +80,19 @@ def gp_for(scenario: Scenario, models_dir: Path | None = None) -> "tuple[dict[st
     return models, meta
 
 
+NOISE_MODES = ("aleatoric", "predictive")
+
+
+def noise_std(meta: dict, intention: str) -> float:
+    """The GP's noise standard deviation [m/s^2] for an intention (sqrt of the WhiteKernel variance)."""
+    try:  # policy tables keep kernels under "kernel", GP files under "intentions"
+        kernel = meta["kernel"][intention] if "kernel" in meta else meta["intentions"][intention]["kernel"]
+        return float(np.sqrt(kernel["noise"]))
+    except (KeyError, TypeError, ValueError):
+        raise ModelError("the model's metadata lacks the GP noise level (kernel.<intention>.noise); "
+                         "retrain with `sumo-ipl train`") from None
+
+
 def _clip(a: float, meta: dict, intention: str) -> float:
     lo, hi = meta.get("a_H_range_mps2", {}).get(intention, (-np.inf, np.inf))
     return float(np.clip(a, lo, hi))
@@ -83,8 +103,11 @@ class TableHuman(HumanDriver):
 
     name = "table"
 
-    def __init__(self, models_dir: str | Path | None = None):
+    def __init__(self, models_dir: str | Path | None = None, noise: str = "aleatoric"):
+        if noise not in NOISE_MODES:
+            raise ModelError(f"noise {noise!r} is unknown; use one of {', '.join(NOISE_MODES)}")
         self.models_dir = Path(models_dir) if models_dir else None
+        self.noise = noise
 
     def vtype(self, scenario: Scenario, intention: str) -> str:
         policy_for(scenario, self.models_dir)  # refuse a bad model before SUMO inserts anything
@@ -94,6 +117,7 @@ class TableHuman(HumanDriver):
         super().reset(scenario, intention, rng)
         self.table = policy_for(scenario, self.models_dir)
         self.i = self.table.intention_index(intention)
+        self.spread = noise_std(self.table.meta, intention) if self.noise == "aleatoric" else None
 
     def gaussian(self, obs: Observation) -> tuple[float, float]:
         """(mean, std) [m/s^2] of the table at the observation's cell."""
@@ -103,7 +127,7 @@ class TableHuman(HumanDriver):
 
     def act(self, obs: Observation) -> float:
         mean, std = self.gaussian(obs)
-        return _clip(self.rng.normal(mean, std), self.table.meta, self.intention)
+        return _clip(self.rng.normal(mean, self.spread or std), self.table.meta, self.intention)
 
 
 class GPHuman(HumanDriver):
@@ -111,8 +135,11 @@ class GPHuman(HumanDriver):
 
     name = "gp"
 
-    def __init__(self, models_dir: str | Path | None = None):
+    def __init__(self, models_dir: str | Path | None = None, noise: str = "aleatoric"):
+        if noise not in NOISE_MODES:
+            raise ModelError(f"noise {noise!r} is unknown; use one of {', '.join(NOISE_MODES)}")
         self.models_dir = Path(models_dir) if models_dir else None
+        self.noise = noise
 
     def vtype(self, scenario: Scenario, intention: str) -> str:
         gp_for(scenario, self.models_dir)
@@ -122,6 +149,7 @@ class GPHuman(HumanDriver):
         super().reset(scenario, intention, rng)
         models, self.meta = gp_for(scenario, self.models_dir)
         self.gp, self.k = models[intention], int(self.meta["k"])
+        self.spread = noise_std(self.meta, intention) if self.noise == "aleatoric" else None
 
     def gaussian(self, obs: Observation) -> tuple[float, float]:
         hist = np.zeros((self.k, 2))
@@ -134,7 +162,7 @@ class GPHuman(HumanDriver):
 
     def act(self, obs: Observation) -> float:
         mean, std = self.gaussian(obs)
-        return _clip(self.rng.normal(mean, std), self.meta, self.intention)
+        return _clip(self.rng.normal(mean, self.spread or std), self.meta, self.intention)
 
 
 register_human("table", TableHuman)
