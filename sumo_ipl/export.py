@@ -9,17 +9,15 @@ an error leaves no half-written file; :func:`export` is what ``sumo-ipl export``
 
 from __future__ import annotations
 
-import contextlib
-import os
-import tempfile
 from pathlib import Path
-from typing import Iterable, Iterator, Mapping
+from typing import Iterable, Mapping
 from xml.sax.saxutils import quoteattr
 
 import pandas as pd
 
 from . import trace as trace_io
 from .errors import InputError
+from .files import atomic_file, check_output
 from .scenario import Scenario
 
 CARS = ("ego", "human")
@@ -98,12 +96,7 @@ def to_fcd(trace: pd.DataFrame, path: str | Path, *, scenario: Scenario | None =
 
 def check_xml_path(path: str | Path) -> Path:
     """Validate an FCD output path: ``.xml`` (``.fcd.xml`` by convention) in an existing folder."""
-    path = Path(path)
-    if path.suffix.lower() != ".xml":
-        raise InputError(f"FCD file {str(path)!r} must end in .xml (e.g. episode.fcd.xml)")
-    if not path.parent.resolve().is_dir():
-        raise InputError(f"folder {str(path.parent)!r} for the FCD file does not exist; create it first")
-    return path
+    return check_output(path, (".xml",), "FCD file")
 
 
 def _ending(fmt: str) -> str:
@@ -149,20 +142,3 @@ def _atomic_write(path: Path, chunks: Iterable[str]) -> Path:
     return path
 
 
-@contextlib.contextmanager
-def atomic_file(path: Path) -> Iterator[Path]:
-    """A temporary path next to ``path`` to write to; it becomes ``path`` only if the block succeeds.
-
-    The file gets the permissions a plain ``open`` would give (``mkstemp`` makes it owner-only).
-    """
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

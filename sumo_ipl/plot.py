@@ -14,8 +14,8 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .errors import InputError
-from .export import atomic_file, require_columns
+from .export import require_columns
+from .files import atomic_file, check_output
 from .metrics import NEAR_MISS_THRESHOLD_S
 
 COLUMNS = ("time_s", "ego_speed_mps", "human_speed_mps", "d_H_m", "d_R_m", "tmtc_s")
@@ -27,12 +27,7 @@ ACTION_COLOURS = {"accelerate": "#2ca02c", "keep": "#bbbbbb", "decelerate": "#d6
 
 def check_png_path(path: str | Path) -> Path:
     """Validate a picture path before any work: ``.png`` in an existing folder."""
-    path = Path(path)
-    if path.suffix.lower() != ".png":
-        raise InputError(f"plot file {str(path)!r} must end in .png")
-    if not path.parent.resolve().is_dir():
-        raise InputError(f"folder {str(path.parent)!r} for the plot does not exist; create it first")
-    return path
+    return check_output(path, (".png",), "plot file")
 
 
 def outcome(trace: pd.DataFrame) -> str:

@@ -31,13 +31,12 @@ asked (``timing=True``), so that the same seed gives a byte-identical file.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import pandas as pd
 
 from .errors import InputError
+from .files import atomic_write, check_output
 
 FORMATS = (".parquet", ".csv")
 TIMING_COLUMNS = ("plan_time_s",)
@@ -45,12 +44,7 @@ TIMING_COLUMNS = ("plan_time_s",)
 
 def check_path(path: str | Path) -> Path:
     """Validate a trace path before any work is done: a known extension and an existing folder."""
-    path = Path(path)
-    if path.suffix.lower() not in FORMATS:
-        raise InputError(f"trace file {str(path)!r} must end in {' or '.join(FORMATS)} (the format follows the extension)")
-    if not path.parent.resolve().is_dir():
-        raise InputError(f"folder {str(path.parent)!r} for the trace does not exist; create it first")
-    return path
+    return check_output(path, FORMATS, "trace file")
 
 
 def save(trace: pd.DataFrame, path: str | Path, timing: bool = False) -> Path:
@@ -58,18 +52,9 @@ def save(trace: pd.DataFrame, path: str | Path, timing: bool = False) -> Path:
     path = check_path(path)
     if not timing:
         trace = trace.drop(columns=[c for c in TIMING_COLUMNS if c in trace.columns])
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(fd)
-    try:
-        if path.suffix.lower() == ".parquet":
-            trace.to_parquet(tmp, index=False)
-        else:
-            trace.to_csv(tmp, index=False)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    if path.suffix.lower() == ".parquet":
+        return atomic_write(path, lambda tmp: trace.to_parquet(tmp, index=False))
+    return atomic_write(path, lambda tmp: trace.to_csv(tmp, index=False))
 
 
 def load(path: str | Path) -> pd.DataFrame:

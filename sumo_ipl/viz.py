@@ -39,7 +39,8 @@ import rerun.blueprint as rrb
 import sumolib
 
 from .errors import InputError
-from .export import atomic_file, require_columns
+from .export import require_columns
+from .files import atomic_file, check_output
 from .gui import belief_rgba
 from .metrics import NEAR_MISS_THRESHOLD_S
 from .scenario import Scenario
@@ -86,12 +87,7 @@ def lane_shapes(network_path: str | Path) -> dict[str, tuple[list[tuple[float, f
 
 def check_rrd_path(path: str | Path) -> Path:
     """Validate a recording path before any simulation: ``.rrd`` in an existing folder."""
-    path = Path(path)
-    if path.suffix.lower() != ".rrd":
-        raise InputError(f"rerun recording {str(path)!r} must end in .rrd")
-    if not path.parent.resolve().is_dir():
-        raise InputError(f"folder {str(path.parent)!r} for the recording does not exist; create it first")
-    return path
+    return check_output(path, (".rrd",), "rerun recording")
 
 
 def has_display() -> bool:

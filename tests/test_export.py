@@ -117,7 +117,7 @@ def test_table_exports_keep_every_column(sumo_and_ours, tmp_path, fmt):
 
 def test_cli_export_every_format_next_to_the_trace(tmp_path, capsys):
     src = tmp_path / "ep.csv"
-    assert main(["run", str(NETWORKS / "lane_switch.net.xml"), "--seed", "1", "--trace", str(src)]) == 0
+    assert main(["run", str(NETWORKS / "lane_switch.net.xml"), "--seed", "1", "--human", "sumo", "--trace", str(src)]) == 0
     assert main(["export", str(src), "--network", str(NETWORKS / "lane_switch.net.xml")]) == 0
     assert main(["export", str(src), "--format", "parquet"]) == 0
     assert main(["export", str(src), "--format", "csv", "-o", str(tmp_path / "copy.csv")]) == 0
