@@ -132,44 +132,24 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    try:
-        val = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if val < 1:
-        raise argparse.ArgumentTypeError(f"{val} must be at least 1")
-    return val
+def _number(kind: type, what: str, lo: float, hi: float, shown: str):
+    """An argparse type: a ``kind`` (int or float) in [lo, hi], with a one-line message otherwise."""
+    def parse(text: str):
+        try:
+            val = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{what} {text!r} is not {'an integer' if kind is int else 'a number'}") from None
+        if not (math.isfinite(val) and lo <= val <= hi):
+            raise argparse.ArgumentTypeError(f"{what} {val} is out of range {shown}")
+        return val
+    return parse
 
 
-def _k(text: str) -> int:
-    try:
-        val = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"history length {text!r} is not an integer") from None
-    if not 0 <= val <= 8:
-        raise argparse.ArgumentTypeError(f"history length {val} must be in 0..8")
-    return val
-
-
-def _beta(text: str) -> float:
-    try:
-        val = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"beta {text!r} is not a number") from None
-    if not (math.isfinite(val) and val >= 0):
-        raise argparse.ArgumentTypeError(f"beta {val} must be a finite number >= 0")
-    return val
-
-
-def _seed(text: str) -> int:
-    try:
-        val = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"seed {text!r} is not an integer") from None
-    if not 0 <= val < 2**31:
-        raise argparse.ArgumentTypeError(f"seed {val} is out of range 0..2**31-1")
-    return val
+_positive_int = _number(int, "value", 1, math.inf, "1.. (at least 1)")
+_k = _number(int, "history length", 0, 8, "0..8")
+_beta = _number(float, "beta", 0.0, math.inf, "0.. (a finite number >= 0)")
+_seed = _number(int, "seed", 0, 2**31 - 1, "0..2**31-1")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -98,10 +98,8 @@ def _clip(a: float, meta: dict, intention: str) -> float:
     return float(np.clip(a, lo, hi))
 
 
-class TableHuman(HumanDriver):
-    """Drives by the policy table: a_H ~ N(mean[theta, cell], std[theta, cell]^2)."""
-
-    name = "table"
+class _LearnedHuman(HumanDriver):
+    """Shared by the table and GP drivers: load the model at reset, draw a_H around its mean."""
 
     def __init__(self, models_dir: str | Path | None = None, noise: str = "aleatoric"):
         if noise not in NOISE_MODES:
@@ -109,47 +107,53 @@ class TableHuman(HumanDriver):
         self.models_dir = Path(models_dir) if models_dir else None
         self.noise = noise
 
+    def _load(self, scenario: Scenario, intention: str) -> dict:
+        """Load and validate the model; return its metadata."""
+        raise NotImplementedError
+
     def vtype(self, scenario: Scenario, intention: str) -> str:
-        policy_for(scenario, self.models_dir)  # refuse a bad model before SUMO inserts anything
+        self._load(scenario, intention)  # refuse a bad model before SUMO inserts anything
         return super().vtype(scenario, intention)
 
     def reset(self, scenario, intention, rng) -> None:
         super().reset(scenario, intention, rng)
-        self.table = policy_for(scenario, self.models_dir)
-        self.i = self.table.intention_index(intention)
-        self.spread = noise_std(self.table.meta, intention) if self.noise == "aleatoric" else None
+        self.meta = self._load(scenario, intention)
+        self.spread = noise_std(self.meta, intention) if self.noise == "aleatoric" else None
 
     def gaussian(self, obs: Observation) -> tuple[float, float]:
-        """(mean, std) [m/s^2] of the table at the observation's cell."""
+        """(mean, predictive std) [m/s^2] of a_H at the observation."""
+        raise NotImplementedError
+
+    def act(self, obs: Observation) -> float:
+        mean, std = self.gaussian(obs)
+        return _clip(self.rng.normal(mean, self.spread or std), self.meta, self.intention)
+
+
+class TableHuman(_LearnedHuman):
+    """Drives by the policy table: a_H ~ N(mean[theta, cell], s^2)."""
+
+    name = "table"
+
+    def _load(self, scenario, intention) -> dict:
+        self.table = policy_for(scenario, self.models_dir)
+        self.i = self.table.intention_index(intention)
+        return self.table.meta
+
+    def gaussian(self, obs: Observation) -> tuple[float, float]:
         b = self.table.bins
         c = int(b.cell(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, b.padded_history(obs.history)))
         return float(self.table.mean_mps2[self.i, c]), float(self.table.std_mps2[self.i, c])
 
-    def act(self, obs: Observation) -> float:
-        mean, std = self.gaussian(obs)
-        return _clip(self.rng.normal(mean, self.spread or std), self.table.meta, self.intention)
 
-
-class GPHuman(HumanDriver):
+class GPHuman(_LearnedHuman):
     """Drives by the GP at the exact input (x_t, h_t^k): slower than the table, for checking it."""
 
     name = "gp"
 
-    def __init__(self, models_dir: str | Path | None = None, noise: str = "aleatoric"):
-        if noise not in NOISE_MODES:
-            raise ModelError(f"noise {noise!r} is unknown; use one of {', '.join(NOISE_MODES)}")
-        self.models_dir = Path(models_dir) if models_dir else None
-        self.noise = noise
-
-    def vtype(self, scenario: Scenario, intention: str) -> str:
-        gp_for(scenario, self.models_dir)
-        return super().vtype(scenario, intention)
-
-    def reset(self, scenario, intention, rng) -> None:
-        super().reset(scenario, intention, rng)
-        models, self.meta = gp_for(scenario, self.models_dir)
-        self.gp, self.k = models[intention], int(self.meta["k"])
-        self.spread = noise_std(self.meta, intention) if self.noise == "aleatoric" else None
+    def _load(self, scenario, intention) -> dict:
+        models, meta = gp_for(scenario, self.models_dir)
+        self.gp, self.k = models[intention], int(meta["k"])
+        return meta
 
     def gaussian(self, obs: Observation) -> tuple[float, float]:
         hist = np.zeros((self.k, 2))
@@ -159,10 +163,6 @@ class GPHuman(HumanDriver):
         g = np.concatenate([[obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps], hist.reshape(-1)])
         mean, std = self.gp.predict(g[None, :])
         return float(mean[0]), float(std[0])
-
-    def act(self, obs: Observation) -> float:
-        mean, std = self.gaussian(obs)
-        return _clip(self.rng.normal(mean, self.spread or std), self.meta, self.intention)
 
 
 register_human("table", TableHuman)
