@@ -173,9 +173,9 @@ CONFLICT_KINDS = {"path_crossing": path_crossing, "lane_end": lane_end}
 def zone_entry_m(path: Path, other: Path, s_conflict_m: float, reach_m: float, step_m: float = 0.1,
                  look_back_m: float = 80.0) -> float:
     """How far before the colliding point [m] a car on ``path`` first comes within ``reach_m`` of the
-    other path's centreline (``reach_m`` = half the sum of the two cars' widths: from there on their
-    footprints can touch). For a right-angle crossing this is about ``reach_m``; where two lanes
-    converge into a merge it is metres more, since the cars touch before the lanes join.
+    other path's centreline (``reach_m`` = half the sum of the two cars' widths: from there on two
+    cars side by side can touch). Where two lanes converge into a merge this is metres before the
+    point, since the cars touch before the lanes join; at a right-angle crossing it is ``reach_m``.
     """
     shape = list(path.shape)
     other_shape = list(other.shape)

@@ -83,8 +83,9 @@ class Scenario:
     human_path: geometry.Path
     conflict: geometry.Conflict
     ego_start_lanes: int = 1  # lanes of the ego's first edge (lane-switch: where it may switch)
-    #: Distance d_R / d_H [m] at which each car's footprint can first touch the other's path (its lane
-    #: centreline within half the two widths): about half a width at a crossing, more at a merge.
+    #: Distance d_R / d_H [m] at which each car's centreline first comes within half the two widths
+    #: of the other's path: where side-by-side footprints can touch. At a merge that is metres before
+    #: the point (the lanes converge); at a right-angle crossing just (W_R + W_H) / 2.
     ego_zone_entry_m: float = 0.0
     human_zone_entry_m: float = 0.0
 
