@@ -5,7 +5,8 @@ with the planner; every decision's planning time comes from the trace's ``plan_t
 co-simulation times each ``plan`` call; belief update included). From the decisions of those episodes
 a sample of states (with the belief the planner held there) is drawn, and the planner's choice is
 compared with that of the same planner searching much deeper (default: 7 one-decision levels, 3.5 s,
-729 times the leaves of the default 4 levels). Ends with one line of ``key=value`` figures.
+729 times the leaves of the default 4 levels). A different choice counts as agreeing only on an exact tie
+in the reference's Q (``TIE_RTOL``). Ends with one line of ``key=value`` figures.
 
     /work/venv/bin/python eval/bench_planner.py [--states 100] [--episodes 6] [--planner ipl-g]
 
@@ -35,6 +36,9 @@ from sumo_ipl.sumo import Sumo  # noqa: E402
 from sumo_ipl.world import INTENTIONS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
+#: A choice that differs from the reference's counts as agreement only when the reference values both
+#: actions the same to this relative tolerance (an exact tie broken differently); no close call counts.
+TIE_RTOL = 1e-9
 NAMES = ("intersection", "lane_merge", "lane_switch")
 
 
@@ -107,7 +111,7 @@ def main(argv=None) -> int:
             r, q_ref = choice(ref, obs, belief)
             ref_s.append(time.perf_counter() - t0)
             b, _ = choice(also, obs, belief)
-            agree.append(a is r)
+            agree.append(a is r or q_ref[r] - q_ref[a] <= TIE_RTOL * max(1.0, abs(q_ref[r])))
             agree_also.append(b is r)
             regret.append(q_ref[r] - q_ref[a])
         agree, agree_also = np.array(agree), np.array(agree_also)

@@ -161,3 +161,27 @@ def test_training_on_a_user_csv_in_the_schema(tiny, tmp_path, capsys):
     assert code == 0, capsys.readouterr().err
     assert load_policy(tmp_path / "models" / "intersection.policy.npz").meta["synthetic"] is False
     assert (tmp_path / "fig3_mse.csv").is_file() and (tmp_path / "fig3_mse.png").is_file()
+
+
+def test_table_human_draws_from_the_tables_gaussian_or_the_noise_only():
+    import numpy as np
+    from sumo_ipl import scenario as scenario_mod
+    from sumo_ipl.human.learned import TableHuman, noise_std
+    from sumo_ipl.world import Observation
+
+    root = __import__("pathlib").Path(__file__).resolve().parent.parent
+    sc = scenario_mod.load(root / "networks" / "intersection.net.xml")
+    obs = Observation(0.0, 12.0, 12.0, 3.0, 3.0, (), 0, 0, False, False, 0)
+    draws = {}
+    for noise in ("predictive", "aleatoric"):
+        h = TableHuman(noise=noise)
+        h.reset(sc, "conservative", np.random.default_rng(0))
+        mean, std = h.gaussian(obs)
+        draws[noise] = (np.array([h.act(obs) for _ in range(4000)]), mean, std, noise_std(h.meta, "conservative"))
+    a, mean, std, _ = draws["predictive"]
+    lo, hi = draws["predictive"][0].min(), draws["predictive"][0].max()
+    inside = a[(a > lo) & (a < hi)]  # draws are clipped to the demonstrated range
+    assert abs(np.median(a) - np.clip(mean, lo, hi)) < 0.25 * std + 0.05
+    b, mean_b, _, s = draws["aleatoric"]
+    assert np.std(b) == __import__("pytest").approx(s, rel=0.1)
+    assert np.std(b) < np.std(inside) or std <= s

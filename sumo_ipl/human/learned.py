@@ -6,12 +6,12 @@ acceleration drawn with the episode's own random stream from N(mean, s^2) for it
 mean being the table's at the cell (``table``) or the GP's prediction at the exact input (``gp``,
 slower; for checking the table).
 
-The spread s is the GP's *noise* standard deviation (its WhiteKernel term: how much the demonstrated
-drivers varied around the learned function), not its full predictive std. The predictive std also
-holds the model's own uncertainty where data is sparse (up to 2 m/s^2 here); drawing it anew at every
-decision made the simulated human jerk between -3.5 and +2 m/s^2 from one half second to the next,
-which no driver does. ``noise="predictive"`` restores the full std. The planner's model of the human
-(the policy table's class probabilities) keeps the full predictive std either way. The draw is clipped to the range of a_H seen in training, so a
+The spread s is, by default, the table's (the GP's predictive) std: the driver is exactly the
+stochastic policy the planner models. Where the demonstrations are sparse that std also holds the
+model's own uncertainty (up to 2 m/s^2), drawn anew at every decision, so the simulated human can
+jerk between -3.5 and +2 m/s^2 from one half second to the next. ``noise="aleatoric"`` draws with
+the GP's noise std only (the spread of the demonstrated drivers around the learned function): a
+smoother driver, but one the planner's model (the table's class probabilities) no longer matches. The draw is clipped to the range of a_H seen in training, so a
 tail draw never asks for more than the demonstrated drivers did. Models are read from the models
 folder beside the scenario's network (``models/<scenario>.policy.npz``, ``.gp.npz``), validated,
 and cached per process.
@@ -101,7 +101,7 @@ def _clip(a: float, meta: dict, intention: str) -> float:
 class _LearnedHuman(HumanDriver):
     """Shared by the table and GP drivers: load the model at reset, draw a_H around its mean."""
 
-    def __init__(self, models_dir: str | Path | None = None, noise: str = "aleatoric"):
+    def __init__(self, models_dir: str | Path | None = None, noise: str = "predictive"):
         if noise not in NOISE_MODES:
             raise ModelError(f"noise {noise!r} is unknown; use one of {', '.join(NOISE_MODES)}")
         self.models_dir = Path(models_dir) if models_dir else None
@@ -118,7 +118,7 @@ class _LearnedHuman(HumanDriver):
     def reset(self, scenario, intention, rng) -> None:
         super().reset(scenario, intention, rng)
         self.meta = self._load(scenario, intention)
-        self.spread = noise_std(self.meta, intention) if self.noise == "aleatoric" else None
+        self.spread = noise_std(self.meta, intention) if self.noise == "aleatoric" else None  # None: std
 
     def gaussian(self, obs: Observation) -> tuple[float, float]:
         """(mean, predictive std) [m/s^2] of a_H at the observation."""

@@ -30,8 +30,9 @@ from .belief import IntentionBelief, observed_likelihood
 from .model import ConflictModel, Reward
 from .search import SearchConfig, SearchModel, TableIndex, search
 
-#: Bonus weight beta of eqs. (4)/(5) (the paper picks it by a sweep for the best IPL result).
-DEFAULT_BETA = 10.0
+#: Bonus weight beta of eqs. (4)/(5). The paper picks it by a sweep for the best IPL result; 10 already
+#: makes IPL forgo a safe immediate lane switch to keep collecting bonus, 1 keeps the goal worth it.
+DEFAULT_BETA = 1.0
 
 _SWITCHES = (RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT)
 

@@ -13,8 +13,10 @@ Conflict zone (derived from the scenario's car footprints, :meth:`ConflictModel.
   within ``W_H/2 + margin`` before the colliding point and its rear not yet ``W_H/2 + margin`` past it,
   i.e. ``-(L_R + W_H/2 + m) < d_R < W_H/2 + m`` (exact for a right-angle crossing of rectangles), and
   the same for the human with the ego's width. A collision is both inside at the same SUMO step.
-- merge (the paths join and share a lane after the point): both fronts are at the point or past it
-  (``d < W/2 + m``) and the longitudinal gap is below a car length plus the margin,
+- merge (the paths join and share a lane after the point): both fronts are inside the merge zone,
+  which starts where the converging lanes come within half the two widths of each other (from the
+  network's geometry, ``Scenario.ego_zone_entry_m``: about 11.6 m before the point here), and the
+  longitudinal gap is below a car length plus the margin,
   ``-(L_H + m) < d_H - d_R < L_R + m``.
 - lane switch (the ego's lane ends; its goal is the human's lane): the ego is never on the human's lane
   before it switches, so only a switch can collide: switching while ``-(L_H + m) < d_H - d_R < L_R + m``
@@ -98,10 +100,16 @@ class ConflictModel:
             shared = {l for l in sc.ego_path.lane_ids if not l.startswith(":")} & set(sc.human_path.lane_ids)
             kind = MERGE if shared else CROSSING
         e, h = sc.ego, sc.human
+        # Where a front can first touch the other car: at a right-angle crossing half the other's width
+        # before the point; at a merge metres before the lanes join, where the converging lanes come
+        # within half the two widths (Scenario.*_zone_entry_m, from the network's geometry).
+        merge_r, merge_h = (sc.ego_zone_entry_m, sc.human_zone_entry_m) if kind == MERGE else (0.0, 0.0)
+        ego_front = max(h.width_m / 2, merge_r) + cross_margin_m
+        human_front = max(e.width_m / 2, merge_h) + cross_margin_m
         return cls(
             kind=kind,
-            ego_front_m=h.width_m / 2 + cross_margin_m, ego_back_m=e.length_m + h.width_m / 2 + cross_margin_m,
-            human_front_m=e.width_m / 2 + cross_margin_m, human_back_m=h.length_m + e.width_m / 2 + cross_margin_m,
+            ego_front_m=ego_front, ego_back_m=e.length_m + h.width_m / 2 + cross_margin_m,
+            human_front_m=human_front, human_back_m=h.length_m + e.width_m / 2 + cross_margin_m,
             gap_ahead_m=e.length_m + gap_margin_m, gap_behind_m=h.length_m + gap_margin_m,
             goal_d_r_m=-(e.length_m + sc.goal_clearance_m),
             ego_max_speed_mps=e.max_speed_mps, human_max_speed_mps=h.max_speed_mps,
