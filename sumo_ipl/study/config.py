@@ -29,6 +29,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import tomllib
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -65,14 +66,18 @@ class StudyConfig:
     def fingerprint(self) -> str:
         """A hash of everything that decides the episodes' results (not workers or output folder)."""
         d = asdict(self)
-        d["networks_dir"] = str(self.networks_dir.resolve())
+        # The networks by content, not by where this checkout happens to lie.
+        d["networks_dir"] = {sc: hashlib.sha256(self.network(sc).read_bytes()).hexdigest() for sc in self.scenarios}
         d.pop("keep_traces")
         d.pop("extra")
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
-    def to_json(self) -> dict:
+    def to_json(self, relative_to: Path | None = None) -> dict:
+        """The config as JSON data; the networks folder relative to ``relative_to`` when given."""
         d = asdict(self)
-        d["networks_dir"] = str(self.networks_dir)
+        d.pop("extra")
+        d["networks_dir"] = (os.path.relpath(self.networks_dir, relative_to) if relative_to
+                             else str(self.networks_dir))
         return d
 
 

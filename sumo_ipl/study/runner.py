@@ -239,7 +239,7 @@ def run_study(cfg: StudyConfig, out: str | Path, *, workers: int = 1, scheduler:
     out = Path(out)
     cfg = cfg.__class__(**{**cfg.__dict__, "extra": {**cfg.extra, "out": str(out)}})
     done, records = _open_results(out, cfg, resume)
-    meta = {"fingerprint": cfg.fingerprint(), "config": cfg.to_json()}
+    meta = {"fingerprint": cfg.fingerprint(), "config": cfg.to_json(relative_to=out.resolve())}
     (out / META).write_text(json.dumps(meta, indent=2, default=str) + "\n")
 
     def run_phase(tasks: list[Task], desc: str) -> None:
