@@ -131,7 +131,8 @@ def run_task(task: Task) -> dict:
                 "plan_ms_max": float(plan.max() * 1e3) if len(plan) else math.nan,
                 "time_limit_s": sc.time_limit_s, "error": ""}
         if task.phase == "main":
-            dec = tr[tr.step % sc.steps_per_decision == 0]
+            # Every decision, and the row where the episode ended (so D(goal) reaches 0 at the goal).
+            dec = tr[(tr.step % sc.steps_per_decision == 0) | (tr.index == tr.index[-1])]
             belief = dec["belief_conservative"] if "belief_conservative" in dec else None
             rec["series"] = {
                 "t_s": dec.time_s.round(3).tolist(),
