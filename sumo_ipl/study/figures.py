@@ -77,7 +77,8 @@ def _series_frame(df: pd.DataFrame, key: str, t_grid: np.ndarray) -> np.ndarray:
     for i, s in enumerate(df.series):
         if not isinstance(s, dict) or not s.get("t_s"):
             continue
-        vals = np.array([np.nan if v is None else v for v in s[key]], dtype=float)
+        # A row without a planner decision (the episode's last) keeps the value before it.
+        vals = pd.Series([np.nan if v is None else v for v in s[key]], dtype=float).ffill().to_numpy()
         idx = np.clip(np.searchsorted(np.asarray(s["t_s"]), t_grid, side="right") - 1, 0, len(vals) - 1)
         out[i] = vals[idx]
     return out
