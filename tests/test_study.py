@@ -71,6 +71,10 @@ def test_study_writes_records_table_figures_report(study_file, tmp_path):
     assert main(["eval", str(study_file), "--out", str(out), "--no-progress"]) == 2
     assert main(["eval", str(study_file), "--out", str(out), "--resume", "--no-progress"]) == 0
     assert len(read_records(out)) == 48
+    # --overwrite runs it again from nothing, to the same records.
+    before = sorted((r["key"], r["outcome"], r["min_tmtc_s"]) for r in read_records(out))
+    assert main(["eval", str(study_file), "--out", str(out), "--overwrite", "--no-progress", "--workers", "1"]) == 0
+    assert sorted((r["key"], r["outcome"], r["min_tmtc_s"]) for r in read_records(out)) == before
 
 
 def test_one_worker_equals_two_workers(study_file, tmp_path):

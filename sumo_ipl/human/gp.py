@@ -30,8 +30,14 @@ from .kernel import TiedRBF, groups_for
 from .tables import _load, _save
 
 JITTER = 1e-8  # GaussianProcessRegressor's alpha: numerical jitter only, the noise is the WhiteKernel
-INITIAL = {"amplitude": 1.0, "sigma_d": 10.0, "sigma_v": 3.0, "sigma_a": 1.0, "noise": 0.1}
-BOUNDS = {"amplitude": (1e-3, 1e2), "length_scale": (1e-1, 1e3), "noise": (1e-2, 1e1)}
+INITIAL = {"amplitude": 1.0, "sigma_d": 10.0, "sigma_v": 3.0, "sigma_a": 1.0, "noise": 0.5}
+#: The noise variance is bounded below by 0.25 (m/s^2)^2, a std of 0.5 m/s^2. The demonstrated drivers
+#: dawdle (Krauss sigma 0.1-0.4 of an accel of 1.5-2.6 m/s^2: random slow-downs of up to ~1 m/s^2), and
+#: consecutive decisions of one interaction are nearly the same input, so with a lower bound the
+#: optimiser interpolates single interactions (train MSE 0.001) instead of learning the policy.
+#: Chosen by comparing held-out MSE on the intersection (k = 0, 2; 400 rows): floor 0.01 -> 0.46-1.00,
+#: 0.1 -> 0.29-0.84, 0.3 -> 0.27-0.75 (m/s^2)^2.
+BOUNDS = {"amplitude": (1e-3, 1e2), "length_scale": (1e-1, 1e3), "noise": (0.25, 1e1)}
 
 
 def make_kernel(k: int, params: dict | None = None):

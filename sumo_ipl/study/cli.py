@@ -31,6 +31,8 @@ def add_command(sub) -> None:
                    "its workers must run one thread each")
     p.add_argument("--out", help="output folder (default: beside the study file, named after the study)")
     p.add_argument("--resume", action="store_true", help="complete an interrupted study in OUT")
+    p.add_argument("--overwrite", action="store_true",
+                   help="delete OUT's records and run the study again from nothing (e.g. the committed eval/paper)")
     p.add_argument("--keep-traces", action="store_true", help="also save every episode's trace in OUT/traces/")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_eval)
@@ -50,7 +52,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
                       settings=args.settings, keep_traces=args.keep_traces or None)
     out = Path(args.out) if args.out else Path(args.study).resolve().parent / cfg.name
     records = run_study(cfg, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                        bar=not args.no_progress)
+                        overwrite=args.overwrite, bar=not args.no_progress)
     paths = write_outputs(records, out)
     errors = sum(r.get("outcome") == "error" for r in records)
     print(f"{len(records)} episodes in {out} ({errors} errors)")

@@ -208,14 +208,18 @@ def read_records(out: Path) -> list[dict]:
     return recs
 
 
-def _open_results(out: Path, cfg: StudyConfig, resume: bool) -> tuple[set[str], list[dict]]:
+def _open_results(out: Path, cfg: StudyConfig, resume: bool, overwrite: bool = False
+                  ) -> tuple[set[str], list[dict]]:
     out.mkdir(parents=True, exist_ok=True)
     meta_path = out / META
+    if overwrite:  # the user asked to run it all again: the old records go first
+        for name in (RESULTS, META):
+            (out / name).unlink(missing_ok=True)
     existing = read_records(out)
     if meta_path.is_file() or existing:
         if not resume:
             raise InputError(f"{str(out)!r} already holds a study; pass --resume to complete it, "
-                             "or choose another --out")
+                             "--overwrite to run it again from nothing, or choose another --out")
         try:
             meta = json.loads(meta_path.read_text())
         except (OSError, json.JSONDecodeError):
@@ -233,13 +237,16 @@ def _open_results(out: Path, cfg: StudyConfig, resume: bool) -> tuple[set[str], 
 
 
 def run_study(cfg: StudyConfig, out: str | Path, *, workers: int = 1, scheduler: str | None = None,
-              resume: bool = False, bar: bool = True) -> list[dict]:
-    """Run (or complete) a study into ``out``; return all its records, sorted by key."""
+              resume: bool = False, overwrite: bool = False, bar: bool = True) -> list[dict]:
+    """Run (or complete, or with ``overwrite`` run again) a study into ``out``; return all its records,
+    sorted by key."""
     from .choose import choose_beta
 
     out = Path(out)
     cfg = cfg.__class__(**{**cfg.__dict__, "extra": {**cfg.extra, "out": str(out)}})
-    done, records = _open_results(out, cfg, resume)
+    if resume and overwrite:
+        raise InputError("--resume and --overwrite contradict each other; choose one")
+    done, records = _open_results(out, cfg, resume, overwrite)
     meta = {"fingerprint": cfg.fingerprint(), "config": cfg.to_json(relative_to=out.resolve())}
     (out / META).write_text(json.dumps(meta, indent=2, default=str) + "\n")
 
