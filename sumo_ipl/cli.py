@@ -175,8 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="the human's intention (default: random, drawn from the seed)")
     run.add_argument("--planner", default="ipl-g",
                      help=f"ego planner: {', '.join(sorted(PLANNERS))}, or heuristic-K (default: ipl-g)")
-    run.add_argument("--beta", type=_beta, help="exploration weight of ipl-g / ipl (default: the planner's, "
-                     "chosen by the paper study's sweep)")
+    run.add_argument("--beta", type=_beta, help="exploration weight of ipl-g / ipl (default: 1.0; the paper study's sweep chose 0.5)")
     run.add_argument("--human", default="table", help=f"human driver: {', '.join(sorted(HUMANS))} (default: table, "
                      "the learned policy table in models/)")
     run.add_argument("--seed", type=_seed, default=0, help="seed of the initial state, intention, drivers and SUMO (default: 0)")

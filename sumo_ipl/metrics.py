@@ -18,6 +18,7 @@ footprints first touch if both cars keep their current velocity.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -252,9 +253,11 @@ def summarize(trace: pd.DataFrame, threshold_s: float = NEAR_MISS_THRESHOLD_S) -
     if not threshold_s >= 0:
         raise TraceError(f"threshold_s must be >= 0, got {threshold_s!r}")
     m = min_tmtc_s(trace)
+    crashed = collided(trace)
     return EpisodeMetrics(
-        t_goal_s=time_to_goal_s(trace),
+        # A goal reached in the step that also collided is no goal: T(goal) is NaN then.
+        t_goal_s=math.nan if crashed else time_to_goal_s(trace),
         min_tmtc_s=m,
         near_miss=bool(m < threshold_s),
-        collision=collided(trace),
+        collision=crashed,
     )

@@ -163,7 +163,7 @@ def load(network: str | Path, routes: str | Path | None = None,
     if not network.is_file():
         raise InputError(f"network file {str(network)!r} not found; give the path of a .net.xml "
                          "such as networks/intersection.net.xml")
-    default_routes, default_scenario = default_paths(network)
+    _, default_scenario = default_paths(network)
     scenario_path = Path(scenario_file) if scenario_file else default_scenario
     routes_path = Path(routes) if routes else None
     if not scenario_path.is_file():

@@ -511,3 +511,13 @@ class TestBadTraces:
         tr["ego_y_m"] = ["a", "b", "c"]
         with pytest.raises(ValueError, match="ego_y_m"):
             tmtc_series(tr)
+
+
+def test_a_goal_reached_in_a_colliding_step_is_no_goal():
+    # The ego's rear clears the point in the same step SUMO reports the contact: a collision, no T(goal).
+    rows = [dict(time_s=t, ego_x_m=x, ego_y_m=0.0, ego_angle_deg=90.0, ego_speed_mps=5.0, ego_length_m=5.0,
+                 ego_width_m=2.0, human_x_m=x - 4.0, human_y_m=0.0, human_angle_deg=90.0, human_speed_mps=5.0,
+                 human_length_m=5.0, human_width_m=2.0, collision=c, at_goal=g)
+            for t, x, c, g in ((0.0, 0.0, False, False), (0.1, 0.5, True, True))]
+    m = summarize(pd.DataFrame(rows))
+    assert m.collision and math.isnan(m.t_goal_s)

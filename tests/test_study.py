@@ -118,13 +118,35 @@ def test_dask_cluster_gives_the_local_table(study_file, tmp_path):
 
 
 def test_a_crashing_episode_is_recorded_and_the_study_goes_on(study_file, tmp_path):
-    bad = study_file.read_text().replace('human = "sumo"', 'human = "nobody"')
-    study_file.write_text(bad)
-    out = tmp_path / "out"
-    recs = run_study(load_config(study_file), out, workers=1, bar=False)
-    assert len(recs) == 48 and all(r["outcome"] == "error" for r in recs)
-    assert "unknown human driver 'nobody'" in recs[0]["error"]
+    from sumo_ipl.planning import PLANNERS, Planner, register_planner
+
+    class Boom(Planner):
+        name = "boom"
+
+        def plan(self, obs):
+            raise RuntimeError("the planner broke")
+
+    register_planner("boom", Boom)
+    try:
+        cfg = load_config(study_file, planners=["boom", "go"])
+        out = tmp_path / "out"
+        recs = run_study(cfg, out, workers=1, bar=False)  # in-process: the registration is seen
+    finally:
+        PLANNERS.pop("boom")
+    boom = [r for r in recs if r["planner"] == "boom"]
+    assert len(recs) == 32 and len(boom) == 16 and all(r["outcome"] == "error" for r in boom)
+    assert "RuntimeError: the planner broke" in boom[0]["error"]
+    assert all(r["outcome"] != "error" for r in recs if r["planner"] == "go")  # the study went on
     write_outputs(recs, out)
+
+
+def test_unknown_planner_or_human_in_a_study_is_refused_before_running(study_file, tmp_path, capsys):
+    assert main(["eval", str(study_file), "--planners", "ipl_g", "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert "unknown planner(s) ['ipl_g']" in capsys.readouterr().err
+    study_file.write_text(study_file.read_text().replace('human = "sumo"', 'human = "nobody"'))
+    assert main(["eval", str(study_file), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert "unknown human driver 'nobody'" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
 
 
 def test_wilson_interval():

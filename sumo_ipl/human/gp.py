@@ -36,7 +36,7 @@ INITIAL = {"amplitude": 1.0, "sigma_d": 10.0, "sigma_v": 3.0, "sigma_a": 1.0, "n
 #: consecutive decisions of one interaction are nearly the same input, so with a lower bound the
 #: optimiser interpolates single interactions (train MSE 0.001) instead of learning the policy.
 #: Chosen by comparing held-out MSE on the intersection (k = 0, 2; 400 rows): floor 0.01 -> 0.46-1.00,
-#: 0.1 -> 0.29-0.84, 0.3 -> 0.27-0.75 (m/s^2)^2.
+#: 0.1 -> 0.29-0.84, 0.3 -> 0.27-0.75 (m/s^2)^2; 0.25 was taken between the last two.
 BOUNDS = {"amplitude": (1e-3, 1e2), "length_scale": (1e-1, 1e3), "noise": (0.25, 1e1)}
 
 

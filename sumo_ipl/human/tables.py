@@ -1,7 +1,7 @@
 """The learned human model as tables: the policy table pi_H and the safe-probability table p_G.
 
-Both are first-class, documented objects that the planner reads (never the GP itself: DESIGN.md
-section 7). They are stored as ``.npz`` (read with ``allow_pickle=False``, so loading runs no code)
+Both are first-class, documented objects that the planner reads (never the GP itself, which is
+too slow inside a search). They are stored as ``.npz`` (read with ``allow_pickle=False``, so loading runs no code)
 plus a JSON sidecar of metadata; loading validates version, bins, shapes and finite values.
 
 Policy table (section 4.2): for every intention and every cell of :class:`sumo_ipl.bins.Bins`

@@ -10,7 +10,7 @@ with the CURRENT belief b throughout (b is not updated inside the plan: the mean
 transition P(a_H | b, x, h^k) = sum_theta b(theta) pi_H(a_H | x, h^k, theta) from the policy table, and the
 bonus r_B(b, x) of :func:`sumo_ipl.planning.belief.reward_bonus`. IPL is p_G = 1, myopic is beta = 0.
 
-The tree is expanded level by level as whole numpy arrays (DESIGN.md section 7): a level holds the
+The tree is expanded level by level as whole numpy arrays (measured cheaper than node-by-node search): a level holds the
 robot's 3 speed actions x the human's 3 acceleration classes for every node of the level before, each
 held for ``m`` decisions (``level_decisions``; m = 1 is one decision). Robot and human motion are
 integrated separately (each depends only on its own action) with the SUMO update rule, then combined for

@@ -30,15 +30,13 @@ import hashlib
 import json
 import math
 import os
+import re
 import tomllib
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from ..errors import InputError
 from ..scenario import SETTINGS
-
-KNOWN_PLANNERS_WITH_BETA = ("ipl", "ipl-g", "myopic")
-
 
 @dataclass(frozen=True)
 class StudyConfig:
@@ -129,6 +127,12 @@ def load_config(path: str | Path, *, runs: int | None = None, scenarios: list[st
         _check(cfg.network(sc).is_file(), f"scenario {sc!r}: no network {str(cfg.network(sc))!r}; "
                "fix 'scenarios' or 'networks'")
     _check(len(cfg.planners) > 0, "no planners to run; list some in 'planners' or --planners")
+    from ..human import HUMANS
+    from ..planning import PLANNERS
+
+    bad = [p for p in cfg.planners if p not in PLANNERS and not re.fullmatch(r"heuristic-\d+", p)]
+    _check(not bad, f"unknown planner(s) {bad}; choose from {', '.join(sorted(PLANNERS))} or heuristic-K")
+    _check(cfg.human in HUMANS, f"{where}: unknown human driver {cfg.human!r}; choose from {', '.join(sorted(HUMANS))}")
     _check(all(1 <= k <= 20 for k in cfg.heuristic_k) and cfg.heuristic_k,
            f"{where}: heuristic k {cfg.heuristic_k} must be whole numbers in 1..20")
     needs_beta = any(p in ("ipl", "ipl-g") for p in cfg.planners)
