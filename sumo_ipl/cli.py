@@ -122,10 +122,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     eval_dir.mkdir(parents=True, exist_ok=True)
     with tqdm(desc="train GPs", unit="fit", file=sys.stderr) as bar:
         mse = train(data, actions, models_dir, config, workers=args.workers, progress=bar, data_meta=metas)
-    from .human.tables import _atomic_write
+    from .files import atomic_write
 
     csv = eval_dir / "fig3_mse.csv"
-    _atomic_write(csv, lambda tmp: mse.to_csv(tmp, index=False, float_format="%.6f"))
+    atomic_write(csv, lambda tmp: mse.to_csv(tmp, index=False, float_format="%.6f"))
     plot_fig3(mse, eval_dir / "fig3_mse.png")
     print(mse.to_string(index=False, float_format=lambda x: f"{x:.4f}"))
     print(f"models written to {models_dir}/ ({', '.join(args.scenarios)}); Fig. 3 to {csv} and {eval_dir / 'fig3_mse.png'}")

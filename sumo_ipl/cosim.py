@@ -43,8 +43,8 @@ class Episode:
 
     @property
     def metrics(self) -> metrics.EpisodeMetrics:
-        """T(goal), min TMTC, near-miss and collision of the trace."""
-        return metrics.summarize(self.trace)
+        """T(goal), min TMTC, near-miss and collision of the trace (its TMTC column, not recomputed)."""
+        return metrics.summarize(self.trace, tmtc=self.trace["tmtc_s"])
 
 
 def episode_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:

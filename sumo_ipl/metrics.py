@@ -246,13 +246,16 @@ class EpisodeMetrics:
     collision: bool
 
 
-def summarize(trace: pd.DataFrame, threshold_s: float = NEAR_MISS_THRESHOLD_S) -> EpisodeMetrics:
-    """All episode metrics of one trace."""
+def summarize(trace: pd.DataFrame, threshold_s: float = NEAR_MISS_THRESHOLD_S,
+              tmtc: pd.Series | None = None) -> EpisodeMetrics:
+    """All episode metrics of one trace; ``tmtc`` is its :func:`tmtc_series` if already computed."""
     # Check every column first, so one error names everything that is missing.
     _require_columns(trace, ["time_s", *TMTC_COLUMNS, "collision", "at_goal"])
     if not threshold_s >= 0:
         raise TraceError(f"threshold_s must be >= 0, got {threshold_s!r}")
-    m = min_tmtc_s(trace)
+    if tmtc is None:
+        tmtc = tmtc_series(trace)
+    m = float(tmtc.min()) if len(tmtc) else float("inf")
     crashed = collided(trace)
     return EpisodeMetrics(
         # A goal reached in the step that also collided is no goal: T(goal) is NaN then.

@@ -149,11 +149,10 @@ def _first_lane_length(sc: Scenario, car: CarSpec) -> float:
     return path.offsets_m[nxt[0]] if nxt else math.inf
 
 
-def default_paths(network: Path) -> tuple[Path, Path]:
-    """The routes and scenario files named like ``network``: ``<net dir>/../routes/<stem>.*``."""
+def default_scenario_path(network: Path) -> Path:
+    """The scenario file named like ``network``: ``<net dir>/../routes/<stem>.scenario.toml``."""
     stem = network.name.removesuffix(".xml").removesuffix(".net")
-    routes_dir = network.resolve().parent.parent / "routes"
-    return routes_dir / f"{stem}.rou.xml", routes_dir / f"{stem}.scenario.toml"
+    return network.resolve().parent.parent / "routes" / f"{stem}.scenario.toml"
 
 
 def load(network: str | Path, routes: str | Path | None = None,
@@ -163,7 +162,7 @@ def load(network: str | Path, routes: str | Path | None = None,
     if not network.is_file():
         raise InputError(f"network file {str(network)!r} not found; give the path of a .net.xml "
                          "such as networks/intersection.net.xml")
-    _, default_scenario = default_paths(network)
+    default_scenario = default_scenario_path(network)
     scenario_path = Path(scenario_file) if scenario_file else default_scenario
     routes_path = Path(routes) if routes else None
     if not scenario_path.is_file():

@@ -138,3 +138,10 @@ def test_a_planner_asking_for_a_lane_that_does_not_exist_is_refused(scenarios):
     for name in ("lane_switch", "intersection"):
         with pytest.raises(SimulationError, match="asked for lane -1"):
             cosim.run_episode(scenarios[name], Right(), make_human("constant"), seed=0)
+
+
+def test_episode_metrics_use_the_traces_tmtc_column_and_equal_a_fresh_computation(scenarios):
+    from sumo_ipl import metrics
+
+    ep = cosim.run_episode(scenarios["lane_merge"], make_planner("heuristic"), make_human("sumo"), seed=3)
+    assert ep.metrics == metrics.summarize(ep.trace.drop(columns=["tmtc_s"]))

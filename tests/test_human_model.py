@@ -9,7 +9,6 @@ import pytest
 
 from sumo_ipl import cli, cosim, scenario
 from sumo_ipl.bins import Bins
-from sumo_ipl.errors import ModelError
 from sumo_ipl.human import make_human, schema
 from sumo_ipl.human.cells import query_grid
 from sumo_ipl.human.collect import collect_scenario

@@ -153,7 +153,7 @@ def write(df: pd.DataFrame, path: str | Path, meta: dict) -> Path:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from .tables import _atomic_write
+    from ..files import atomic_write
 
     path = Path(path)
     df = validate(df)[[*COLUMNS, *[c for c in df.columns if c not in COLUMNS]]]
@@ -161,9 +161,9 @@ def write(df: pd.DataFrame, path: str | Path, meta: dict) -> Path:
         table = pa.Table.from_pandas(df, preserve_index=False)
         table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                META_KEY: json.dumps(meta, sort_keys=True).encode()})
-        _atomic_write(path, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
+        atomic_write(path, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
     elif path.suffix.lower() == ".csv":
-        _atomic_write(path, lambda tmp: df.to_csv(tmp, index=False, float_format="%.6g"))
+        atomic_write(path, lambda tmp: df.to_csv(tmp, index=False, float_format="%.6g"))
     else:
         raise InputError(f"demonstration file {str(path)!r} must end in .parquet or .csv")
     return path

@@ -111,10 +111,6 @@ class SafeTable:
 
 # -- files ---------------------------------------------------------------------------------
 
-def _atomic_write(path: Path, write) -> None:
-    atomic_write(path, write)
-
-
 def _write_npz(path: str, arrays: dict) -> None:
     """Like ``np.savez_compressed`` but byte-for-byte reproducible: numpy stamps each zip member with
     the current time, so the same arrays gave a different file (and checksum) on every run."""
@@ -130,10 +126,10 @@ def _save(path: Path, kind: str, arrays: dict, meta: dict) -> None:
     path = Path(path)
     meta = {"format": kind, "format_version": FORMAT_VERSION, **meta}
 
-    _atomic_write(path, lambda tmp: _write_npz(tmp, arrays))
+    atomic_write(path, lambda tmp: _write_npz(tmp, arrays))
     meta["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
     side = path.with_suffix(".json")
-    _atomic_write(side, lambda tmp: Path(tmp).write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n"))
+    atomic_write(side, lambda tmp: Path(tmp).write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n"))
 
 
 def _load(path: Path, kind: str, names: tuple[str, ...]) -> tuple[dict, dict]:

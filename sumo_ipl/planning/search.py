@@ -173,7 +173,7 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
     """
     cm, ix, cfg = model.cm, model.index, model.config
     gamma, beta, rw = cfg.gamma, model.beta, model.reward
-    spd, dt, period = cm.steps_per_decision, cm.dt_s, cm.period_s
+    spd, period = cm.steps_per_decision, cm.period_s
     a_h_cls = np.asarray(cfg.human_accel_mps2, dtype=float)
     lane_switch, crossing = cm.kind == LANE_SWITCH, cm.kind == CROSSING
     floors = {"likelihood_floor": cfg.likelihood_floor, "belief_floor": cfg.belief_floor}
