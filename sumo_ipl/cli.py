@@ -132,6 +132,19 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_checks(args: argparse.Namespace) -> int:
+    from .human.checks import check_scenario, report
+
+    models = Path(args.models)
+    if not models.is_dir():
+        raise InputError(f"models folder {str(models)!r} does not exist; pass --models DIR (e.g. models)")
+    results = [check_scenario(sc, models) for sc in _scenario_networks(args).values()]
+    print(report(results))
+    failed = [r.scenario for r in results if not r.ok]
+    print("all checks pass" if not failed else f"checks FAIL for {', '.join(failed)}")
+    return 0 if not failed else 1
+
+
 def _number(kind: type, what: str, lo: float, hi: float, shown: str):
     """An argparse type: a ``kind`` (int or float) in [lo, hi], with a one-line message otherwise."""
     def parse(text: str):
@@ -187,9 +200,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     all_scenarios = ("intersection", "lane_merge", "lane_switch")
     col = sub.add_parser("collect", help="generate synthetic demonstrations in SUMO (D_H and D_G)", description=(
-        "Generate SYNTHETIC demonstrations: SUMO drives the human car with one vType per participant and "
-        "intention (aggressive and conservative overlap between participants), a careful rule-based expert "
-        "drives the robot car. Writes <out>/<scenario>.demos.parquet in the public schema "
+        "Generate SYNTHETIC demonstrations in SUMO: a gap-acceptance participant model drives the human car "
+        "(each synthetic person plays both intentions, which overlap between people; see "
+        "sumo_ipl/human/participants.py), a careful rule-based expert drives the robot car. Writes <out>/<scenario>.demos.parquet in the public schema "
         "(docs/human_model.md), one row per decision, with how it was made in the file's metadata."))
     col.add_argument("--scenarios", nargs="+", choices=all_scenarios, default=list(all_scenarios),
                      help="scenarios to record (default: all three)")
@@ -219,6 +232,17 @@ def build_parser() -> argparse.ArgumentParser:
                     help="history lengths of the Fig. 3 sweep; the model uses k = 2 (default: 0 1 2 3 4)")
     tr.add_argument("--workers", type=_positive_int, default=1, help="processes fitting GPs in parallel (default: 1)")
     tr.set_defaults(func=cmd_train)
+
+    ck = sub.add_parser("checks", help="can these models show the paper's effect? (sign, information, guidance)",
+                        description=(
+        "Print the checks of docs/human_model.md for a models folder: (a) after a probe the conservative "
+        "mean a_H is below the aggressive one's, (b) a probe tells the intentions apart more than waiting "
+        "(KL per decision), (d) p_G of the probe is lower in the unsafe setting's cells than in the safe "
+        "one's. Exit status 0 when all pass, 1 when one fails, 2 on bad input."))
+    ck.add_argument("--models", default="models", help="models folder (default: models)")
+    ck.add_argument("--scenarios", nargs="+", default=list(all_scenarios), help="scenarios (default: all three)")
+    ck.add_argument("--networks", default="networks", help="folder of the scenarios' .net.xml (default: networks)")
+    ck.set_defaults(func=cmd_checks)
     from .study.cli import add_command as add_eval_command
 
     add_eval_command(sub)

@@ -87,6 +87,7 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
     if human.external:
         sim.take_control(hum.id)
     planner.reset(scenario, planner_rng)
+    planner.reveal(intention)
     human.reset(scenario, intention, human_rng)
 
     dt = scenario.step_length_s

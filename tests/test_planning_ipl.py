@@ -55,20 +55,48 @@ def test_in_a_safe_state_ipl_explores_where_myopic_waits(scenarios, net, state):
     assert planner(sc, "myopic").plan(o).action not in EXPLORE
 
 
-# Unsafe states (robot near and fast, where the synthetic expert never accelerates): IPL still explores,
-# IPL-G does not.
-@pytest.mark.parametrize("net, state, history", [("intersection", (14.0, 16.0, 4.0, 7.0), ((1.0, 0.0),)),
-                                                 ("lane_merge", (12.0, 16.0, 5.0, 5.0), ((1.0, 0.0),)),
-                                                 ("lane_switch", (16.0, 18.0, 5.0, 6.0), ((1.0, 0.0),))])
-def test_in_an_unsafe_state_ipl_g_does_not_explore_where_ipl_does(scenarios, net, state, history):
-    sc = scenarios[net]
-    o = obs(sc, *state, history=history, decision=len(history))
-    ipl, ipl_g = planner(sc, "ipl"), planner(sc, "ipl-g")
-    d_ipl, d_g = ipl.plan(o), ipl_g.plan(o)
-    assert d_ipl.action in EXPLORE
-    assert d_g.action not in EXPLORE
-    p_acc = ipl_g.guide_[int(ipl_g.index_.state_code(*state)), ipl_g.actions().index(RobotAction.ACCELERATE)]
-    assert p_acc < 0.01  # the reason: the expert never accelerated there
+def _probe_only_policy():
+    """Synthetic humans whose intentions differ only after a probe (the conservative brakes when the
+    robot accelerated over the last decision), never because of where the cars are."""
+    from sumo_ipl.bins import Bins
+    from sumo_ipl.human.tables import PolicyTable, class_probs
+    from sumo_ipl.world import INTENTIONS
+
+    bins = Bins()
+    g = np.indices(bins.cell_shape).reshape(len(bins.cell_shape), -1)
+    mean = np.zeros((2, bins.n_cells))
+    mean[INTENTIONS.index("conservative")] = np.where(g[-2] == 2, -1.5, 0.0)
+    std = np.full_like(mean, 0.25)
+    pm, ps = np.zeros(bins.n_speed), np.full(bins.n_speed, 0.25)
+    return PolicyTable(bins, INTENTIONS, mean, std, class_probs(mean, std, bins), pm, ps, class_probs(pm, ps, bins))
+
+
+def test_p_g_is_credited_to_the_probe_that_creates_the_information(scenarios):
+    """Eq. 5: the bonus of taking a_R is the information a_R gains, weighted by p_G(x, a_R). Where the
+    expert never accelerated (p_G(accelerate) ~ 0.01) but always kept or braked (p_G ~ 0.91), IPL probes
+    for the information and IPL-G does not: a safe action earns no bonus for information it does not
+    create (crediting the node's own r_B to every action would pay keep and decelerate instead)."""
+    sc = scenarios["intersection"]
+    policy = _probe_only_policy()
+    n = np.full((policy.bins.n_states, 3), 50.0)
+    n[:, 0] = 0.0  # accelerate never demonstrated
+    safe = SafeTable(policy.bins, ("accelerate", "keep", "decelerate"), n)
+    o = obs(sc, 20.0, 28.0, 5.0, 3.0)
+    plans = {}
+    for name, guided in (("ipl", False), ("ipl-g", True)):
+        p = IntentionPlanner(policy=policy, safe=safe, beta=1.0, guided=guided, name=name)
+        p.reset(sc, np.random.default_rng(0))
+        p.observe(o)
+        plans[name] = (p, *p.q_values(o))
+    ipl, q_ipl, ex_ipl = plans["ipl"]
+    ipl_g, q_g, ex_g = plans["ipl-g"]
+    # only the probe reveals anything at the root: r_B(b, x, a_R) is zero for keep and decelerate
+    assert ex_ipl["r_b"][RobotAction.ACCELERATE] > 0.5
+    assert ex_ipl["r_b"][RobotAction.KEEP] < 1e-3 and ex_ipl["r_b"][RobotAction.DECELERATE] < 1e-3
+    # IPL-G's exploration value of the probe is IPL's scaled down by p_G of the probe
+    assert ex_g["bonus_value"][RobotAction.ACCELERATE] < 0.05 * ex_ipl["bonus_value"][RobotAction.ACCELERATE]
+    assert ipl.plan(o).action is RobotAction.ACCELERATE
+    assert ipl_g.plan(o).action is not RobotAction.ACCELERATE
 
 
 def _random_states(sc, rng, n):

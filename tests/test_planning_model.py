@@ -59,8 +59,23 @@ def test_merge_and_switch_need_a_longitudinal_overlap(scenarios):
     assert not merge.collide(15.0, -1.0)  # the human not there yet
     sw = ConflictModel.from_scenario(scenarios["lane_switch"])
     assert not sw.collide(20.0, 20.0)  # different lanes before a switch
-    assert sw.switch_collides(21.0, 20.0) and sw.switch_collides(16.0, 20.0)
-    assert not sw.switch_collides(30.0, 20.0) and not sw.switch_collides(10.0, 20.0)
+    assert sw.switch_collides(21.0, 20.0, 5.0, 5.0) and sw.switch_collides(16.0, 20.0, 5.0, 5.0)
+    assert not sw.switch_collides(30.0, 20.0, 5.0, 5.0) and not sw.switch_collides(10.0, 20.0, 5.0, 5.0)
+
+
+def test_a_switch_into_a_closing_gap_collides(scenarios):
+    """A switch is refused when the closing speed would bring TMTC under SWITCH_TMTC_S, not only by gap."""
+    from sumo_ipl.planning.model import SWITCH_TMTC_S
+
+    sc = scenarios["lane_switch"]
+    sw = ConflictModel.from_scenario(sc)
+    rel = sc.ego.length_m + 3.0  # the human's front 3 m behind the ego's rear
+    assert not sw.switch_collides(20.0 + rel, 20.0, 5.0, 5.0)  # no closing speed: a 3 m gap is fine
+    assert sw.switch_collides(20.0 + rel, 20.0, 5.0 + 3.0 / SWITCH_TMTC_S + 0.1, 5.0)  # closing: refused
+    assert not sw.switch_collides(20.0 + rel, 20.0, 5.0 + 3.0 / SWITCH_TMTC_S - 0.1, 5.0)
+    # the human ahead, the ego faster behind it: the same rule
+    rel_ahead = -(sc.human.length_m + 3.0)
+    assert sw.switch_collides(20.0 + rel_ahead, 20.0, 5.0, 5.0 + 3.0 / SWITCH_TMTC_S + 0.1)
 
 
 @given(st.lists(st.floats(-10, 60), min_size=4, max_size=4), st.lists(st.floats(-3, 3), min_size=4, max_size=4))

@@ -1,4 +1,4 @@
-"""Synthetic demonstrations: participants (SUMO drivers) meet the careful expert in SUMO; D_H and D_G.
+"""Synthetic demonstrations: participants (gap-acceptance drivers) meet the careful expert in SUMO; D_H and D_G.
 
 For every scenario, ``participants`` x ``runs`` x 2 intentions episodes (the paper's design: 10 x 8
 x 2 = 160 interactions per task, section 4.1). Runs alternate between the scenario's "safe" and
@@ -10,16 +10,14 @@ at the next decision, so a learned human sees at run time what it was trained on
 
 from __future__ import annotations
 
-import tempfile
 from importlib.metadata import version
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from .. import cosim
 from ..scenario import Scenario
-from ..sumo import LANE_CHANGE_MODE_EXTERNAL, LANE_CHANGE_MODE_SUMO, Sumo
+from ..sumo import Sumo
 from ..world import INTENTIONS
 from . import participants as parts
 from .expert import ExpertPlanner
@@ -66,43 +64,39 @@ def collect_scenario(scenario: Scenario, n_participants: int = 10, runs: int = 8
     """Run the demonstrations of one scenario; return the rows and their provenance metadata."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, SCENARIOS.index(scenario.name)
                                                         if scenario.name in SCENARIOS else 99]))
-    people = parts.draw(n_participants, rng)
+    people = parts.draw(n_participants, rng, scenario.human.max_speed_mps)
     frames, sim, episode = [], Sumo(), 0
-    lc_mode = LANE_CHANGE_MODE_SUMO if scenario.lane_switch else LANE_CHANGE_MODE_EXTERNAL
-    with tempfile.TemporaryDirectory(prefix="sumo-ipl-collect-") as tmp:
-        sc = parts.routes_with_participants(scenario, people, Path(tmp))
-        for p in people:
-            for intention in INTENTIONS:
-                human = parts.ParticipantHuman(p)
-                for run in range(runs):
-                    ep_seed = int(rng.integers(2**31))
-                    setting = "safe" if run % 2 == 0 else "unsafe"
-                    ep = cosim.run_episode(sc, ExpertPlanner(), human, setting=setting, intention=intention,
-                                           seed=ep_seed, sim=sim, ego_lane_change_mode=lc_mode)
-                    rows = episode_rows(ep, sc)
-                    rows.insert(0, "scenario", scenario.name)
-                    rows.insert(1, "episode", episode)
-                    rows.insert(2, "participant", p.id)
-                    rows.insert(3, "intention", intention)
-                    rows["setting"], rows["outcome"], rows["seed"] = setting, ep.outcome, ep_seed
-                    frames.append(rows)
-                    episode += 1
-                    if progress is not None:
-                        progress.update(1)
+    for p in people:
+        for intention in INTENTIONS:
+            human = parts.ParticipantHuman(p)
+            for run in range(runs):
+                ep_seed = int(rng.integers(2**31))
+                setting = "safe" if run % 2 == 0 else "unsafe"
+                ep = cosim.run_episode(scenario, ExpertPlanner(), human, setting=setting, intention=intention,
+                                       seed=ep_seed, sim=sim)
+                rows = episode_rows(ep, scenario)
+                rows.insert(0, "scenario", scenario.name)
+                rows.insert(1, "episode", episode)
+                rows.insert(2, "participant", p.id)
+                rows.insert(3, "intention", intention)
+                rows["setting"], rows["outcome"], rows["seed"] = setting, ep.outcome, ep_seed
+                frames.append(rows)
+                episode += 1
+                if progress is not None:
+                    progress.update(1)
     df = pd.concat(frames, ignore_index=True)
     meta = {
         "synthetic": True,
-        "how_made": ("Synthetic, not recorded from people: SUMO drove the human car with one vType per "
-                     "participant and intention (sumo_ipl.human.participants: temperament u ~ U(0,1), "
-                     "boldness 0.4+0.6u aggressive / 0.6u conservative mapped to accel, tau, minGap, "
-                     "jmTimegapMinor, impatience, jmIgnoreFoeProb, lcCooperative, lcAssertive, sigma); "
-                     "the robot car was driven by sumo_ipl.human.expert.ExpertPlanner (careful rules, "
-                     "randomised probing, margin and hesitation); runs alternate safe/unsafe settings."),
+        "how_made": ("Synthetic, not recorded from people: the human car was driven in SUMO by a gap-acceptance "
+                     "participant model (sumo_ipl.human.participants: temperament u ~ U(0,1), boldness "
+                     "0.4+0.6u aggressive / 0.6u conservative, critical gap 2.5-4b s, claim response "
+                     "2(0.6-b) s when the robot accelerates, reaction time 0.5/1.0 s, noisy perception, "
+                     "IDM free driving, execution noise); the robot car was driven by "
+                     "sumo_ipl.human.expert.ExpertPlanner (careful rules, randomised probing, margin and "
+                     "hesitation); runs alternate safe/unsafe settings."),
         "scenario": scenario.name, "participants": n_participants, "runs_per_intention": runs,
         "episodes": episode, "seed": seed, "sumo_ipl_version": version("sumo-ipl"), "sumo": "libsumo " + version("libsumo"),
-        "participant_params": {p.id: {"temperament": p.temperament, "sigma": p.sigma,
-                                      **{i: parts.vtype_params(p.boldness(i), p.sigma) for i in INTENTIONS}}
-                               for p in people},
+        "participant_params": {p.id: p.params() for p in people},
         "outcomes": {k: int(v) for k, v in df.groupby("episode")["outcome"].first().value_counts().sort_index().items()},
     }
     return df, meta

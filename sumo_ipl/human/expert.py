@@ -1,7 +1,7 @@
 """The careful expert who drives the robot car in the demonstrations (D_G of section 4.1).
 
-In lane-switch its lane changes are left to SUMO (see ``_lane_switch``); the demonstration rows
-label the decision in which the lane changed as ``switch_left``.
+In lane-switch it switches itself, only into a gap that is there and stays there at the closing
+speed (``_lane_switch``).
 
 The paper's expert "was told to drive carefully"; the planner learns from their (x, a_R) where it
 is safe to explore (p_G, section 4.3). Ours is a rule driver with a per-episode style drawn from the
@@ -71,16 +71,14 @@ class ExpertPlanner(Planner):
 
     # -- lane switch: is there a gap in the target lane? -----------------------------------------
     def _lane_switch(self, obs: Observation) -> RobotAction:
-        # The expert's lane change itself is SUMO's (LANE_CHANGE_MODE_SUMO, see collect.py): it is
-        # made only into a safe gap, and the wish to change asks the human to make room, which a
-        # cooperative (conservative) driver does. The expert sets the speed: it holds it where it
-        # sees a gap (SUMO then switches), probes ahead, or falls back behind the human.
-        switch = RobotAction.KEEP
+        """Switch into a gap that is long enough for the closing speed; else probe ahead (its first
+        ``probe`` decisions), or fall back behind the human."""
         behind_m = obs.d_h_m - obs.d_r_m - self.scenario.ego.length_m  # > 0: the human is behind the ego
         closing_mps = obs.v_h_mps - obs.v_r_mps
         need_m = 3.0 + max(obs.v_h_mps, 0.0) * self.margin_s * 0.5 + max(closing_mps, 0.0) * self.margin_s
         if obs.human_passed or behind_m > need_m:
-            return switch
-        if obs.decision < self.probe and behind_m > 0.0:
+            return (RobotAction.SWITCH_LEFT if obs.ego_lane_index < self.scenario.target_lane_index
+                    else RobotAction.SWITCH_RIGHT)
+        if obs.decision < self.probe and behind_m > -self.scenario.ego.length_m:
             return RobotAction.ACCELERATE  # try to get ahead of the human
         return RobotAction.DECELERATE if behind_m < 0.0 or obs.d_r_m < 25.0 else RobotAction.KEEP

@@ -7,9 +7,12 @@ mean being the table's at the cell (``table``) or the GP's prediction at the exa
 slower; for checking the table).
 
 The spread s is, by default, the table's (the GP's predictive) std: the driver is exactly the
-stochastic policy the planner models. Where the demonstrations are sparse that std also holds the
-model's own uncertainty (up to 2 m/s^2), drawn anew at every decision, so the simulated human can
-jerk between -3.5 and +2 m/s^2 from one half second to the next. ``noise="aleatoric"`` draws with
+stochastic policy the planner models, decision by decision. The draws are temporally correlated, as a
+person's deviations from the average driver are (a style that lasts seconds, not a new one every half
+second): a_H = mean + s * z_t with the AR(1) process z_t = rho * z_{t-1} + sqrt(1 - rho^2) * e_t,
+e_t ~ N(0, 1), z_0 ~ N(0, 1), rho = ``correlation`` (0.8 per decision: a correlation time of about
+2 s). Each z_t is still N(0, 1), so every single decision has the table's distribution; only the
+independent redraw (``correlation=0``, the former behaviour) is gone. ``noise="aleatoric"`` draws with
 the GP's noise std only (the spread of the demonstrated drivers around the learned function): a
 smoother driver, but one the planner's model (the table's class probabilities) no longer matches. The draw is clipped to the range of a_H seen in training, so a
 tail draw never asks for more than the demonstrated drivers did. Models are read from the models
@@ -28,7 +31,7 @@ from ..errors import ModelError
 from ..scenario import Scenario
 from ..world import HISTORY_LEN, Observation
 from .base import HumanDriver, register_human
-from .tables import PolicyTable, default_models_dir, load_policy, model_paths
+from .tables import PolicyTable, default_models_dir, is_past, load_policy, model_paths
 
 if TYPE_CHECKING:
     from .gp import HumanGP
@@ -81,6 +84,7 @@ def gp_for(scenario: Scenario, models_dir: Path | None = None) -> "tuple[dict[st
 
 
 NOISE_MODES = ("aleatoric", "predictive")
+DEFAULT_CORRELATION = 0.8  # per decision (0.5 s)
 
 
 def noise_std(meta: dict, intention: str) -> float:
@@ -101,11 +105,14 @@ def _clip(a: float, meta: dict, intention: str) -> float:
 class _LearnedHuman(HumanDriver):
     """Shared by the table and GP drivers: load the model at reset, draw a_H around its mean."""
 
-    def __init__(self, models_dir: str | Path | None = None, noise: str = "predictive"):
+    def __init__(self, models_dir: str | Path | None = None, noise: str = "predictive",
+                 correlation: float = DEFAULT_CORRELATION):
         if noise not in NOISE_MODES:
             raise ModelError(f"noise {noise!r} is unknown; use one of {', '.join(NOISE_MODES)}")
+        if not 0.0 <= correlation < 1.0:
+            raise ModelError(f"correlation {correlation} must be in [0, 1)")
         self.models_dir = Path(models_dir) if models_dir else None
-        self.noise = noise
+        self.noise, self.correlation = noise, float(correlation)
 
     def _load(self, scenario: Scenario, intention: str) -> dict:
         """Load and validate the model; return its metadata."""
@@ -119,6 +126,7 @@ class _LearnedHuman(HumanDriver):
         super().reset(scenario, intention, rng)
         self.meta = self._load(scenario, intention)
         self.spread = noise_std(self.meta, intention) if self.noise == "aleatoric" else None  # None: std
+        self.z = float(rng.normal())
 
     def gaussian(self, obs: Observation) -> tuple[float, float]:
         """(mean, predictive std) [m/s^2] of a_H at the observation."""
@@ -126,7 +134,10 @@ class _LearnedHuman(HumanDriver):
 
     def act(self, obs: Observation) -> float:
         mean, std = self.gaussian(obs)
-        return _clip(self.rng.normal(mean, self.spread or std), self.meta, self.intention)
+        if obs.decision > 0:  # AR(1): z_t = rho z_{t-1} + sqrt(1 - rho^2) e_t
+            rho = self.correlation
+            self.z = rho * self.z + np.sqrt(1.0 - rho * rho) * float(self.rng.normal())
+        return _clip(mean + (self.spread or std) * self.z, self.meta, self.intention)
 
 
 class TableHuman(_LearnedHuman):
@@ -140,9 +151,8 @@ class TableHuman(_LearnedHuman):
         return self.table.meta
 
     def gaussian(self, obs: Observation) -> tuple[float, float]:
-        b = self.table.bins
-        c = int(b.cell(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, b.padded_history(obs.history)))
-        return float(self.table.mean_mps2[self.i, c]), float(self.table.std_mps2[self.i, c])
+        return self.table.gaussian(self.i, obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps,
+                                   self.table.bins.padded_history(obs.history))
 
 
 class GPHuman(_LearnedHuman):
@@ -153,9 +163,12 @@ class GPHuman(_LearnedHuman):
     def _load(self, scenario, intention) -> dict:
         models, meta = gp_for(scenario, self.models_dir)
         self.gp, self.k = models[intention], int(meta["k"])
+        self.table = policy_for(scenario, self.models_dir)  # for the states past the point
         return meta
 
     def gaussian(self, obs: Observation) -> tuple[float, float]:
+        if is_past(obs.d_h_m, obs.d_r_m):
+            return self.table.gaussian(0, obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, ())
         hist = np.zeros((self.k, 2))
         recent = list(obs.history)[-self.k:] if self.k else []
         if recent:

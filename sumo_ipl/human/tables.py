@@ -7,7 +7,11 @@ plus a JSON sidecar of metadata; loading validates version, bins, shapes and fin
 Policy table (section 4.2): for every intention and every cell of :class:`sumo_ipl.bins.Bins`
 (k = 2: 3^8 cells), the GP's predicted human acceleration ``mean_mps2``/``std_mps2`` [m/s^2] and
 ``probs``, the probabilities of the three acceleration classes (decelerate, keep, accelerate) under
-that Gaussian.
+that Gaussian. These cells describe the *approach*: both cars before the colliding point (d >= 0; the
+paper's "near" bin is [0, 5)). Once either front bumper is past the point the interaction is over and
+the intention no longer shows, so those states have their own small table, pooled over the
+intentions and indexed by the human's speed bin only: ``past_mean_mps2``, ``past_std_mps2`` and
+``past_probs`` (the 3^8 layout of the approach is kept; "past" never shares the "near" cells).
 
 Safe-probability table (section 4.3): p_G(x, a_R) = (alpha + n) / (alpha + beta + n) with the
 Beta prior alpha = 0.05, beta = 5 in every cell and n the count of (state cell, a_R) in the expert
@@ -30,9 +34,14 @@ from ..errors import ModelError
 from ..files import atomic_write
 from ..world import INTENTIONS, RobotAction
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 PRIOR_ALPHA = 0.05
 PRIOR_BETA = 5.0
+
+
+def is_past(d_h_m, d_r_m):
+    """Is either front bumper past the colliding point (the interaction over)? Vectorised."""
+    return (np.asarray(d_h_m) < 0) | (np.asarray(d_r_m) < 0)
 
 
 def class_probs(mean_mps2: np.ndarray, std_mps2: np.ndarray, bins: Bins) -> np.ndarray:
@@ -55,18 +64,32 @@ class PolicyTable:
     mean_mps2: np.ndarray  # (n_intentions, n_cells)
     std_mps2: np.ndarray  # (n_intentions, n_cells)
     probs: np.ndarray  # (n_intentions, n_cells, n_accel_bins)
+    past_mean_mps2: np.ndarray  # (n_speed,): either car past the point, by the human's speed bin
+    past_std_mps2: np.ndarray  # (n_speed,)
+    past_probs: np.ndarray  # (n_speed, n_accel_bins)
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        n_i, n_c, n_a = len(self.intentions), self.bins.n_cells, self.bins.n_accel
-        for name, shape in (("mean_mps2", (n_i, n_c)), ("std_mps2", (n_i, n_c)), ("probs", (n_i, n_c, n_a))):
+        n_i, n_c, n_a, n_v = len(self.intentions), self.bins.n_cells, self.bins.n_accel, self.bins.n_speed
+        for name, shape in (("mean_mps2", (n_i, n_c)), ("std_mps2", (n_i, n_c)), ("probs", (n_i, n_c, n_a)),
+                            ("past_mean_mps2", (n_v,)), ("past_std_mps2", (n_v,)), ("past_probs", (n_v, n_a))):
             arr = getattr(self, name)
             if arr.shape != shape:
                 raise ModelError(f"policy table {name} has shape {arr.shape}, expected {shape} for its bins; retrain")
             if not np.all(np.isfinite(arr)):
                 raise ModelError(f"policy table {name} holds NaN or inf; retrain the model")
-        if np.any(self.std_mps2 < 0) or np.any(self.probs < 0) or not np.allclose(self.probs.sum(-1), 1.0, atol=1e-6):
-            raise ModelError("policy table has negative std or class probabilities that do not sum to 1; retrain")
+        for std, probs in ((self.std_mps2, self.probs), (self.past_std_mps2, self.past_probs)):
+            if np.any(std < 0) or np.any(probs < 0) or not np.allclose(probs.sum(-1), 1.0, atol=1e-6):
+                raise ModelError("policy table has negative std or class probabilities that do not sum to 1; retrain")
+
+    def gaussian(self, intention_index: int, d_h_m: float, d_r_m: float, v_h_mps: float, v_r_mps: float,
+                 history_flat) -> tuple[float, float]:
+        """(mean, std) [m/s^2] of a_H: the approach cell, or the past table once a car is past the point."""
+        if is_past(d_h_m, d_r_m):
+            v = int(self.bins.speed_bin(v_h_mps))
+            return float(self.past_mean_mps2[v]), float(self.past_std_mps2[v])
+        c = int(self.bins.cell(d_h_m, d_r_m, v_h_mps, v_r_mps, history_flat))
+        return float(self.mean_mps2[intention_index, c]), float(self.std_mps2[intention_index, c])
 
     def intention_index(self, intention: str) -> int:
         try:
@@ -164,20 +187,22 @@ def _load(path: Path, kind: str, names: tuple[str, ...]) -> tuple[dict, dict]:
 
 def save_policy(table: PolicyTable, path: str | Path) -> None:
     """Write a policy table (``.npz`` + ``.json``)."""
-    _save(Path(path), "policy_table", {"mean_mps2": table.mean_mps2, "std_mps2": table.std_mps2, "probs": table.probs},
+    _save(Path(path), "policy_table", {"mean_mps2": table.mean_mps2, "std_mps2": table.std_mps2, "probs": table.probs,
+                                       "past_mean_mps2": table.past_mean_mps2, "past_std_mps2": table.past_std_mps2,
+                                       "past_probs": table.past_probs},
           {"bins": table.bins.to_dict(), "intentions": list(table.intentions), **table.meta})
 
 
 def load_policy(path: str | Path) -> PolicyTable:
     """Read and validate a policy table."""
-    arrays, meta = _load(Path(path), "policy_table", ("mean_mps2", "std_mps2", "probs"))
+    names = ("mean_mps2", "std_mps2", "probs", "past_mean_mps2", "past_std_mps2", "past_probs")
+    arrays, meta = _load(Path(path), "policy_table", names)
     bins = Bins.from_dict(meta.get("bins", {}))
     intentions = tuple(meta.get("intentions", ()))
     if set(intentions) != set(INTENTIONS):
         raise ModelError(f"{str(path)!r} covers intentions {intentions}, expected {INTENTIONS}; retrain")
     extra = {k: v for k, v in meta.items() if k not in ("bins", "intentions")}
-    return PolicyTable(bins, intentions, arrays["mean_mps2"].astype(float), arrays["std_mps2"].astype(float),
-                       arrays["probs"].astype(float), extra)
+    return PolicyTable(bins, intentions, *(arrays[n].astype(float) for n in names), extra)
 
 
 def save_safe(table: SafeTable, path: str | Path) -> None:

@@ -26,7 +26,10 @@ from ..errors import InputError
 from ..world import INTENTIONS, RobotAction
 from . import cells, schema
 from .gp import HumanGP, save_gp
-from .tables import PolicyTable, SafeTable, class_probs, model_paths, save_policy, save_safe
+from .tables import PolicyTable, SafeTable, class_probs, is_past, model_paths, save_policy, save_safe
+
+#: Floor of the past table's std [m/s^2] (the GP's noise floor, gp.py).
+PAST_STD_FLOOR_MPS2 = 0.5
 
 
 @dataclass(frozen=True)
@@ -82,24 +85,42 @@ def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[lis
             raise InputError(f"no {intention} interactions for scenario {scenario}; record both intentions")
         rng = np.random.default_rng(np.random.SeedSequence([config.seed, i_int]))
         train_eps, test_eps = split_episodes(rows["episode"].to_numpy(), config.test_fraction, rng)
+        # the GP learns the approach; rows with a car past the point go to the past table
+        approach = ~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float))
         is_train = rows["episode"].isin(train_eps).to_numpy()
-        pick = np.flatnonzero(is_train)
+        is_test = ~is_train & approach
+        pick = np.flatnonzero(is_train & approach)
         if len(pick) > config.n_fit:
             pick = np.sort(rng.choice(pick, size=config.n_fit, replace=False))
-        train_rows[intention] = rows.iloc[np.flatnonzero(is_train)]
+        train_rows[intention] = rows.iloc[np.flatnonzero(is_train & approach)]
         for k in config.ks:
             X, y = design(rows, k)
             tasks.append({"scenario": scenario, "intention": intention, "k": k, "X": X[pick], "y": y[pick],
-                          "X_test": X[~is_train], "y_test": y[~is_train], "seed": config.seed})
+                          "X_test": X[is_test], "y_test": y[is_test], "seed": config.seed})
     return tasks, train_rows
 
 
-def policy_table(models: dict[str, HumanGP], bins: Bins, points: dict, meta: dict) -> PolicyTable:
-    """Tabulate the GPs at every cell's query point: mean, std and class probabilities (section 4.2)."""
+def past_table(df: pd.DataFrame, bins: Bins) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and std of a_H [m/s^2] per human speed bin over the rows with a car past the point, both
+    intentions pooled (the interaction is over); a bin without rows takes all past rows' figures."""
+    past = df[is_past(df["d_H_m"].to_numpy(float), df["d_R_m"].to_numpy(float))]
+    a = past["a_H_mps2"].to_numpy(float)
+    v = bins.speed_bin(past["v_H_mps"].to_numpy(float))
+    all_mean, all_std = (float(a.mean()), float(a.std())) if len(a) else (0.0, 1.0)
+    mean = np.array([a[v == i].mean() if np.sum(v == i) >= 5 else all_mean for i in range(bins.n_speed)])
+    std = np.array([a[v == i].std() if np.sum(v == i) >= 5 else all_std for i in range(bins.n_speed)])
+    return mean, np.maximum(std, PAST_STD_FLOOR_MPS2)
+
+
+def policy_table(models: dict[str, HumanGP], bins: Bins, points: dict, meta: dict,
+                 past: tuple[np.ndarray, np.ndarray]) -> PolicyTable:
+    """Tabulate the GPs at every cell's query point: mean, std and class probabilities (section 4.2);
+    ``past`` is the (mean, std) per speed bin once a car is past the point."""
     grid = cells.query_grid(bins, points)
     mean, std = zip(*(models[i].predict(grid) for i in INTENTIONS))
     mean, std = np.stack(mean), np.stack(std)
-    return PolicyTable(bins, INTENTIONS, mean, std, class_probs(mean, std, bins), meta)
+    return PolicyTable(bins, INTENTIONS, mean, std, class_probs(mean, std, bins), past[0], past[1],
+                       class_probs(past[0], past[1], bins), meta)
 
 
 def safe_table(df: pd.DataFrame, bins: Bins, actions: tuple[RobotAction, ...], meta: dict) -> SafeTable:
@@ -161,7 +182,7 @@ def train(data: dict[str, pd.DataFrame], actions: dict[str, tuple[RobotAction, .
         save_gp(models, models_dir / f"{sc}.gp.npz",
                 {**common, "bins": config.bins.to_dict(), "cell_points": points,
                  "a_H_range_mps2": policy_meta["a_H_range_mps2"]})
-        save_policy(policy_table(models, config.bins, points, policy_meta), policy_path)
+        save_policy(policy_table(models, config.bins, points, policy_meta, past_table(df, config.bins)), policy_path)
         save_safe(safe_table(df, config.bins, actions[sc], {**common, "n_pairs": int(len(df))}), safe_path)
     return pd.DataFrame([{k: r[k] for k in ("scenario", "intention", "k", "train_mse", "test_mse", "n_fit", "n_test")}
                          for r in results]).sort_values(["scenario", "intention", "k"]).reset_index(drop=True)

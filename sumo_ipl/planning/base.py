@@ -36,6 +36,10 @@ class Planner(ABC):
         """Start an episode."""
         self.scenario, self.rng = scenario, rng
 
+    def reveal(self, intention: str) -> None:
+        """The true intention, told by the co-simulation after ``reset``. Planners ignore it; only an
+        oracle control (``oracle-myopic``: the value of perfect information) uses it."""
+
     def actions(self) -> tuple[RobotAction, ...]:
         """The scenario's robot actions (switches only in lane-switch)."""
         return LANE_SWITCH_ACTIONS if self.scenario.lane_switch else SPEED_ACTIONS

@@ -4,7 +4,9 @@ One planner, three settings, registered by name:
 
 - ``ipl-g``: eq. (5), the bonus weighted by the learned safe probability p_G(x, a_R);
 - ``ipl``: eq. (4), p_G = 1;
-- ``myopic``: beta = 0, no bonus: the mean MDP of the current belief.
+- ``myopic``: beta = 0, no bonus: the mean MDP of the current belief;
+- ``oracle-myopic``: myopic with the belief fixed to the true intention (a control, not a planner a
+  car could have): what knowing the intention is worth, the bound on what exploring can gain.
 
 At each decision the planner updates its belief over the intention from the human's last realised
 acceleration (Bayes' rule with the policy table, :mod:`.belief`), solves the mean MDP of that belief
@@ -22,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, ModelError
-from ..human.tables import PolicyTable, SafeTable, default_models_dir, load_policy, load_safe, model_paths
+from ..human.tables import (PolicyTable, SafeTable, default_models_dir, is_past, load_policy, load_safe,
+                            model_paths)
 from ..scenario import Scenario
 from ..world import SPEED_ACTIONS, Observation, RobotAction
 from .base import Decision, Planner, register_planner
@@ -48,14 +51,17 @@ class IntentionPlanner(Planner):
 
     def __init__(self, *, beta: float = DEFAULT_BETA, guided: bool = True, policy: PolicyTable | None = None,
                  safe: SafeTable | None = None, models_dir: str | Path | None = None,
-                 config: SearchConfig = SearchConfig(), reward: Reward = Reward(), name: str | None = None):
+                 config: SearchConfig = SearchConfig(), reward: Reward = Reward(), name: str | None = None,
+                 oracle: bool = False):
         if not (np.isfinite(beta) and beta >= 0):
             raise InputError(f"beta = {beta} must be a finite number >= 0")
         if not config.level_decisions or any(int(m) != m or m < 1 for m in config.level_decisions):
             raise InputError(f"level_decisions {config.level_decisions} must be positive whole numbers")
         if not 0 < config.gamma < 1:
             raise InputError(f"gamma = {config.gamma} must be in (0, 1)")
-        self.beta, self.guided = float(beta), guided
+        if oracle and beta != 0:
+            raise InputError("an oracle knows the intention: it has nothing to explore; use beta = 0")
+        self.beta, self.guided, self.oracle = float(beta), guided, oracle
         self.policy, self.safe, self.models_dir = policy, safe, models_dir
         self.config, self.reward = config, reward
         self.name = name or ("myopic" if beta == 0 else "ipl-g" if guided else "ipl")
@@ -82,6 +88,12 @@ class IntentionPlanner(Planner):
         self.i_conservative_ = policy.intention_index("conservative")
         self.probs_ = np.ascontiguousarray(policy.probs.transpose(1, 0, 2))  # (cell, intention, class)
         self.prev_cell_ = None
+
+    def reveal(self, intention: str) -> None:
+        if self.oracle:
+            probs = np.array([1.0 if i == intention else 0.0 for i in self.policy_.intentions])
+            self.belief_ = IntentionBelief(self.policy_.intentions, prior=probs,
+                                           likelihood_floor=self.config.likelihood_floor, belief_floor=0.0)
 
     def _tables(self, sc: Scenario) -> tuple[PolicyTable, SafeTable | None]:
         need_safe = self.guided and self.beta > 0
@@ -112,10 +124,7 @@ class IntentionPlanner(Planner):
     def _search_model(self, obs: Observation) -> SearchModel:
         acts = self.actions()
         guide_speed = self.guide_[:, [acts.index(a) for a in SPEED_ACTIONS]]
-        guide_switch = None
-        if self.scenario.lane_switch:
-            guide_switch = self.guide_[:, acts.index(self._goal_switch(obs))]
-        return SearchModel(self.cm_, self.index_, self.probs_, guide_speed, guide_switch, self.reward,
+        return SearchModel(self.cm_, self.index_, self.probs_, guide_speed, self.policy_.past_probs, self.reward,
                            self.config, self.beta)
 
     def _goal_switch(self, obs: Observation) -> RobotAction:
@@ -126,13 +135,15 @@ class IntentionPlanner(Planner):
         """Bayes' rule from the human's acceleration over the last period (the newest history entry),
         with the likelihood of the cell the human acted in; returns the belief."""
         bins = self.policy_.bins
-        if self.prev_cell_ is not None and obs.history:
+        # no update from a period the human acted in past the point: the intention no longer shows there
+        if self.prev_cell_ is not None and obs.history and not self.oracle:
             seen = int(bins.accel_bin(obs.history[-1][1]))
             self.belief_.update(observed_likelihood(self.probs_[self.prev_cell_], seen, self.prev_v_h_,
                                                     self.scenario.human.max_speed_mps,
                                                     self.scenario.decision_period_s, bins.accel_mps2))
         hist = bins.padded_history(obs.history)
-        self.prev_cell_ = int(bins.cell(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, hist))
+        past = bool(is_past(obs.d_h_m, obs.d_r_m))
+        self.prev_cell_ = None if past else int(bins.cell(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, hist))
         self.prev_v_h_ = obs.v_h_mps
         return self.belief_.probs
 
@@ -143,12 +154,13 @@ class IntentionPlanner(Planner):
                      obs.v_r_mps, self.index_.history_parts(hist))
         q = {a: float(res.q_speed[i]) for i, a in enumerate(SPEED_ACTIONS)}
         bonus_value = {a: float(res.bonus_value_speed[i]) for i, a in enumerate(SPEED_ACTIONS)}
+        r_b = {a: float(res.r_b_speed[i]) for i, a in enumerate(SPEED_ACTIONS)}
         if self.scenario.lane_switch:
             goal_switch = self._goal_switch(obs)
             for a in _SWITCHES:  # the other direction leaves the road: never chosen
                 q[a] = res.q_switch if a is goal_switch else -np.inf
-                bonus_value[a] = res.bonus_value_switch if a is goal_switch else 0.0
-        return q, {"bonus_value": bonus_value, "r_b": res.r_b_root, "nodes": res.nodes}
+                bonus_value[a] = r_b[a] = 0.0  # the switch ends the episode: nothing more to learn
+        return q, {"bonus_value": bonus_value, "r_b": r_b, "nodes": res.nodes}
 
     def plan(self, obs: Observation) -> Decision:
         self.observe(obs)
@@ -158,7 +170,7 @@ class IntentionPlanner(Planner):
         state = int(self.index_.state_code(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps))
         return Decision(best, {
             "belief_conservative": float(self.belief_.probs[self.i_conservative_]),
-            "bonus": float(extra["r_b"]),
+            "bonus": float(extra["r_b"][best]),
             "p_G": float(self.guide_[state, acts.index(best)]),
             "q_value": float(q[best]),
             "exploration_value": float(extra["bonus_value"][best]),
@@ -176,3 +188,4 @@ def _factory(name: str, **defaults):
 register_planner("ipl-g", _factory("ipl-g", guided=True))
 register_planner("ipl", _factory("ipl", guided=False))
 register_planner("myopic", _factory("myopic", beta=0.0))
+register_planner("oracle-myopic", _factory("oracle-myopic", beta=0.0, oracle=True))

@@ -20,7 +20,8 @@ Conflict zone (derived from the scenario's car footprints, :meth:`ConflictModel.
   ``-(L_H + m) < d_H - d_R < L_R + m``.
 - lane switch (the ego's lane ends; its goal is the human's lane): the ego is never on the human's lane
   before it switches, so only a switch can collide: switching while ``-(L_H + m) < d_H - d_R < L_R + m``
-  is a collision, any other switch reaches the goal.
+  is a collision, and so is a switch whose bumper gap the closing speed would close within
+  ``SWITCH_TMTC_S`` (a near-miss at best); any other switch reaches the goal.
 
 Robot reward r_R (per decision, discounted by ``gamma`` per decision):
 
@@ -61,6 +62,9 @@ COLLISION_COST = 1000.0
 #: lane, half a metre across paths (SUMO flags contact of the footprints, with mingap-factor 0).
 GAP_MARGIN_M = 2.0
 CROSS_MARGIN_M = 0.5
+#: A lane switch must leave the two cars at least this TMTC [s] apart at their closing speed: the
+#: near-miss threshold (1 s) plus half a second for the human's reaction.
+SWITCH_TMTC_S = 1.5
 
 CROSSING, MERGE, LANE_SWITCH = "crossing", "merge", "lane_switch"
 
@@ -85,6 +89,7 @@ class ConflictModel:
     human_back_m: float
     gap_ahead_m: float  # along a lane: collision for -gap_behind_m < d_H - d_R < gap_ahead_m
     gap_behind_m: float
+    gap_margin_m: float  # the margin in gap_ahead_m / gap_behind_m (beyond the car lengths)
     goal_d_r_m: float  # crossing/merge: at the goal once d_R <= goal_d_r_m
     ego_max_speed_mps: float
     human_max_speed_mps: float
@@ -110,7 +115,7 @@ class ConflictModel:
             kind=kind,
             ego_front_m=ego_front, ego_back_m=e.length_m + h.width_m / 2 + cross_margin_m,
             human_front_m=human_front, human_back_m=h.length_m + e.width_m / 2 + cross_margin_m,
-            gap_ahead_m=e.length_m + gap_margin_m, gap_behind_m=h.length_m + gap_margin_m,
+            gap_ahead_m=e.length_m + gap_margin_m, gap_behind_m=h.length_m + gap_margin_m, gap_margin_m=gap_margin_m,
             goal_d_r_m=-(e.length_m + sc.goal_clearance_m),
             ego_max_speed_mps=e.max_speed_mps, human_max_speed_mps=h.max_speed_mps,
             dt_s=sc.step_length_s, steps_per_decision=sc.steps_per_decision,
@@ -133,10 +138,18 @@ class ConflictModel:
                     & (gap < self.gap_ahead_m) & (gap > -self.gap_behind_m))
         return np.zeros(np.broadcast(d_h, d_r).shape, dtype=bool)
 
-    def switch_collides(self, d_h: np.ndarray, d_r: np.ndarray) -> np.ndarray:
-        """Lane switch: would a switch now put the ego onto the human?"""
-        gap = np.asarray(d_h) - np.asarray(d_r)
-        return (gap < self.gap_ahead_m) & (gap > -self.gap_behind_m)
+    def switch_collides(self, d_h: np.ndarray, d_r: np.ndarray, v_h: np.ndarray, v_r: np.ndarray) -> np.ndarray:
+        """Lane switch: would a switch now put the ego onto the human, or so close in front of (behind)
+        it that the closing speed makes TMTC shorter than ``SWITCH_TMTC_S``?"""
+        rel = np.asarray(d_h) - np.asarray(d_r)  # > 0: the human is behind the ego
+        overlap = (rel < self.gap_ahead_m) & (rel > -self.gap_behind_m)
+        # bumper gaps [m] and closing speeds [m/s] with the human behind / ahead after the switch
+        gap_b, close_b = rel - (self.gap_ahead_m - self.gap_margin_m), np.asarray(v_h) - np.asarray(v_r)
+        gap_a, close_a = -rel - (self.gap_behind_m - self.gap_margin_m), -close_b
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fast_b = (rel > 0) & (close_b > 0) & (gap_b < SWITCH_TMTC_S * close_b)
+            fast_a = (rel <= 0) & (close_a > 0) & (gap_a < SWITCH_TMTC_S * close_a)
+        return overlap | fast_b | fast_a
 
 
 def euler_steps(v_mps: np.ndarray, a_mps2, n_steps: int, dt_s: float, v_max_mps,
@@ -235,5 +248,5 @@ def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gam
     t4 = _const_speed_time(need2 + x_stop, v_h)
     t_behind = np.where(t3 <= t_stop, t3, t4)
     t = np.minimum(t_ahead, t_behind)
-    now = ~cm.switch_collides(d_h, d_r)
+    now = ~cm.switch_collides(d_h, d_r, v_h, v_r)
     return np.where(now, reward.goal, value_of_arrival(t, reward, gamma, cm.period_s))

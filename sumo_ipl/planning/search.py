@@ -1,14 +1,18 @@
-"""Expectimax look-ahead of the intention POMDP-lite's mean MDP (eqs. 3 and 4, section 3.3/3.4).
+"""Expectimax look-ahead of the intention POMDP-lite's mean MDP (eqs. 4 and 5, sections 3.3/3.4).
 
 At a decision the planner solves, over a finite tree with a leaf estimate,
 
-    Q(x, a_R) = beta * p_G(x, a_R) * r_B(b, x) + r_R(b, x, a_R)
-                + gamma^m * sum_{a_H} P(a_H | b, x, h^k) * V(x', h'^k)            (eq. 4 with p_G, sect. 3.4)
+    Q(x, a_R) = beta * p_G(x, a_R) * r_B(b, x, a_R) + r_R(b, x, a_R)
+                + gamma^m * sum_{a_H} P(a_H | b, x, h^k) * V(x', h'^k)            (eq. 5; IPL: p_G = 1, eq. 4)
     V(x, h^k) = max_{a_R} Q(x, a_R),        V = the leaf estimate at the horizon,
 
 with the CURRENT belief b throughout (b is not updated inside the plan: the mean MDP of eq. 4), the mean
-transition P(a_H | b, x, h^k) = sum_theta b(theta) pi_H(a_H | x, h^k, theta) from the policy table, and the
-bonus r_B(b, x) of :func:`sumo_ipl.planning.belief.reward_bonus`. IPL is p_G = 1, myopic is beta = 0.
+transition P(a_H | b, x, h^k) = sum_theta b(theta) pi_H(a_H | x, h^k, theta) from the policy table, and
+the bonus r_B(b, x, a_R) = the expected L1 belief change that *taking a_R* brings. The human answers a_R
+at the next decision (a_R enters its history h^k there), so r_B(b, x, a_R) is the expectation, over the
+human's action now, of :func:`sumo_ipl.planning.belief.reward_bonus` in the child cell (x', h'^k) that
+a_R leads to; p_G(x, a_R) weights exactly the information that a_R gains (eq. 5). A child that ends the
+episode (goal, collision) gains nothing. Myopic is beta = 0.
 
 The tree is expanded level by level as whole numpy arrays (measured cheaper than node-by-node search): a level holds the
 robot's 3 speed actions x the human's 3 acceleration classes for every node of the level before, each
@@ -16,8 +20,9 @@ held for ``m`` decisions (``level_decisions``; m = 1 is one decision). Robot and
 integrated separately (each depends only on its own action) with the SUMO update rule, then combined for
 the collision check at every SUMO step. Terminal children (goal, collision) are dropped from the next
 level. In lane-switch the switch towards the human's lane is a leaf at every node: it ends the episode
-at the goal, or in a collision when the gap is too small. The search is deterministic and its budget
-is the fixed tree shape, not wall-clock time.
+at the goal, or in a collision when the gap is too small for the closing speed
+(:meth:`~sumo_ipl.planning.model.ConflictModel.switch_collides`). The search is deterministic and its
+budget is the fixed tree shape, not wall-clock time.
 """
 
 from __future__ import annotations
@@ -120,7 +125,7 @@ class SearchModel:
     index: TableIndex
     probs: np.ndarray  # (n_cells, n_intentions, 3)
     guide_speed: np.ndarray  # (n_states, 3): p_G of the speed actions (ones for IPL)
-    guide_switch: np.ndarray | None  # (n_states,): p_G of the switch towards the goal lane
+    past_probs: np.ndarray  # (n_speed, 3): a car past the point, by the human's speed bin (both intentions)
     reward: Reward
     config: SearchConfig
     beta: float
@@ -134,7 +139,7 @@ class SearchResult:
     q_switch: float  # -inf when there is no switch
     bonus_value_speed: np.ndarray  # (3,): the discounted beta * p_G * r_B part of q_speed
     bonus_value_switch: float
-    r_b_root: float
+    r_b_speed: np.ndarray  # (3,): r_B(b, x, a_R) at the root, the information each speed action gains
     nodes: int
 
 
@@ -163,6 +168,19 @@ def _motion(vr, dr, vh, dh, a_h_cls, steps, cm: ConflictModel):
     return v_t[:n_r], d_t[:n_r], v_t[n_r:], d_t[n_r:]
 
 
+def _cell_probs(model: SearchModel, dr, vr, rp, dh, vh, hp) -> np.ndarray:
+    """Class probabilities (n_r, n_h, n_intentions, 3) of every (robot, human) pair's cell: the approach
+    table, or the past table (the same for both intentions) once either car is past the point."""
+    ix = model.index
+    s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh)
+    p = model.probs[(s_r * ix.n_hist + rp)[:, None] + (s_h * ix.n_hist + hp)[None, :]]
+    past = (dr < 0)[:, None] | (dh < 0)[None, :]
+    if past.any():
+        pp = model.past_probs[np.searchsorted(ix.speed_edges, vh, "right")]  # (n_h, 3)
+        p = np.where(past[:, :, None, None], pp[None, :, None, :], p)
+    return p
+
+
 def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: float, v_r: float,
            history_parts: tuple[int, int]) -> SearchResult:
     """Solve the mean MDP of ``belief`` from one state by level-by-level expectimax.
@@ -188,15 +206,12 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
         steps = m * spd
         s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh)
         state = s_r[:, None] + s_h[None, :]  # (n_r, n_h)
-        p = model.probs[(s_r * ix.n_hist + rp)[:, None] + (s_h * ix.n_hist + hp)[None, :]]  # (n_r, n_h, I, 3)
+        p = _cell_probs(model, dr, vr, rp, dh, vh, hp)  # (n_r, n_h, I, 3)
         mix = np.einsum("i,rhic->rhc", belief, p)
-        if beta:
-            r_b = reward_bonus(belief, p, **floors)  # (n_r, n_h)
-            bonus = beta * model.guide_speed[state] * r_b[:, :, None]  # (n_r, n_h, 3)
-        else:
-            r_b, bonus = np.zeros((n_r, n_h)), np.zeros((n_r, n_h, 3))
-        if not levels:
-            r_b_root = float(r_b[0, 0])
+        # r_B of this level's cells: what the human's action here reveals, credited to the parent's a_R
+        r_b = reward_bonus(belief, p, **floors) if beta else np.zeros((n_r, n_h))
+        if levels:
+            levels[-1]["r_b_children"] = r_b
         vr_t, dr_t, vh_t, dh_t = _motion(vr, dr, vh, dh, a_h_cls, steps, cm)
         # events at each SUMO step, as (n_r*3, n_h*3) matrices; a collision in the step in which the goal
         # is reached counts, as in the co-simulation (collision first)
@@ -227,13 +242,13 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
             v0h = vh[:, None] if j == 0 else vh_t[:, :, j * spd - 1]
             c_rp = ix.shift(c_rp, 3 * ix.accel_class(((vr_t[:, :, last] - v0r) / period).reshape(-1)))
             c_hp = ix.shift(c_hp, ix.accel_class(((vh_t[:, :, last] - v0h) / period).reshape(-1)))
-        if lane_switch:
-            bad = cm.switch_collides(dh[None, :], dr[:, None])
+        if lane_switch:  # a leaf: it ends the episode, so it gains no information (bonus 0)
+            bad = cm.switch_collides(dh[None, :], dr[:, None], vh[None, :], vr[:, None])
             q_sw = np.where(bad, -rw.collision, rw.goal)
-            b_sw = beta * model.guide_switch[state] * r_b if beta else np.zeros((n_r, n_h))
         else:
-            q_sw = b_sw = None
-        levels.append((mix, r, bonus, alive, child_alive, q_sw, b_sw, gamma ** m))
+            q_sw = None
+        levels.append({"mix": mix, "r": r, "guide": model.guide_speed[state], "alive": alive,
+                       "child_alive": child_alive, "q_sw": q_sw, "disc": gamma ** m})
         dr, vr, rp = dr_t[:, :, -1].reshape(-1), vr_t[:, :, -1].reshape(-1), c_rp
         dh, vh, hp = dh_t[:, :, -1].reshape(-1), vh_t[:, :, -1].reshape(-1), c_hp
         alive = child_alive
@@ -241,24 +256,34 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
         if not alive.any():
             break
 
+    if beta and "r_b_children" not in levels[-1]:  # r_B of the leaves' cells
+        levels[-1]["r_b_children"] = reward_bonus(belief, _cell_probs(model, dr, vr, rp, dh, vh, hp), **floors)
+
     # back up from the horizon: V at the leaves is the r_R-only leaf estimate (no bonus)
     v_next = leaf_value(cm, dh[None, :], dr[:, None], vh[None, :], vr[:, None], rw, gamma)
     bv_next = np.zeros_like(v_next)
-    for mix, r, bonus, alive, child_alive, q_sw, b_sw, disc in reversed(levels):
-        n_r, n_h = alive.shape
+    for lv in reversed(levels):
+        mix, child_alive, disc = lv["mix"], lv["child_alive"], lv["disc"]
+        n_r, n_h = lv["alive"].shape
+        if beta:  # eq. 5: beta * p_G(x, a_R) * E_{a_H}[r_B of the child a_R leads to]
+            r_b_c = np.where(child_alive, lv["r_b_children"], 0.0).reshape(n_r, 3, n_h, 3)
+            r_b_a = np.einsum("rhc,rahc->rha", mix, r_b_c)
+            bonus = beta * lv["guide"] * r_b_a
+        else:
+            r_b_a = bonus = np.zeros((n_r, n_h, 3))
         v_c = np.where(child_alive, disc * v_next, 0.0).reshape(n_r, 3, n_h, 3)
         bv_c = np.where(child_alive, disc * bv_next, 0.0).reshape(n_r, 3, n_h, 3)
-        q = bonus + np.einsum("rhc,rahc->rha", mix, r.reshape(n_r, 3, n_h, 3) + v_c)
+        q = bonus + np.einsum("rhc,rahc->rha", mix, lv["r"].reshape(n_r, 3, n_h, 3) + v_c)
         bq = bonus + np.einsum("rhc,rahc->rha", mix, bv_c)
-        if q_sw is not None:
-            q = np.concatenate([q, (b_sw + q_sw)[:, :, None]], axis=2)
-            bq = np.concatenate([bq, b_sw[:, :, None]], axis=2)
+        if lv["q_sw"] is not None:
+            q = np.concatenate([q, lv["q_sw"][:, :, None]], axis=2)
+            bq = np.concatenate([bq, np.zeros((n_r, n_h, 1))], axis=2)
         best = q.argmax(axis=2)[:, :, None]
         v_next = np.take_along_axis(q, best, axis=2)[:, :, 0]
         bv_next = np.take_along_axis(bq, best, axis=2)[:, :, 0]
     q0, bq0 = q[0, 0], bq[0, 0]
     return SearchResult(
         q_speed=q0[:3].copy(), q_switch=float(q0[3]) if q0.size > 3 else -np.inf,
-        bonus_value_speed=bq0[:3].copy(), bonus_value_switch=float(bq0[3]) if bq0.size > 3 else 0.0,
-        r_b_root=r_b_root, nodes=nodes,
+        bonus_value_speed=bq0[:3].copy(), bonus_value_switch=0.0,
+        r_b_speed=r_b_a[0, 0].copy(), nodes=nodes,
     )

@@ -41,31 +41,69 @@ class YieldPlanner(_RulePlanner):
 
 
 class HeuristicPlanner(_RulePlanner):
-    """Heuristic-k (section 5): explore (accelerate) for the first k decisions, then go if the human
-    slowed down, otherwise wait until the human has passed."""
+    """Heuristic-k (section 5): explore (accelerate) for the first k decisions, then decide once from
+    what it saw: go if the human slowed down, otherwise wait until the human has passed, then go.
+
+    "Slowed down" is the human's mean acceleration over the exploration below the decelerate bin edge.
+    A go never drives into a conflict that is not free: crossing and merging, it brakes (emergency)
+    when keeping on accelerating would meet the human within ``LOOKAHEAD_S`` at the human's current
+    speed; in lane-switch it switches only into a gap that the closing speed leaves open
+    (:meth:`~sumo_ipl.planning.model.ConflictModel.switch_collides`) and holds its speed until then.
+    """
 
     name = "heuristic"
+    LOOKAHEAD_S = 3.0
 
     def __init__(self, k: int = 2):
         self.k = k
 
     def reset(self, scenario, rng) -> None:
         super().reset(scenario, rng)
-        self.human_slowed = False
-        self.v_h_start_mps = None
+        from .model import ConflictModel
+
+        self.cm = ConflictModel.from_scenario(scenario)
+        self.start = None  # (time, human speed) at the first decision
+        self.go = None  # decided once, after the exploration
 
     def plan(self, obs: Observation) -> Decision:
-        # "The human slowed down": its mean acceleration since the start of the episode fell below
-        # the decelerate bin edge. A mean over the whole exploration, not one noisy decision period.
-        if self.v_h_start_mps is None:
-            self.v_h_start_mps, self.t_start_s = obs.v_h_mps, obs.time_s
-        elapsed = obs.time_s - self.t_start_s
-        if elapsed > 0 and (obs.v_h_mps - self.v_h_start_mps) / elapsed < SLOWED_DOWN_MPS2:
-            self.human_slowed = True
-        if obs.decision < self.k:
-            return Decision(RobotAction.ACCELERATE, {"exploring": 1.0})
-        go = self.human_slowed or obs.human_passed
-        return Decision(self._go(obs) if go else self._wait(obs), {"exploring": 0.0})
+        if self.start is None:
+            self.start = (obs.time_s, obs.v_h_mps)
+        if obs.decision < self.k and not obs.human_passed:
+            action = RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
+            return Decision(action, {"exploring": 1.0})
+        if self.go is None:
+            elapsed = obs.time_s - self.start[0]
+            slowed = elapsed > 0 and (obs.v_h_mps - self.start[1]) / elapsed < SLOWED_DOWN_MPS2
+            self.go = bool(slowed)
+        if self.go or obs.human_passed:
+            return Decision(self._safe_go(obs), {"exploring": 0.0})
+        return Decision(self._wait(obs), {"exploring": 0.0})
+
+    def _safe_go(self, obs: Observation) -> RobotAction:
+        if self.scenario.lane_switch:
+            if self.cm.switch_collides(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps):
+                return RobotAction.KEEP  # no gap yet: hold
+            return self._go(obs)
+        return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
+
+    def _conflict_ahead(self, obs: Observation) -> bool:
+        """Would the ego, accelerating, meet the human (at its current speed) within LOOKAHEAD_S, while
+        it can still stop before the conflict zone? (Once it cannot, braking would stop it in the way.)"""
+        if self.scenario.lane_switch:
+            return False  # the ego is not on the human's lane before it switches
+        from ..world import DECEL_MPS2, euler_step
+
+        cm, d_r, d_h, v_r = self.cm, obs.d_r_m, obs.d_h_m, obs.v_r_mps
+        if v_r * v_r / (2 * -DECEL_MPS2) >= d_r - cm.ego_front_m:
+            return False
+        for _ in range(round(self.LOOKAHEAD_S / cm.dt_s)):
+            v_r, dx = euler_step(v_r, RobotAction.ACCELERATE.accel_mps2, cm.dt_s, cm.ego_max_speed_mps)
+            d_r, d_h = d_r - dx, d_h - obs.v_h_mps * cm.dt_s
+            if d_r <= cm.goal_d_r_m:
+                return False
+            if cm.collide(d_h, d_r):
+                return True
+        return False
 
 
 register_planner("go", GoPlanner)

@@ -2,7 +2,7 @@
 
 The synthetic conservative human brakes when the robot pushed (accelerated over the last decision) or
 when the robot is near the colliding point; otherwise it keeps its speed. The aggressive one keeps its
-speed whatever the robot does. Their difference shows only after the robot accelerates, which is what
+speed whatever the robot does, and so do both once a car is past the point. Their difference shows only after the robot accelerates, which is what
 makes exploring informative. The synthetic expert (safe table) accelerates or switches only when the
 robot is slow or far from the point.
 """
@@ -29,7 +29,9 @@ def synthetic_policy(bins: Bins = Bins(), brake_mps2: float = BRAKE_MPS2, spread
     mean = np.zeros((len(INTENTIONS), bins.n_cells))
     mean[INTENTIONS.index("conservative")] = np.where(pushed | near, brake_mps2, 0.0)
     std = np.full_like(mean, spread_mps2)
-    return PolicyTable(bins, INTENTIONS, mean, std, class_probs(mean, std, bins), {"synthetic": True})
+    past_mean, past_std = np.zeros(bins.n_speed), np.full(bins.n_speed, spread_mps2)  # past the point: keep
+    return PolicyTable(bins, INTENTIONS, mean, std, class_probs(mean, std, bins), past_mean, past_std,
+                       class_probs(past_mean, past_std, bins), {"synthetic": True})
 
 
 def synthetic_safe(bins: Bins = Bins(), lane_switch: bool = False, n_demo: float = 50.0) -> SafeTable:
