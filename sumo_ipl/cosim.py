@@ -3,7 +3,14 @@
 Every ``decision_period_s`` both drivers see the paper's x = (d_H, d_R, v_H, v_R) and the last k
 realised (a_R, a_H) pairs; their accelerations are held over the period and applied every SUMO step
 through :func:`sumo_ipl.world.euler_step`, the same rule the planner predicts with. An episode ends
-at the goal, at a collision, or at the time limit; every outcome is returned, none dropped.
+at the goal, at a collision, at the time limit, or when the human car leaves the network before the
+ego reaches its goal (``human_left``); every outcome is returned, none dropped.
+
+In lane-switch SUMO runs its sublane model: a switch is a gradual lateral motion towards the human's
+lane at the ego's maxSpeedLat for as long as the planner keeps choosing it (it keeps its speed
+meanwhile); any other action moves the ego back to its lane's centre (an abort). Both drivers see the
+ego's lateral offset (``Observation.ego_lateral_m``); the goal is reached when the ego's centre
+crosses into the human's lane.
 """
 
 from __future__ import annotations
@@ -18,14 +25,17 @@ import numpy as np
 import pandas as pd
 
 from . import metrics
-from .errors import InputError, SimulationError
+from .errors import InputError, SimulationError, VehicleLeft
 from .human.base import HumanDriver
 from .planning.base import Decision, Planner
 from .scenario import InitialState, Scenario, SETTINGS
-from .sumo import LANE_CHANGE_MODE_EXTERNAL, Sumo
+from .sumo import SUBLANE_RESOLUTION_M, Sumo
 from .world import HISTORY_LEN, INTENTIONS, Observation, RobotAction, euler_step
 
-OUTCOMES = ("goal", "collision", "timeout")
+OUTCOMES = ("goal", "collision", "timeout", "human_left")
+#: Lateral distance [m] asked for at every step of a switch: more than a lane, so SUMO moves the car at
+#: its maxSpeedLat until its centre is in the next lane (the goal).
+LANE_SWITCH_REQUEST_M = 4.0
 
 
 @dataclass(frozen=True)
@@ -56,13 +66,11 @@ def episode_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator
 def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, setting: str = "safe",
                 intention: str = "random", seed: int = 0, initial: InitialState | None = None,
                 sim: Sumo | None = None, sumo_args: tuple[str, ...] = (),
-                on_decision: Callable[[Sumo, Observation, Decision], None] | None = None,
-                ego_lane_change_mode: int = LANE_CHANGE_MODE_EXTERNAL) -> Episode:
+                on_decision: Callable[[Sumo, Observation, Decision], None] | None = None) -> Episode:
     """Run one episode in SUMO and return it.
 
     ``sim`` reuses a running SUMO (one per process); ``sumo_args`` are extra SUMO options (e.g. the
-    SSM device); ``on_decision`` is called after every decision (e.g. to colour the cars in sumo-gui);
-    ``ego_lane_change_mode`` hands the ego's lane changes to SUMO (the demonstrations' expert).
+    SSM device); ``on_decision`` is called after every decision (e.g. to colour the cars in sumo-gui).
     """
     if setting not in SETTINGS:
         raise InputError(f"unknown setting {setting!r}; use one of {', '.join(SETTINGS)}")
@@ -78,12 +86,14 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
 
     sim = sim or Sumo()
     ego, hum = scenario.ego, scenario.human
+    if scenario.lane_switch:
+        sumo_args = ("--lateral-resolution", repr(SUBLANE_RESOLUTION_M), *sumo_args)
     sim.load(str(scenario.network_path), str(scenario.routes_path), scenario.step_length_s, seed, sumo_args)
     sim.insert(ego.id, ego.route_id, ego.vtype, ego.depart_lane, pos_r, initial.v_R_mps)
     sim.insert(hum.id, hum.route_id, human.vtype(scenario, intention), hum.depart_lane, pos_h, initial.v_H_mps)
     sim.step()
     sim.check_departed(ego.id, hum.id)
-    sim.take_control(ego.id, lane_change_mode=ego_lane_change_mode)
+    sim.take_control(ego.id)
     if human.external:
         sim.take_control(hum.id)
     planner.reset(scenario, planner_rng)
@@ -99,12 +109,20 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
     v_at_decision = (initial.v_R_mps, initial.v_H_mps)
     collided, outcome, decision = False, "timeout", -1
     for step in range(max_steps + 1):
-        e, h = sim.read(ego.id), sim.read(hum.id)
+        e = sim.read(ego.id)
+        try:
+            h = sim.read(hum.id)
+        except VehicleLeft:  # the human drove off the end of its route: the episode ends without a goal
+            outcome = "human_left"
+            rows[-1] |= {"action_R": "", "a_R_mps2": math.nan, "a_H_mps2": math.nan}
+            break
         d_h, d_r = scenario.distances(e.lane_id, e.lane_pos_m, h.lane_id, h.lane_pos_m)
         at_goal = scenario.at_goal(d_r, e.lane_index)
+        toward = scenario.target_lane_index - e.lane_index  # lane-switch: +1 left, -1 right, 0 there
+        lateral = e.lateral_m * toward if toward in (-1, 1) else 0.0
         row = {
             "step": step, "time_s": round(step * dt, 9), "decision": max(decision, 0),
-            **_car("ego", e, ego), **_car("human", h, hum), "d_H_m": d_h, "d_R_m": d_r,
+            **_car("ego", e, ego), **_car("human", h, hum), "d_H_m": d_h, "d_R_m": d_r, "ego_lateral_m": lateral,
             "intention": intention, "collision": collided, "at_goal": at_goal,
         }
         ended = collided or at_goal or step == max_steps
@@ -119,18 +137,21 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
             decision += 1
             v_at_decision = (e.speed_mps, h.speed_mps)
             obs = Observation(step * dt, d_h, d_r, h.speed_mps, e.speed_mps, tuple(history),
-                              e.lane_index, h.lane_index, scenario.human_passed(d_h, d_r), at_goal, decision)
+                              e.lane_index, h.lane_index, scenario.human_passed(d_h, d_r), at_goal, decision,
+                              lateral)
             t0 = time.perf_counter()
             chosen = planner.plan(obs)
             plan_time = time.perf_counter() - t0
             action, info = chosen.action, chosen.info
             a_h = human.act(obs) if human.external else math.nan
             if action.lane_delta:
-                _switch(sim, scenario, planner, ego.id, e.lane_index + action.lane_delta)
+                _check_switch(scenario, planner, e.lane_index + action.lane_delta)
             if on_decision is not None:
                 on_decision(sim, obs, chosen)
             row |= {"plan_time_s": plan_time, **info}
             row["decision"] = decision
+        if scenario.lane_switch:  # towards the human's lane while switching, else back to the centre
+            sim.move_lateral(ego.id, action.lane_delta * LANE_SWITCH_REQUEST_M if action.lane_delta else -e.lateral_m)
         room = d_r if (scenario.lane_switch and e.lane_index == ego.depart_lane) else math.inf
         v_r, _ = euler_step(e.speed_mps, action.accel_mps2, dt, ego.max_speed_mps, room)
         a_r = (v_r - e.speed_mps) / dt
@@ -156,8 +177,7 @@ def _car(prefix: str, s, spec) -> dict:
     }
 
 
-def _switch(sim: Sumo, scenario: Scenario, planner: Planner, ego_id: str, lane_index: int) -> None:
+def _check_switch(scenario: Scenario, planner: Planner, lane_index: int) -> None:
     if not scenario.lane_switch or not 0 <= lane_index < scenario.ego_start_lanes:
         raise SimulationError(f"planner {planner.name!r} asked for lane {lane_index}, which this "
                               f"scenario ({scenario.name}) does not offer; fix the planner's action set")
-    sim.change_lane(ego_id, lane_index, scenario.decision_period_s)

@@ -15,6 +15,10 @@ class SimulationError(SumoIplError):
     """SUMO refused or failed an operation (start, insertion, stepping)."""
 
 
+class VehicleLeft(SimulationError):
+    """A car is no longer in the simulation (it drove off the end of its route)."""
+
+
 class ModelError(SumoIplError):
     """A model file is missing, corrupt, or does not match what the code expects."""
 

@@ -19,17 +19,17 @@ from typing import Sequence
 
 import libsumo
 
-from .errors import SimulationError
+from .errors import SimulationError, VehicleLeft
 
 #: Speed mode 32: every safety check off except "disregard right of way inside the junction",
 #: i.e. the car does exactly what it is told (README, "Co-simulation").
 SPEED_MODE_EXTERNAL = 32
 #: Lane-change mode 0: SUMO never changes lanes by itself, and a requested change ignores others.
 LANE_CHANGE_MODE_EXTERNAL = 0
-#: SUMO's default lane-change mode (1621): its own strategic lane changes, made only into a safe gap.
-#: A car that needs to change this way also asks the follower in the target lane to make room, which
-#: a cooperative driver (high lcCooperative) does -- unlike mode 0, where nobody knows of the wish.
-LANE_CHANGE_MODE_SUMO = 1621
+#: SUMO's sublane model at this lateral resolution [m] (``--lateral-resolution``): a lane switch is a
+#: gradual lateral motion (``move_lateral``) at the vType's maxSpeedLat, seen by the other car, that can
+#: be reversed, and SUMO detects collisions of the partly shifted footprints.
+SUBLANE_RESOLUTION_M = 0.8
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,7 @@ class CarState:
     lane_id: str
     lane_index: int
     lane_pos_m: float  # front bumper along the lane
+    lateral_m: float  # offset of the car's centre from its lane's centre line (> 0: to the left)
 
 
 @dataclass(frozen=True)
@@ -135,26 +136,30 @@ class Sumo:
             raise SimulationError(f"SUMO did not insert {missing} at the requested state; the initial "
                                   "position may lie off the lane: narrow the scenario's setting ranges")
 
-    def take_control(self, vehicle_id: str, lane_change_mode: int = LANE_CHANGE_MODE_EXTERNAL) -> None:
-        """Full external control: SUMO applies our accelerations and lane changes and nothing else
-        (``lane_change_mode=LANE_CHANGE_MODE_SUMO`` leaves the lane changes to SUMO)."""
+    def take_control(self, vehicle_id: str) -> None:
+        """Full external control: SUMO applies our accelerations and lateral moves and nothing else."""
         self._api.vehicle.setSpeedMode(vehicle_id, SPEED_MODE_EXTERNAL)
-        self._api.vehicle.setLaneChangeMode(vehicle_id, lane_change_mode)
+        self._api.vehicle.setLaneChangeMode(vehicle_id, LANE_CHANGE_MODE_EXTERNAL)
 
     def set_accel(self, vehicle_id: str, accel_mps2: float, duration_s: float) -> None:
         """Hold an acceleration for the next step (SUMO's model takes over when it runs out)."""
         self._api.vehicle.setAcceleration(vehicle_id, accel_mps2, duration_s)
 
-    def change_lane(self, vehicle_id: str, lane_index: int, duration_s: float) -> None:
-        """Force a lane change (executed in the next step)."""
-        self._api.vehicle.changeLane(vehicle_id, lane_index, duration_s)
+    def move_lateral(self, vehicle_id: str, lat_m: float) -> None:
+        """Ask for a lateral move of ``lat_m`` (> 0: left) in the sublane model; SUMO moves the car at
+        most at its maxSpeedLat, and changes its lane when the centre crosses the lane boundary."""
+        self._api.vehicle.changeSublane(vehicle_id, lat_m)
 
     def read(self, vehicle_id: str) -> CarState:
-        """The car's current state."""
+        """The car's current state; :class:`VehicleLeft` when it is no longer in the simulation."""
         v = self._api.vehicle
-        x, y = v.getPosition(vehicle_id)
+        try:
+            x, y = v.getPosition(vehicle_id)
+        except self._api.TraCIException:
+            raise VehicleLeft(f"vehicle {vehicle_id!r} has left the network") from None
         return CarState(x, y, v.getAngle(vehicle_id), v.getSpeed(vehicle_id), v.getAcceleration(vehicle_id),
-                        v.getLaneID(vehicle_id), v.getLaneIndex(vehicle_id), v.getLanePosition(vehicle_id))
+                        v.getLaneID(vehicle_id), v.getLaneIndex(vehicle_id), v.getLanePosition(vehicle_id),
+                        v.getLateralLanePosition(vehicle_id))
 
     def step(self) -> list[Collision]:
         """Advance one step; return the collisions SUMO detected in it."""

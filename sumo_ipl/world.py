@@ -69,6 +69,7 @@ class Observation:
     human_passed: bool
     ego_at_goal: bool
     decision: int
+    ego_lateral_m: float = 0.0  # lane-switch: how far the ego has moved towards the human's lane
 
 
 HISTORY_LEN = 2  # k in the paper's pi_H(a_H | x_t, h_t^k, theta), eq. (2)

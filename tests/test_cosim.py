@@ -67,15 +67,16 @@ def test_sumo_detects_a_lane_change_into_the_human(scenarios):
 
 
 def test_a_near_miss_without_collision(scenarios):
-    # The ego (5 m/s) cuts in 6.5 m ahead of the human's front (7 m/s): after the switch step the gap
-    # from the ego's rear is 6.5 - 5 - 0.2 = 1.3 m, closing at 2 m/s -> TMTC 0.65 s, but no contact.
+    # The ego (5 m/s) moves over 10 m ahead of the human's front (7 m/s): a 5 m bumper gap closing at
+    # 2 m/s, 0.8 m left when its centre crosses into the lane 2.1 s later (SUMO's sublane model at
+    # maxSpeedLat 1 m/s): a near-miss (TMTC under 1 s, seen once the footprints share the lane), no contact.
     ep = cosim.run_episode(scenarios["lane_switch"], make_planner("go"), make_human("constant"),
-                           initial=InitialState(30.0, 5.0, 36.5, 7.0), seed=0)
+                           initial=InitialState(30.0, 5.0, 40.0, 7.0), seed=0)
     m = ep.metrics
-    assert ep.outcome == "goal"
+    assert ep.outcome == "goal" and ep.trace["time_s"].iloc[-1] == pytest.approx(2.1)
     assert not m.collision
     assert m.near_miss
-    assert m.min_tmtc_s == pytest.approx(0.65, abs=1e-6)
+    assert 0.4 <= m.min_tmtc_s <= 1.0
 
 
 def test_a_stuck_episode_times_out(scenarios):
@@ -145,3 +146,20 @@ def test_episode_metrics_use_the_traces_tmtc_column_and_equal_a_fresh_computatio
 
     ep = cosim.run_episode(scenarios["lane_merge"], make_planner("heuristic"), make_human("sumo"), seed=3)
     assert ep.metrics == metrics.summarize(ep.trace.drop(columns=["tmtc_s"]))
+
+
+def test_a_human_who_leaves_the_network_ends_the_episode(scenarios):
+    """A planner that always brakes and a human who keeps going: the human drives off the network."""
+    from sumo_ipl.planning.base import Decision, Planner
+    from sumo_ipl.world import RobotAction
+
+    class Brake(Planner):
+        name = "brake"
+
+        def plan(self, obs):
+            return Decision(RobotAction.DECELERATE)
+
+    ep = cosim.run_episode(scenarios["intersection"], Brake(), make_human("constant"),
+                           initial=InitialState(30.0, 3.0, 20.0, 8.0), seed=1)
+    assert ep.outcome == "human_left"
+    assert not ep.metrics.collision and np.isnan(ep.metrics.t_goal_s)

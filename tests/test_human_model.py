@@ -182,7 +182,7 @@ def test_table_human_draws_from_the_tables_gaussian_or_the_noise_only():
 
     root = __import__("pathlib").Path(__file__).resolve().parent.parent
     sc = scenario_mod.load(root / "networks" / "intersection.net.xml")
-    obs = Observation(0.0, 12.0, 12.0, 3.0, 3.0, (), 0, 0, False, False, 0)
+    obs = Observation(0.5, 12.0, 12.0, 3.0, 3.0, (), 0, 0, False, False, 1)
     draws = {}
     for noise in ("predictive", "aleatoric"):
         h = TableHuman(noise=noise)
@@ -196,3 +196,24 @@ def test_table_human_draws_from_the_tables_gaussian_or_the_noise_only():
     b, mean_b, _, s = draws["aleatoric"]
     assert np.std(b) == __import__("pytest").approx(s, rel=0.1)
     assert np.std(b) < np.std(inside) or std <= s
+
+
+def test_table_human_noise_is_correlated_in_time_but_has_the_tables_spread():
+    """AR(1) draws: lag-1 autocorrelation = the correlation setting, marginal std = the table's."""
+    import numpy as np
+    from sumo_ipl import scenario as scenario_mod
+    from sumo_ipl.human.learned import TableHuman
+    from sumo_ipl.world import Observation
+
+    root = __import__("pathlib").Path(__file__).resolve().parent.parent
+    sc = scenario_mod.load(root / "networks" / "intersection.net.xml")
+    obs = Observation(0.5, 30.0, 30.0, 3.0, 3.0, (), 0, 0, False, False, 1)
+    for rho in (0.0, 0.8):
+        h = TableHuman(correlation=rho)
+        h.reset(sc, "aggressive", np.random.default_rng(1))
+        mean, std = h.gaussian(obs)
+        a = np.array([h.act(obs) for _ in range(6000)])
+        lo, hi = h.meta["a_H_range_mps2"]["aggressive"]
+        assert lo < mean - 2 * std and mean + 2 * std < hi  # (so that clipping does not bias the check)
+        assert np.corrcoef(a[:-1], a[1:])[0, 1] == __import__("pytest").approx(rho, abs=0.05)
+        assert np.std(a) == __import__("pytest").approx(std, rel=0.08)

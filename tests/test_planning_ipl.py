@@ -164,7 +164,7 @@ def test_same_inputs_same_decisions(scenarios):
 
 def test_lane_switch_switches_towards_the_human_lane_only(scenarios):
     sc = scenarios["lane_switch"]
-    p = planner(sc, "ipl-g")
+    p = planner(sc, "myopic")  # (IPL with beta = 1 may first probe a 25 m gap: the bonus outweighs 2 s)
     assert set(p.actions()) >= {RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT}
     d = p.plan(obs(sc, 45.0, 20.0, 5.0, 5.0))  # the human 25 m behind: switch now
     assert d.action.lane_delta == sc.target_lane_index - sc.ego.depart_lane
@@ -199,3 +199,44 @@ def test_missing_or_corrupt_models_name_the_fix(scenarios, tmp_path):
 def test_bad_settings_are_refused():
     with pytest.raises(InputError, match="beta"):
         IntentionPlanner(beta=-1.0)
+
+
+# -- heuristic-k as the paper describes it -----------------------------------------------------------
+def _heuristic(sc, k=2):
+    p = make_planner(f"heuristic-{k}")
+    p.reset(sc, np.random.default_rng(0))
+    return p
+
+
+def test_heuristic_k_explores_k_decisions_then_decides_once(scenarios):
+    sc = scenarios["intersection"]
+    h = _heuristic(sc)
+    # the human keeps its speed while the robot explores: the heuristic decides to wait ...
+    assert h.plan(obs(sc, 40.0, 30.0, 5.0, 2.0, decision=0)).action is RobotAction.ACCELERATE
+    assert h.plan(obs(sc, 37.5, 28.7, 5.0, 2.5, decision=1)).action is RobotAction.ACCELERATE
+    assert h.plan(obs(sc, 35.0, 27.2, 5.0, 3.0, decision=2)).action is RobotAction.DECELERATE
+    # ... and keeps waiting when the human slows down later: the decision is not re-made
+    for i, v_h in enumerate((3.0, 1.0, 0.5)):
+        assert h.plan(obs(sc, 33.0 - i, 26.0, v_h, 2.0, decision=3 + i)).action is RobotAction.DECELERATE
+    # once the human has passed, it goes
+    assert h.plan(obs(sc, -8.0, 25.0, 5.0, 1.0, decision=7)).action is RobotAction.ACCELERATE
+
+
+def test_heuristic_k_goes_after_a_yield_but_brakes_for_a_human_who_comes_anyway(scenarios):
+    sc = scenarios["intersection"]
+    h = _heuristic(sc, k=1)
+    h.plan(obs(sc, 30.0, 30.0, 5.0, 2.0, decision=0))
+    assert h.plan(obs(sc, 28.0, 28.8, 3.0, 2.5, decision=1)).action is RobotAction.ACCELERATE  # slowed: go
+    # the human speeds into the crossing: accelerating would meet it, and the ego can still stop
+    assert h.plan(obs(sc, 25.0, 12.0, 8.0, 4.0, decision=2)).action is RobotAction.DECELERATE
+
+
+def test_heuristic_k_never_switches_into_a_gap_that_is_not_there(scenarios):
+    sc = scenarios["lane_switch"]
+    h = _heuristic(sc, k=1)
+    h.plan(obs(sc, 46.0, 40.0, 5.0, 4.0, decision=0))
+    # the human slowed (go decided), but it is 1 m behind the ego's rear and closing: hold
+    a = h.plan(obs(sc, 44.0, 38.0, 4.0, 4.5, decision=1)).action
+    assert a not in (RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT)
+    # a gap of 10 m at no closing speed: switch
+    assert h.plan(obs(sc, 50.0, 35.0, 4.0, 4.5, decision=2)).action is RobotAction.SWITCH_LEFT

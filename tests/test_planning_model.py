@@ -122,10 +122,13 @@ def test_leaf_goes_on_a_free_road_waits_when_blocked_and_flags_a_certain_collisi
 
 
 def test_lane_switch_leaf(scenarios):
+    from sumo_ipl.planning.model import SWITCH_TIME_S, value_of_arrival
+
     cm, rw = ConflictModel.from_scenario(scenarios["lane_switch"]), Reward()
-    assert leaf_value(cm, 40.0, 20.0, 5.0, 5.0, rw, 0.95) == rw.goal  # gap 20 m: switch now
+    now = value_of_arrival(SWITCH_TIME_S, rw, 0.95, cm.period_s)  # the switch itself takes SWITCH_TIME_S
+    assert leaf_value(cm, 40.0, 20.0, 5.0, 5.0, rw, 0.95) == now  # gap 20 m: switch now
     side_by_side = leaf_value(cm, 20.0, 20.0, 5.0, 5.0, rw, 0.95)
-    assert -rw.collision < side_by_side < rw.goal
+    assert -rw.collision < side_by_side < now
     # broadcasting over robot x human states gives the element-wise answers
     grid = leaf_value(cm, np.array([[40.0, 20.0]]), np.array([[20.0], [30.0]]), 5.0, 5.0, rw, 0.95)
-    assert grid.shape == (2, 2) and grid[0, 0] == rw.goal
+    assert grid.shape == (2, 2) and grid[0, 0] == now

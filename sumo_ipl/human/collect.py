@@ -44,19 +44,8 @@ def episode_rows(ep: cosim.Episode, scenario: Scenario) -> pd.DataFrame:
         "v_H_mps": now["human_speed_mps"].to_numpy(float), "v_R_mps": now["ego_speed_mps"].to_numpy(float),
         "a_R_mps2": (nxt["ego_speed_mps"].to_numpy(float) - now["ego_speed_mps"].to_numpy(float)) / period,
         "a_H_mps2": (nxt["human_speed_mps"].to_numpy(float) - now["human_speed_mps"].to_numpy(float)) / period,
-        # A lane change SUMO made for the expert (lane-switch) is the expert's switch at that decision.
-        "action_R": _with_lane_changes(now["ego_lane"], nxt["ego_lane"], now["action_R"].to_numpy(str)),
+        "action_R": now["action_R"].to_numpy(str),
     })
-
-
-def _with_lane_changes(lane_now: pd.Series, lane_next: pd.Series, actions: np.ndarray) -> np.ndarray:
-    """``actions``, with ``switch_left``/``switch_right`` where the ego moved to another lane of the
-    same edge (SUMO lane ids are ``<edge>_<index>``, indices counted from the right)."""
-    now, nxt = lane_now.str.rsplit("_", n=1), lane_next.str.rsplit("_", n=1)
-    same_edge = now.str[0].to_numpy() == nxt.str[0].to_numpy()
-    i_now, i_next = now.str[-1].astype(int).to_numpy(), nxt.str[-1].astype(int).to_numpy()
-    switched = same_edge & (i_now != i_next)
-    return np.where(switched, np.where(i_next > i_now, "switch_left", "switch_right"), actions)
 
 
 def collect_scenario(scenario: Scenario, n_participants: int = 10, runs: int = 8, seed: int = 0,
@@ -89,8 +78,8 @@ def collect_scenario(scenario: Scenario, n_participants: int = 10, runs: int = 8
         "synthetic": True,
         "how_made": ("Synthetic, not recorded from people: the human car was driven in SUMO by a gap-acceptance "
                      "participant model (sumo_ipl.human.participants: temperament u ~ U(0,1), boldness "
-                     "0.4+0.6u aggressive / 0.6u conservative, critical gap 2.5-4b s, claim response "
-                     "2(0.6-b) s when the robot accelerates, reaction time 0.5/1.0 s, noisy perception, "
+                     "0.45+0.55u aggressive / 0.55u conservative, critical gap 2-5b s, claim response "
+                     "2(0.5-b) s when the robot accelerates, reaction time 0.5/1.0 s, noisy perception, "
                      "IDM free driving, execution noise); the robot car was driven by "
                      "sumo_ipl.human.expert.ExpertPlanner (careful rules, randomised probing, margin and "
                      "hesitation); runs alternate safe/unsafe settings."),

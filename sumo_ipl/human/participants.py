@@ -24,18 +24,22 @@ At each decision the participant
    ``t_R`` (inf when the robot is braking to a stop before it), and its own clearing time ``t_H``
    (its rear 2 m past the point) if it drives on freely; the lag is ``t_R - t_H``;
 3. needs a lag of ``g = critical gap + claim response`` to go first, where the robot *claims* the
-   conflict when it is accelerating towards it (a probe): a courteous driver (boldness < 0.5) then
-   asks for more, up to +1.2 s, a competitive one for less, down to -0.8 s;
+   conflict when it is accelerating towards it or (lane-switch) has started to move into the human's
+   lane (a probe): a courteous driver (boldness < 0.5) then
+   asks for more, ``2 (0.5 - b)`` s, up to +1 s, a competitive one for less, down to -1 s;
 4. goes (IDM free-road acceleration towards its desired speed; full acceleration when it is holding
    against a claiming robot and boldness > 0.5) when the lag is at least ``g`` or when it can no longer
    stop comfortably before the point, else yields (brakes to stop 1 m before the point);
-5. drives freely once either car is past the conflict;
+5. drives freely once either car is past the conflict. In lane-switch the conflict is the robot's
+   wish to get in ahead (:meth:`ParticipantDriver._lane_switch`): a claimed courteous driver makes
+   room, a competitive one closes the gap (Kita 1999; Hidas 2005);
 6. adds its own execution noise to the acceleration.
 
 Intention is the *role* a person plays, so as in the paper the two overlap between people: a
-temperament u ~ U(0, 1) sets the boldness b of each role, ``b = 0.4 + 0.6 u`` aggressive and
-``b = 0.6 u`` conservative, and the critical gap ``t_c = 2.5 - 4 b`` s (conservative 0.1..2.5 s,
-aggressive -1.5..0.9 s: a negative gap means cutting in ahead of a robot that would arrive first).
+temperament u ~ U(0, 1) sets the boldness b of each role, ``b = 0.45 + 0.55 u`` aggressive and
+``b = 0.55 u`` conservative (both are b = 0.5 for some people), and the critical gap
+``t_c = 2 - 5 b`` s (conservative -0.75..2 s, aggressive -3..-0.25 s: a negative gap means cutting in
+ahead of a robot that would arrive first).
 When the robot waits (brakes or stays far), its arrival is late, the lag large, and both roles drive
 alike; when it probes, a conservative driver yields and an aggressive one holds or closes the gap.
 """
@@ -52,10 +56,14 @@ from ..scenario import Scenario
 from ..world import Observation
 from .base import HumanDriver, register_human
 
-BOLDNESS_RANGE = {"aggressive": (0.4, 1.0), "conservative": (0.0, 0.6)}
+BOLDNESS_RANGE = {"aggressive": (0.45, 1.0), "conservative": (0.0, 0.55)}
 #: The robot claims the conflict when its acceleration over the last period is above this [m/s^2]
-#: (the policy table's "accelerate" bin edge).
+#: (the policy table's "accelerate" bin edge), or (lane-switch) when it has started to move towards the
+#: human's lane by more than CLAIM_LATERAL_M.
 CLAIM_MPS2 = 0.2
+CLAIM_LATERAL_M = 0.3
+#: A lane-switch yield makes room in front: braking at this share of the person's hardest braking.
+MAKE_ROOM_SHARE = 0.6
 STOP_BEFORE_M = 1.0  # a yielding driver stops this far before the other path (where footprints could touch)
 CLEAR_MARGIN_M = 2.0  # cleared = the rear this far past the point
 
@@ -78,11 +86,11 @@ class Participant:
         return lo + (hi - lo) * self.temperament
 
     def critical_gap_s(self, intention: str) -> float:
-        return 2.5 - 4.0 * self.boldness(intention)
+        return 2.0 - 5.0 * self.boldness(intention)
 
     def claim_response_s(self, intention: str) -> float:
         """Change of the gap they need when the robot claims the conflict (> 0: they give way more)."""
-        return 2.0 * (0.6 - self.boldness(intention))
+        return 2.0 * (0.5 - self.boldness(intention))
 
     def params(self) -> dict:
         d = asdict(self)
@@ -160,7 +168,9 @@ class ParticipantDriver:
         d_r = late.d_r_m * (1 + eps[0]) - late.v_r_mps * lag_s
         v_r = max(late.v_r_mps * (1 + eps[1]), 0.0)
         a_r = late.history[-1][0] if late.history else 0.0
-        claims = a_r > CLAIM_MPS2
+        claims = a_r > CLAIM_MPS2 or late.ego_lateral_m > CLAIM_LATERAL_M
+        if self.sc.lane_switch:
+            return self._noisy(self._lane_switch(obs, d_r, claims))
         t_r = arrival_time_s(d_r, v_r, a_r, self.sc.ego.max_speed_mps)
         t_h = arrival_time_s(d_h + self.sc.human.length_m + CLEAR_MARGIN_M, v_h,
                              max(self._free(v_h), 0.0), self.p.desired_speed_mps)
@@ -172,8 +182,26 @@ class ParticipantDriver:
             a = self.p.max_accel_mps2 if (claims and self.b > 0.5) else self._free(v_h)
         else:
             self.mode = "yield"
-            a = -min(max(1.2 * decel_needed, 0.5), self.p.max_decel_mps2)
+            if self.sc.lane_switch:  # make room in front for the robot
+                a = -MAKE_ROOM_SHARE * self.p.max_decel_mps2
+            else:  # stop before the robot's path
+                a = -min(max(1.2 * decel_needed, 0.5), self.p.max_decel_mps2)
         return self._noisy(a)
+
+    def _lane_switch(self, obs: Observation, d_r: float, claims: bool) -> float:
+        """The lag driver's answer to a car that wants into its lane (Hidas 2005's cooperative and
+        competitive lag vehicles): unclaimed, it drives on freely; claimed (the robot moves over or
+        accelerates to get ahead) while it is not yet past the robot, a courteous person (boldness
+        < 0.5) makes room, a competitive one closes the gap, unless the robot is already half in."""
+        rel = obs.d_h_m - d_r  # > 0: the human is behind the robot's front
+        if not claims or rel < -self.sc.human.length_m:
+            self.mode = "go"
+            return self._free(obs.v_h_mps)
+        if self.claim_s > 0 or obs.ego_lateral_m > 1.0:
+            self.mode = "yield"
+            return -MAKE_ROOM_SHARE * self.p.max_decel_mps2
+        self.mode = "go"
+        return self.p.max_accel_mps2
 
     def _noisy(self, a: float) -> float:
         return float(a + self.rng.normal(0.0, self.p.accel_noise_mps2))

@@ -30,7 +30,7 @@ from ..scenario import Scenario
 from ..world import SPEED_ACTIONS, Observation, RobotAction
 from .base import Decision, Planner, register_planner
 from .belief import IntentionBelief, observed_likelihood
-from .model import ConflictModel, Reward
+from .model import ConflictModel, Reward, switch_time_left_s
 from .search import SearchConfig, SearchModel, TableIndex, search
 
 #: Bonus weight beta of eqs. (4)/(5). The paper picks it by a sweep for the best IPL result; 10 already
@@ -151,7 +151,7 @@ class IntentionPlanner(Planner):
         """Q of every action of :meth:`actions` at ``obs`` under the current belief (no update)."""
         hist = self.policy_.bins.padded_history(obs.history)
         res = search(self._search_model(obs), self.belief_.probs, obs.d_h_m, obs.d_r_m, obs.v_h_mps,
-                     obs.v_r_mps, self.index_.history_parts(hist))
+                     obs.v_r_mps, self.index_.history_parts(hist), switch_time_left_s(obs.ego_lateral_m))
         q = {a: float(res.q_speed[i]) for i, a in enumerate(SPEED_ACTIONS)}
         bonus_value = {a: float(res.bonus_value_speed[i]) for i, a in enumerate(SPEED_ACTIONS)}
         r_b = {a: float(res.r_b_speed[i]) for i, a in enumerate(SPEED_ACTIONS)}

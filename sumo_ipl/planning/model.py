@@ -19,9 +19,10 @@ Conflict zone (derived from the scenario's car footprints, :meth:`ConflictModel.
   longitudinal gap is below a car length plus the margin,
   ``-(L_H + m) < d_H - d_R < L_R + m``.
 - lane switch (the ego's lane ends; its goal is the human's lane): the ego is never on the human's lane
-  before it switches, so only a switch can collide: switching while ``-(L_H + m) < d_H - d_R < L_R + m``
-  is a collision, and so is a switch whose bumper gap the closing speed would close within
-  ``SWITCH_TMTC_S`` (a near-miss at best); any other switch reaches the goal.
+  before it switches, so only a switch can collide. A switch takes ``SWITCH_TIME_S`` (less when the
+  ego has already moved over); switching while ``-(L_H + m) < d_H - d_R < L_R + m`` now or at its
+  end is a collision, and so is one whose bumper gap the closing speed would close within
+  ``SWITCH_TMTC_S`` (a near-miss at best); any other switch reaches the goal when it ends.
 
 Robot reward r_R (per decision, discounted by ``gamma`` per decision):
 
@@ -43,7 +44,7 @@ overlap the human in the conflict zone) or waits (enters the zone when the human
 when it can still stop before the zone). The better one's time to goal T is turned into value with
 :func:`value_of_arrival`; when neither is possible the leaf is a collision. Lane switch: switch now if the
 gap allows, else the sooner of getting a car length ahead of the human (accelerating, before the lane
-ends) or letting it pass (braking).
+ends) or letting it pass (braking); either way the switch itself then takes ``SWITCH_TIME_S``.
 """
 
 from __future__ import annotations
@@ -65,6 +66,11 @@ CROSS_MARGIN_M = 0.5
 #: A lane switch must leave the two cars at least this TMTC [s] apart at their closing speed: the
 #: near-miss threshold (1 s) plus half a second for the human's reaction.
 SWITCH_TMTC_S = 1.5
+#: How long a lane switch takes from the lane's centre until the ego's centre is in the next lane [s]:
+#: 1.6 m (half a 3.2 m lane) at SUMO's default maxSpeedLat 1 m/s and lateral acceleration 1 m/s^2
+#: (measured in SUMO's sublane model: 2.1 s).
+SWITCH_TIME_S = 2.1
+SWITCH_LATERAL_M = 1.6
 
 CROSSING, MERGE, LANE_SWITCH = "crossing", "merge", "lane_switch"
 
@@ -138,9 +144,14 @@ class ConflictModel:
                     & (gap < self.gap_ahead_m) & (gap > -self.gap_behind_m))
         return np.zeros(np.broadcast(d_h, d_r).shape, dtype=bool)
 
-    def switch_collides(self, d_h: np.ndarray, d_r: np.ndarray, v_h: np.ndarray, v_r: np.ndarray) -> np.ndarray:
-        """Lane switch: would a switch now put the ego onto the human, or so close in front of (behind)
-        it that the closing speed makes TMTC shorter than ``SWITCH_TMTC_S``?"""
+    def switch_collides(self, d_h: np.ndarray, d_r: np.ndarray, v_h: np.ndarray, v_r: np.ndarray,
+                        duration_s: float = 0.0) -> np.ndarray:
+        """Lane switch: would a switch started now put the ego onto the human, or so close in front of
+        (behind) it that the closing speed makes TMTC shorter than ``SWITCH_TMTC_S``, now or when the
+        switch ends ``duration_s`` later (both cars at their speeds)?"""
+        if duration_s > 0:
+            end = (np.asarray(d_h) - np.asarray(v_h) * duration_s, np.asarray(d_r) - np.asarray(v_r) * duration_s)
+            return self.switch_collides(d_h, d_r, v_h, v_r) | self.switch_collides(*end, v_h, v_r)
         rel = np.asarray(d_h) - np.asarray(d_r)  # > 0: the human is behind the ego
         overlap = (rel < self.gap_ahead_m) & (rel > -self.gap_behind_m)
         # bumper gaps [m] and closing speeds [m/s] with the human behind / ahead after the switch
@@ -150,6 +161,11 @@ class ConflictModel:
             fast_b = (rel > 0) & (close_b > 0) & (gap_b < SWITCH_TMTC_S * close_b)
             fast_a = (rel <= 0) & (close_a > 0) & (gap_a < SWITCH_TMTC_S * close_a)
         return overlap | fast_b | fast_a
+
+
+def switch_time_left_s(lateral_m: float) -> float:
+    """What is left of a lane switch [s] when the ego has already moved ``lateral_m`` towards the lane."""
+    return SWITCH_TIME_S * min(max(1.0 - lateral_m / SWITCH_LATERAL_M, 0.0), 1.0)
 
 
 def euler_steps(v_mps: np.ndarray, a_mps2, n_steps: int, dt_s: float, v_max_mps,
@@ -248,5 +264,5 @@ def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gam
     t4 = _const_speed_time(need2 + x_stop, v_h)
     t_behind = np.where(t3 <= t_stop, t3, t4)
     t = np.minimum(t_ahead, t_behind)
-    now = ~cm.switch_collides(d_h, d_r, v_h, v_r)
-    return np.where(now, reward.goal, value_of_arrival(t, reward, gamma, cm.period_s))
+    now = ~cm.switch_collides(d_h, d_r, v_h, v_r, SWITCH_TIME_S)
+    return value_of_arrival(np.where(now, 0.0, t) + SWITCH_TIME_S, reward, gamma, cm.period_s)

@@ -21,7 +21,7 @@ integrated separately (each depends only on its own action) with the SUMO update
 the collision check at every SUMO step. Terminal children (goal, collision) are dropped from the next
 level. In lane-switch the switch towards the human's lane is a leaf at every node: it ends the episode
 at the goal, or in a collision when the gap is too small for the closing speed
-(:meth:`~sumo_ipl.planning.model.ConflictModel.switch_collides`). The search is deterministic and its
+(:meth:`~sumo_ipl.planning.model.ConflictModel.switch_collides`) or the lane ends before the switch does. The search is deterministic and its
 budget is the fixed tree shape, not wall-clock time.
 """
 
@@ -33,7 +33,8 @@ import numpy as np
 
 from ..world import ACCEL_MPS2, DECEL_MPS2
 from .belief import BELIEF_FLOOR, LIKELIHOOD_FLOOR, reward_bonus
-from .model import CROSSING, LANE_SWITCH, ConflictModel, Reward, euler_steps, leaf_value
+from .model import (CROSSING, LANE_SWITCH, SWITCH_TIME_S, ConflictModel, Reward, euler_steps, leaf_value,
+                    value_of_arrival)
 
 #: Robot speed actions inside the tree, in the order of ``sumo_ipl.world.SPEED_ACTIONS``.
 ROBOT_ACCEL_MPS2 = np.array([ACCEL_MPS2, 0.0, DECEL_MPS2])
@@ -182,7 +183,7 @@ def _cell_probs(model: SearchModel, dr, vr, rp, dh, vh, hp) -> np.ndarray:
 
 
 def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: float, v_r: float,
-           history_parts: tuple[int, int]) -> SearchResult:
+           history_parts: tuple[int, int], switch_left_s: float = 0.0) -> SearchResult:
     """Solve the mean MDP of ``belief`` from one state by level-by-level expectimax.
 
     A level-k node is a pair (robot action sequence r, human class sequence h), held as matrices
@@ -243,8 +244,10 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
             c_rp = ix.shift(c_rp, 3 * ix.accel_class(((vr_t[:, :, last] - v0r) / period).reshape(-1)))
             c_hp = ix.shift(c_hp, ix.accel_class(((vh_t[:, :, last] - v0h) / period).reshape(-1)))
         if lane_switch:  # a leaf: it ends the episode, so it gains no information (bonus 0)
-            bad = cm.switch_collides(dh[None, :], dr[:, None], vh[None, :], vr[:, None])
-            q_sw = np.where(bad, -rw.collision, rw.goal)
+            t_sw = switch_left_s if not levels else SWITCH_TIME_S
+            bad = cm.switch_collides(dh[None, :], dr[:, None], vh[None, :], vr[:, None], t_sw)
+            bad |= (dr < vr * t_sw)[:, None]  # its lane would end before the switch does
+            q_sw = np.where(bad, -rw.collision, value_of_arrival(t_sw, rw, gamma, period))
         else:
             q_sw = None
         levels.append({"mix": mix, "r": r, "guide": model.guide_speed[state], "alive": alive,

@@ -41,8 +41,9 @@ class YieldPlanner(_RulePlanner):
 
 
 class HeuristicPlanner(_RulePlanner):
-    """Heuristic-k (section 5): explore (accelerate) for the first k decisions, then decide once from
-    what it saw: go if the human slowed down, otherwise wait until the human has passed, then go.
+    """Heuristic-k (section 5): explore for the first k decisions (accelerate; in lane-switch, start to
+    move over), then decide once from what it saw: go if the human slowed down, otherwise wait until
+    the human has passed, then go.
 
     "Slowed down" is the human's mean acceleration over the exploration below the decelerate bin edge.
     A go never drives into a conflict that is not free: crossing and merging, it brakes (emergency)
@@ -53,6 +54,7 @@ class HeuristicPlanner(_RulePlanner):
 
     name = "heuristic"
     LOOKAHEAD_S = 3.0
+    PROBE_LATERAL_M = 0.8
 
     def __init__(self, k: int = 2):
         self.k = k
@@ -69,8 +71,7 @@ class HeuristicPlanner(_RulePlanner):
         if self.start is None:
             self.start = (obs.time_s, obs.v_h_mps)
         if obs.decision < self.k and not obs.human_passed:
-            action = RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
-            return Decision(action, {"exploring": 1.0})
+            return Decision(self._explore(obs), {"exploring": 1.0})
         if self.go is None:
             elapsed = obs.time_s - self.start[0]
             slowed = elapsed > 0 and (obs.v_h_mps - self.start[1]) / elapsed < SLOWED_DOWN_MPS2
@@ -79,10 +80,22 @@ class HeuristicPlanner(_RulePlanner):
             return Decision(self._safe_go(obs), {"exploring": 0.0})
         return Decision(self._wait(obs), {"exploring": 0.0})
 
+    def _explore(self, obs: Observation) -> RobotAction:
+        """Crossing and merging: accelerate (brake in an emergency). Lane-switch: start to move over,
+        up to ``PROBE_LATERAL_M`` (the footprints touch only at about 1.4 m), and hold there."""
+        if self.scenario.lane_switch:
+            return self._go(obs) if obs.ego_lateral_m < self.PROBE_LATERAL_M else RobotAction.KEEP
+        return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
+
     def _safe_go(self, obs: Observation) -> RobotAction:
         if self.scenario.lane_switch:
-            if self.cm.switch_collides(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps):
-                return RobotAction.KEEP  # no gap yet: hold
+            from .model import switch_time_left_s
+
+            t_switch = switch_time_left_s(obs.ego_lateral_m)
+            if self.cm.switch_collides(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, t_switch):
+                return RobotAction.KEEP  # no gap yet: hold (and move back to the lane's centre)
+            if obs.d_r_m < obs.v_r_mps * t_switch:
+                return RobotAction.DECELERATE  # no room left to finish before the lane ends: slow down
             return self._go(obs)
         return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
 
