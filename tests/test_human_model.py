@@ -95,27 +95,17 @@ def test_shipped_models_load_and_have_the_scenarios_actions():
         assert safe.counts.shape == (81, n_actions) and safe.counts.sum() == safe.meta["n_pairs"]
 
 
-@pytest.mark.parametrize("scenario_name, state", [
-    # Intersection, Fig. 4(a) at d_H ~ 2.5 m: the human is about to enter the crossing at speed
-    # (high bin) while the robot approaches 5-20 m out at 1-5 m/s.
-    ("intersection", (3.0, 12.0, 7.0, 3.0)),
-    # Lane-switch, Fig. 4(d) at a gap of ~5 m: the ego alongside, its rear just ahead of the human's
-    # front, both at speed and 20+ m before the lane end -- it is about to cut in.
-    ("lane_switch", (27.0, 22.0, 6.0, 6.0)),
-])
-def test_shipped_conservative_human_slows_down_when_a_collision_is_near_and_the_aggressive_does_not(
-        scenario_name, state):
-    """Paper Fig. 4, on the shipped tables, at the states its panels show (like the paper, states where
-    the two are most distinguishable; docs/human_model.md says where the message is weaker)."""
-    table = load_policy(ROOT / "models" / f"{scenario_name}.policy.npz")
-    b = table.bins
-    cell = b.cell(*state, b.padded_history([(0.0, 0.0), (0.0, 0.0)]))
-    agg = table.mean_mps2[table.intention_index("aggressive"), cell]
-    cons = table.mean_mps2[table.intention_index("conservative"), cell]
-    p_dec = table.probs[:, cell, 0]
-    assert cons < -0.2  # conservative: the "decelerate" bin
-    assert agg - cons > 1.0  # m/s^2: told apart by one observation, what the planner's belief needs
-    assert p_dec[table.intention_index("conservative")] > p_dec[table.intention_index("aggressive")] + 0.3
+@pytest.mark.parametrize("scenario_name", ["intersection", "lane_merge", "lane_switch"])
+def test_shipped_models_pass_the_checks_written_before_training(scenario_name):
+    """docs/human_model.md, "Checks": (a) after a probe the conservative human brakes where the aggressive
+    one does not, (b) a probe tells the intentions apart far more than waiting, (d) the expert's p_G of
+    the probe is lower in the unsafe setting's cells than in the safe one's."""
+    from sumo_ipl.human.checks import check_scenario
+
+    r = check_scenario(scenario.load(ROOT / "networks" / f"{scenario_name}.net.xml"), ROOT / "models")
+    assert r.sign_ok, r
+    assert r.information_ok, r
+    assert r.guidance_ok, r
 
 
 @pytest.mark.parametrize("human", ["table", "gp"])
@@ -158,7 +148,9 @@ def test_bad_model_file_gives_exit_2_and_one_line(tmp_path, capsys, damage, mess
 def test_corrupt_gp_file_gives_exit_2(tmp_path, capsys):
     net = _checkout(tmp_path)
     meta = tmp_path / "models" / "intersection.gp.json"
-    meta.write_text(meta.read_text().replace('"format_version": 1', '"format_version": 99'))
+    from sumo_ipl.human.tables import FORMAT_VERSION
+
+    meta.write_text(meta.read_text().replace(f'"format_version": {FORMAT_VERSION}', '"format_version": 99'))
     code, err = _run(net, capsys, "gp")
     assert code == 2 and "format version 99" in err
 
@@ -207,7 +199,7 @@ def test_table_human_noise_is_correlated_in_time_but_has_the_tables_spread():
 
     root = __import__("pathlib").Path(__file__).resolve().parent.parent
     sc = scenario_mod.load(root / "networks" / "intersection.net.xml")
-    obs = Observation(0.5, 30.0, 30.0, 3.0, 3.0, (), 0, 0, False, False, 1)
+    obs = Observation(0.5, 40.0, 25.0, 5.0, 3.0, (), 0, 0, False, False, 1)
     for rho in (0.0, 0.8):
         h = TableHuman(correlation=rho)
         h.reset(sc, "aggressive", np.random.default_rng(1))

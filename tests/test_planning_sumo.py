@@ -111,9 +111,11 @@ def test_belief_moves_towards_the_true_intention_of_the_learned_human(net):
         pytest.skip("the learned human driver `--human table` is not registered yet (issue 3)")
     sc = scenario.load(ROOT / "networks" / f"{net}.net.xml")
     finals = {"aggressive": [], "conservative": []}
+    # (in the safe lane-switch the gap often allows a switch at once: 2 s, too short for a belief)
+    setting = "unsafe" if net == "lane_switch" else "safe"
     for seed in range(10):
         for intention in finals:
-            ep = cosim.run_episode(sc, make_planner("ipl"), make_human("table"), setting="safe",
+            ep = cosim.run_episode(sc, make_planner("ipl"), make_human("table"), setting=setting,
                                    intention=intention, seed=seed)
             finals[intention].append(ep.trace["belief_conservative"].dropna().iloc[-1])
     assert np.mean(finals["conservative"]) > 0.5 > np.mean(finals["aggressive"])

@@ -9,8 +9,9 @@ Written down before training, computed from the models alone (``sumo-ipl checks`
 (b) **information**: the per-decision KL divergence between the two intentions' predicted action
     classes after a probe (last a_R "accelerate") exceeds that after waiting (last a_R
     "decelerate"), averaged over the supported approach cells, weighted by their data.
-(d) **guidance**: the safe table's p_G of the probe (accelerate) over the state cells of the
-    "unsafe" setting's initial ranges is below that over the "safe" setting's.
+(d) **guidance**: the safe table's p_G of the probe over the state cells of the "unsafe" setting's
+    initial ranges is below that over the "safe" setting's. The probe is the action that starts the
+    conflict: accelerating towards the point, in lane-switch moving over into the human's lane.
 
 (c), the value of perfect information (oracle-myopic against myopic), needs episodes: the study
 shows it (``eval/paper/report.md``). A cell is *supported* when the GP training inputs stored with
@@ -65,6 +66,13 @@ class CheckResult:
         return self.sign_ok and self.information_ok and self.guidance_ok
 
 
+def probe_action(scenario: Scenario) -> RobotAction:
+    """The action that starts the conflict: moving over in lane-switch, accelerating elsewhere."""
+    if not scenario.lane_switch:
+        return RobotAction.ACCELERATE
+    return RobotAction.SWITCH_LEFT if scenario.target_lane_index > scenario.ego.depart_lane else RobotAction.SWITCH_RIGHT
+
+
 def kl(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """KL(p || q) over the last axis [nats]; class probabilities floored at 1e-6."""
     p, q = np.maximum(p, 1e-6), np.maximum(q, 1e-6)
@@ -95,14 +103,14 @@ def check_scenario(scenario: Scenario, models_dir: Path) -> CheckResult:
     def wmean(x, m):
         return float(np.sum(x[m] * w[m]) / np.sum(w[m])) if m.any() else float("nan")
 
-    accel = safe.action_index(RobotAction.ACCELERATE)
+    i_probe = safe.action_index(probe_action(scenario))
     p_g = {}
     rng = np.random.default_rng(0)
     for name, setting in scenario.settings.items():
         states = [setting.sample(rng) for _ in range(N_SAMPLES)]
         s = bins.state_cell([x.d_H_m for x in states], [x.d_R_m for x in states],
                             [x.v_H_mps for x in states], [x.v_R_mps for x in states])
-        p_g[name] = float(np.mean(safe.p_safe[s, accel]))
+        p_g[name] = float(np.mean(safe.p_safe[s, i_probe]))
     return CheckResult(scenario.name, float(np.mean(diff[probe] < 0)) if probe.any() else float("nan"),
                        wmean(diff, probe), int(probe.sum()), wmean(div, probe), wmean(div, wait),
                        p_g["safe"], p_g["unsafe"])
@@ -114,7 +122,7 @@ def report(results: list[CheckResult]) -> str:
         return "pass" if ok else "FAIL"
 
     lines = [f"{'scenario':13s} | (a) sign: share cons<aggr, mean diff [m/s^2], cells | "
-             f"(b) KL probe vs wait [nats/decision] | (d) p_G(accelerate) safe vs unsafe"]
+             f"(b) KL probe vs wait [nats/decision] | (d) p_G(probe) safe vs unsafe"]
     for r in results:
         lines.append(
             f"{r.scenario:13s} | {r.sign_share:5.2f} {r.sign_mean_diff_mps2:+6.2f} {r.sign_cells:4d}  {mark(r.sign_ok)} | "
