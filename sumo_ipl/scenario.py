@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,10 +18,12 @@ import sumolib
 
 from . import geometry
 from .errors import InputError
+from .files import check_input, read_toml
+from .scenario_file import ScenarioFile
+from .validate import parse
 from .world import INTENTIONS
 
 SETTINGS = ("safe", "unsafe")
-GOALS = ("past_conflict", "in_human_lane")
 STATE_KEYS = ("d_R_m", "v_R_mps", "d_H_m", "v_H_mps")
 
 
@@ -159,62 +160,41 @@ def load(network: str | Path, routes: str | Path | None = None,
          scenario_file: str | Path | None = None) -> Scenario:
     """Load the scenario of ``network``; routes and description default to the ones named like it."""
     network = Path(network)
-    if not network.is_file():
-        raise InputError(f"network file {str(network)!r} not found; give the path of a .net.xml "
-                         "such as networks/intersection.net.xml")
-    default_scenario = default_scenario_path(network)
-    scenario_path = Path(scenario_file) if scenario_file else default_scenario
-    routes_path = Path(routes) if routes else None
-    if not scenario_path.is_file():
+    check_input(network, "network file")
+    scenario_path = Path(scenario_file) if scenario_file else default_scenario_path(network)
+    if not scenario_file and not scenario_path.exists():
         raise InputError(f"no scenario description {str(scenario_path)!r} for network {network.name}; "
                          "write one (README, 'Scenario files') or pass --scenario FILE")
-    try:
-        doc = tomllib.loads(scenario_path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"scenario file {str(scenario_path)!r} is not valid TOML ({exc}); fix its syntax") from None
     where = f"scenario file {str(scenario_path)!r}"
-    routes_path = routes_path or (scenario_path.parent / _get(doc, "routes", str, where))
+    doc = parse(ScenarioFile, read_toml(scenario_path, "scenario file"), where, "see README, 'Scenario files'")
+    routes_path = Path(routes) if routes else scenario_path.parent / doc.routes
+    check_input(routes_path, "route file")
 
     net = _read_net(network)
     types, vehicles, route_edges = _read_routes(routes_path)
-    ego = _car(doc, "ego", vehicles, types, route_edges, where, routes_path)
-    human = _car(doc, "human", vehicles, types, route_edges, where, routes_path)
-    hum = _get(doc, "human", dict, where)
-    human_vtype = _get(hum, "vtype", str, where + " [human]")
-    sumo_vtypes = {i: _get(hum, f"vtype_{i}", str, where + " [human]") for i in INTENTIONS}
-    for vt in (human_vtype, *sumo_vtypes.values()):
+    ego = _car(doc.ego.id, "ego", vehicles, types, route_edges, where, routes_path)
+    human = _car(doc.human.id, "human", vehicles, types, route_edges, where, routes_path)
+    sumo_vtypes = {i: getattr(doc.human, f"vtype_{i}") for i in INTENTIONS}
+    for vt in (doc.human.vtype, *sumo_vtypes.values()):
         if vt not in types:
             raise InputError(f"vType {vt!r} named in {where} is not defined in {str(routes_path)!r}; "
                              "add it to the route file or fix the name")
 
-    conflict_kind = _get(doc, "conflict", str, where)
-    if conflict_kind not in geometry.CONFLICT_KINDS:
-        raise InputError(f"{where}: conflict = {conflict_kind!r} is unknown; use one of "
-                         f"{', '.join(geometry.CONFLICT_KINDS)}")
-    goal = _get(doc, "goal", str, where)
-    if goal not in GOALS:
-        raise InputError(f"{where}: goal = {goal!r} is unknown; use one of {', '.join(GOALS)}")
     ego_path = geometry.route_path(net, list(ego.edges), ego.depart_lane)
     human_path = geometry.route_path(net, list(human.edges), human.depart_lane)
-    conflict = geometry.CONFLICT_KINDS[conflict_kind](net, ego_path, human_path)
-
-    step = _positive(doc, "step_length_s", where)
-    period = _positive(doc, "decision_period_s", where)
-    if abs(period / step - round(period / step)) > 1e-9:
-        raise InputError(f"{where}: decision_period_s = {period} is not a whole number of "
-                         f"steps of {step} s; make it a multiple of step_length_s")
-    settings = {name: _setting(doc, name, where) for name in SETTINGS}
+    conflict = geometry.CONFLICT_KINDS[doc.conflict](net, ego_path, human_path)
+    settings = {name: Setting({k: tuple(v) for k, v in getattr(doc.settings, name).model_dump().items()})
+                for name in SETTINGS}
     sc = Scenario(
-        name=_get(doc, "name", str, where), network_path=network, routes_path=routes_path,
-        conflict_kind=conflict_kind, goal=goal,
-        goal_clearance_m=float(_get(doc, "goal_clearance_m", (int, float), where)),
-        step_length_s=step, decision_period_s=period,
-        time_limit_s=_positive(doc, "time_limit_s", where),
-        ego=ego, human=human, human_vtype=human_vtype, human_sumo_vtypes=sumo_vtypes,
+        name=doc.name, network_path=network, routes_path=routes_path,
+        conflict_kind=doc.conflict, goal=doc.goal, goal_clearance_m=doc.goal_clearance_m,
+        step_length_s=doc.step_length_s, decision_period_s=doc.decision_period_s,
+        time_limit_s=doc.time_limit_s,
+        ego=ego, human=human, human_vtype=doc.human.vtype, human_sumo_vtypes=sumo_vtypes,
         settings=settings, ego_path=ego_path, human_path=human_path, conflict=conflict,
         ego_start_lanes=len(net.getEdge(ego.edges[0]).getLanes()),
     )
-    if conflict_kind == "path_crossing":
+    if doc.conflict == "path_crossing":
         reach = (ego.width_m + human.width_m) / 2
         sc = dataclasses.replace(
             sc, ego_zone_entry_m=geometry.zone_entry_m(ego_path, human_path, conflict.s_ego_m, reach),
@@ -236,8 +216,6 @@ def _read_net(path: Path) -> sumolib.net.Net:
 
 
 def _read_routes(path: Path):
-    if not path.is_file():
-        raise InputError(f"route file {str(path)!r} not found; pass --routes FILE or add it next to the scenario")
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
@@ -248,8 +226,7 @@ def _read_routes(path: Path):
     return types, vehicles, routes
 
 
-def _car(doc, role, vehicles, types, routes, where, routes_path) -> CarSpec:
-    vid = _get(_get(doc, role, dict, where), "id", str, f"{where} [{role}]")
+def _car(vid, role, vehicles, types, routes, where, routes_path) -> CarSpec:
     if vid not in vehicles:
         raise InputError(f"vehicle {vid!r} ({role}) is not in route file {str(routes_path)!r} "
                          f"(it has {sorted(vehicles) or 'no vehicles'}); fix the id in {where}")
@@ -270,31 +247,3 @@ def _car(doc, role, vehicles, types, routes, where, routes_path) -> CarSpec:
         raise InputError(f"vehicle {vid!r} or its vType has a non-numeric departLane, length, width or "
                          f"maxSpeed in {str(routes_path)!r}; give numbers") from None
     return CarSpec(vid, veh.get("type"), rid, routes[rid], lane, length, width, vmax)
-
-
-def _get(doc, key, typ, where):
-    if key not in doc:
-        raise InputError(f"{where} lacks {key!r}; add it (README, 'Scenario files')")
-    val = doc[key]
-    if not isinstance(val, typ) or isinstance(val, bool):
-        raise InputError(f"{where}: {key!r} has the wrong type ({type(val).__name__}); fix it")
-    return val
-
-
-def _positive(doc, key, where) -> float:
-    val = float(_get(doc, key, (int, float), where))
-    if not (math.isfinite(val) and val > 0):
-        raise InputError(f"{where}: {key} = {val} must be a positive number")
-    return val
-
-
-def _setting(doc, name, where) -> Setting:
-    table = _get(_get(doc, "settings", dict, where), name, dict, f"{where} [settings]")
-    ranges = {}
-    for key in STATE_KEYS:
-        pair = _get(table, key, list, f"{where} [settings.{name}]")
-        if len(pair) != 2 or not all(isinstance(x, (int, float)) and math.isfinite(x) and x >= 0 for x in pair) \
-                or pair[0] > pair[1]:
-            raise InputError(f"{where} [settings.{name}] {key} = {pair} must be [low, high] with 0 <= low <= high")
-        ranges[key] = (float(pair[0]), float(pair[1]))
-    return Setting(ranges)

@@ -74,7 +74,7 @@ BAD = [
     (["run", NET, "--routes", "/nonexistent/r.rou.xml"], "route file"),
     (["run", NET, "--scenario", "{broken}"], "not valid TOML"),
     (["run", NET, "--scenario", "{far}"], "does not fit on its first edge"),
-    (["run", NET, "--scenario", "{neg}"], "must be a positive number"),
+    (["run", NET, "--scenario", "{neg}"], "'step_length_s' should be greater than 0"),
     (["run", NET, "--planner", "teleport"], "unknown planner 'teleport'"),
     (["run", NET, "--planner", "heuristic-99"], "K must be in"),
     (["run", NET, "--human", "robot"], "unknown human driver 'robot'"),

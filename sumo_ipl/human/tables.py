@@ -27,7 +27,8 @@ import numpy as np
 
 from ..bins import Bins
 from ..errors import ModelError
-from ..files import atomic_write
+from ..files import atomic_text, atomic_write, check_input
+from .model_meta import parse_meta
 from ..world import INTENTIONS, RobotAction
 
 FORMAT_VERSION = 1
@@ -129,24 +130,24 @@ def _save(path: Path, kind: str, arrays: dict, meta: dict) -> None:
     atomic_write(path, lambda tmp: _write_npz(tmp, arrays))
     meta["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
     side = path.with_suffix(".json")
-    atomic_write(side, lambda tmp: Path(tmp).write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n"))
+    atomic_text(side, json.dumps(meta, indent=2, sort_keys=True) + "\n")
 
 
 def _load(path: Path, kind: str, names: tuple[str, ...]) -> tuple[dict, dict]:
     path = Path(path)
     side = path.with_suffix(".json")
     for p in (path, side):
-        if not p.is_file():
+        if not p.exists():
             raise ModelError(f"model file {str(p)!r} not found; run `sumo-ipl train` or restore models/")
+        check_input(p, "model file")
     try:
-        meta = json.loads(side.read_text(encoding="utf-8"))
+        meta = json.loads(side.read_bytes().decode("utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ModelError(f"model metadata {str(side)!r} is not valid JSON ({exc}); retrain or restore it") from None
-    if meta.get("format") != kind:
-        raise ModelError(f"{str(side)!r} describes a {meta.get('format')!r}, not a {kind!r}; check the file name")
-    if meta.get("format_version") != FORMAT_VERSION:
+    if isinstance(meta, dict) and meta.get("format_version") != FORMAT_VERSION:
         raise ModelError(f"{str(path)!r} has format version {meta.get('format_version')}, this sumo-ipl reads "
                          f"{FORMAT_VERSION}; retrain with `sumo-ipl train`")
+    meta = parse_meta(meta, kind, f"model metadata {str(side)!r}")
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     if meta.get("sha256") != digest:
         raise ModelError(f"{str(path)!r} does not match the checksum in its metadata (corrupt or replaced); "
