@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Sequence
 
@@ -62,9 +64,13 @@ def cmd_collect(args: argparse.Namespace) -> int:
     from .human import schema
     from .human.collect import collect_scenario
 
+    from .files import check_output
+
     out = Path(args.out)
     if not out.is_dir():
         raise InputError(f"output folder {str(out)!r} does not exist; create it or pass --out DIR")
+    for name in args.scenarios:
+        check_output(out / f"{name}.demos.parquet", (".parquet",), "demonstration file")
     scenarios = _scenario_networks(args)
     total = len(scenarios) * args.participants * args.runs * 2
     with tqdm(total=total, desc="collect", unit="episode", file=sys.stderr) as bar:
@@ -113,6 +119,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     from .human.train import TrainConfig, plot_fig3, train
     from .world import LANE_SWITCH_ACTIONS, SPEED_ACTIONS
 
+    from .files import check_output_dir
+
+    check_output_dir(args.models, "models folder")
+    check_output_dir(args.eval, "Fig. 3 folder")
     data, metas = _read_demos(args)
     args.scenarios = list(data)
     scenarios = _scenario_networks(args)
@@ -146,7 +156,9 @@ def _number(kind: type, what: str, lo: float, hi: float, shown: str):
     return parse
 
 
-_positive_int = _number(int, "value", 1, math.inf, "1.. (at least 1)")
+_positive_int = _number(int, "value", 1, 100_000, "1..100000")
+_participants = _number(int, "count", 1, 1000, "1..1000")
+_workers = _number(int, "workers", 1, 512, "1..512")
 _k = _number(int, "history length", 0, 8, "0..8")
 _beta = _number(float, "beta", 0.0, math.inf, "0.. (a finite number >= 0)")
 _seed = _number(int, "seed", 0, 2**31 - 1, "0..2**31-1")
@@ -193,8 +205,8 @@ def build_parser() -> argparse.ArgumentParser:
         "(docs/human_model.md), one row per decision, with how it was made in the file's metadata."))
     col.add_argument("--scenarios", nargs="+", choices=all_scenarios, default=list(all_scenarios),
                      help="scenarios to record (default: all three)")
-    col.add_argument("--participants", type=_positive_int, default=10, help="synthetic participants (default: 10, as the paper)")
-    col.add_argument("--runs", type=_positive_int, default=8, help="runs per participant and intention (default: 8, as the paper)")
+    col.add_argument("--participants", type=_participants, default=10, help="synthetic participants (default: 10, as the paper)")
+    col.add_argument("--runs", type=_participants, default=8, help="runs per participant and intention (default: 8, as the paper)")
     col.add_argument("--seed", type=_seed, default=0, help="seed of participants, initial states and SUMO (default: 0)")
     col.add_argument("--networks", default="networks", help="folder of the scenarios' .net.xml (default: networks)")
     col.add_argument("--out", default="data", help="output folder (default: data)")
@@ -217,13 +229,19 @@ def build_parser() -> argparse.ArgumentParser:
                     help="training rows per GP fit, a seeded subsample (GP fitting is O(n^3)) (default: 800)")
     tr.add_argument("--ks", type=_k, nargs="+", default=[0, 1, 2, 3, 4],
                     help="history lengths of the Fig. 3 sweep; the model uses k = 2 (default: 0 1 2 3 4)")
-    tr.add_argument("--workers", type=_positive_int, default=1, help="processes fitting GPs in parallel (default: 1)")
+    tr.add_argument("--workers", type=_workers, default=1, help="processes fitting GPs in parallel (default: 1)")
     tr.set_defaults(func=cmd_train)
     from .study.cli import add_command as add_eval_command
 
     add_eval_command(sub)
     cli_viz.add_commands(sub)
     return parser
+
+
+def _terminate(signum, frame):
+    """SIGTERM ends a command like Ctrl-C: one line, no traceback, records intact."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # once: a second TERM must not interrupt the cleanup
+    raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -233,14 +251,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help (0) or a usage error (2): already printed
         return int(exc.code or 0)
+    on_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if on_main_thread else None
     try:
         return args.func(args)
     except SumoIplError as exc:
         print(f"sumo-ipl: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("sumo-ipl: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (below): what is written stays whole
+        print("sumo-ipl: interrupted; finished files are complete (a study resumes with --resume)", file=sys.stderr)
         return 130
+    finally:
+        if on_main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,8 @@ import pytest
 from sumo_ipl.cli import main
 from sumo_ipl.study import load_config, run_study
 from sumo_ipl.study.outputs import write_outputs
-from sumo_ipl.study.runner import main_tasks, read_records
+from sumo_ipl.study.records import read_records, read_timings
+from sumo_ipl.study.tasks import main_tasks
 from sumo_ipl.study.summary import summary_table, wilson
 
 from conftest import NETWORKS
@@ -40,7 +41,7 @@ def study_file(tmp_path):
 
 def _table(out):
     t = summary_table(read_records(out))
-    return t.drop(columns=["plan_ms_median"]).sort_values(["scenario", "setting", "planner"]).reset_index(drop=True)
+    return t.sort_values(["scenario", "setting", "human", "planner"]).reset_index(drop=True)
 
 
 def test_every_planner_meets_the_same_runs(study_file):
@@ -113,7 +114,7 @@ def test_dask_cluster_gives_the_local_table(study_file, tmp_path):
                                   dashboard_address=None) as cluster:
         run_study(cfg, tmp_path / "dask", scheduler=cluster.scheduler_address, bar=False)
     pd.testing.assert_frame_equal(_table(tmp_path / "local"), _table(tmp_path / "dask"))
-    pids = {r["worker_pid"] for r in read_records(tmp_path / "dask")}
+    pids = {r["worker_pid"] for r in read_timings(tmp_path / "dask")}
     assert len(pids) == 2  # one SUMO per worker process, both used
 
 
@@ -145,7 +146,7 @@ def test_unknown_planner_or_human_in_a_study_is_refused_before_running(study_fil
     assert "unknown planner(s) ['ipl_g']" in capsys.readouterr().err
     study_file.write_text(study_file.read_text().replace('human = "sumo"', 'human = "nobody"'))
     assert main(["eval", str(study_file), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
-    assert "unknown human driver 'nobody'" in capsys.readouterr().err
+    assert "unknown human driver(s) ['nobody']" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
 
 

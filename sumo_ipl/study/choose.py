@@ -1,5 +1,5 @@
-"""Choosing the free parameters as the paper did: beta by a sweep on IPL, the heuristic's k by its
-results. Both use one documented score, the mean *time cost* of an episode:
+"""Choosing the free parameters as the paper did: beta per scenario by a sweep on IPL (the paper
+tuned it per task), the heuristic's k by its results. Both use one documented score, the mean *time cost* of an episode:
 
     cost = T(goal) if the ego reached its goal, else the time limit;  plus the time limit again
            for a collision (a collision is never worth the time it saves).
@@ -29,17 +29,18 @@ def _score(recs: list[dict]) -> tuple[float, float]:
     return (sum(episode_cost(r) for r in ok) / len(ok), sum(bool(r.get("near_miss")) for r in ok) / len(ok))
 
 
-def choose_beta(records: list[dict], cfg) -> float:
-    """The beta whose IPL sweep episodes have the lowest mean time cost."""
-    by_beta: dict[float, list[dict]] = defaultdict(list)
+def choose_betas(records: list[dict], cfg) -> dict[str, float]:
+    """Per scenario, the beta whose IPL sweep episodes (pooled over the settings; the sweep meets
+    the first human listed) have the lowest mean time cost."""
+    by_beta: dict[str, dict[float, list[dict]]] = defaultdict(lambda: defaultdict(list))
     for r in records:
         if r["phase"] == "sweep" and r["planner"].startswith("ipl@"):
-            by_beta[float(r["params"]["beta"])].append(r)
-    if not by_beta:
-        if any(p in ("ipl", "ipl-g") for p in cfg.planners):
-            raise InputError("no beta sweep results to choose beta from; give [beta] value or sweep")
-        return math.nan
-    return min(by_beta, key=lambda b: (*_score(by_beta[b]), b))
+            by_beta[r["scenario"]][float(r["params"]["beta"])].append(r)
+    missing = [sc for sc in cfg.scenarios if not by_beta.get(sc)]
+    if missing:
+        raise InputError(f"no beta sweep results for {', '.join(missing)} to choose beta from; "
+                         "give [beta] value or a sweep")
+    return {sc: min(by_beta[sc], key=lambda b: (*_score(by_beta[sc][b]), b)) for sc in cfg.scenarios}
 
 
 def choose_k(records: list[dict]) -> int | None:
@@ -54,10 +55,10 @@ def choose_k(records: list[dict]) -> int | None:
 
 
 def sweep_table(records: list[dict]) -> list[dict]:
-    """Score of every beta of the sweep (for the report)."""
-    by_beta: dict[float, list[dict]] = defaultdict(list)
+    """Score of every beta of the sweep per scenario (for the report)."""
+    groups: dict[tuple[str, float], list[dict]] = defaultdict(list)
     for r in records:
         if r["phase"] == "sweep":
-            by_beta[float(r["params"]["beta"])].append(r)
-    return [{"beta": b, "episodes": len(v), "mean_cost_s": _score(v)[0], "near_miss_rate": _score(v)[1]}
-            for b, v in sorted(by_beta.items())]
+            groups[(r["scenario"], float(r["params"]["beta"]))].append(r)
+    return [{"scenario": sc, "beta": b, "episodes": len(v), "mean_cost_s": _score(v)[0], "near_miss_rate": _score(v)[1]}
+            for (sc, b), v in sorted(groups.items())]

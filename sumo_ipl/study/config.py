@@ -1,42 +1,105 @@
 """What a study is: a small TOML file (e.g. eval/paper.toml), plus command-line overrides.
 
-Format (paths relative to the file)::
+Format (paths relative to the file; schema :class:`StudyFile`, every key optional)::
 
-    name = "paper"
+    name = "paper"                         # letters, digits, . _ - (default: the file's name)
     networks = "../networks"               # folder with <scenario>.net.xml
     scenarios = ["intersection", "lane_merge", "lane_switch"]
     settings = ["safe", "unsafe"]
-    planners = ["myopic", "heuristic", "ipl", "ipl-g"]
-    runs = 200                             # per scenario and setting
-    seed = 2018                            # base seed; every episode's seed derives from it
-    human = "table"                        # the driver of the human car
+    planners = ["myopic", "heuristic", "ipl", "ipl-g"]   # any registered planner, heuristic-K
+    runs = 200                             # per scenario and setting (1..100000)
+    seed = 2018                            # base seed (0..2**31-1); every episode's seed derives from it
+    humans = ["table"]                     # the drivers of the human car; every run meets each (paired)
+    # human = "table"                      # the older spelling of a one-element list
     p_conservative = 0.5                   # P(the human is conservative) per run
+    keep_traces = false                    # also save every episode's trace in OUT/traces/
 
     [heuristic]
     k = [1, 2, 3, 4]                       # all run; the best k is reported as "heuristic"
 
     [beta]                                 # the exploration weight of IPL / IPL-G
-    sweep = [0.5, 1, 2, 4, 8, 16]          # chosen by a sweep on IPL (the paper's protocol)
+    sweep = [0.5, 1, 2, 4, 8, 16]          # chosen per scenario by a sweep on IPL (the paper's protocol)
     sweep_runs = 40                        # runs per scenario and setting in the sweep
-    # value = 4.0                          # or fix it and skip the sweep
+    # value = 4.0                          # or fix it for every scenario and skip the sweep
 
 Every planner meets the same initial states, intentions and human seeds (a paired comparison):
-run ``r`` of a scenario and setting has one seed, whatever the planner.
+run ``r`` of a scenario and setting has one seed, whatever the planner and the human.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import re
-import tomllib
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
 
 from ..errors import InputError
+from ..files import check_input, read_toml
 from ..scenario import SETTINGS
+from ..validate import Strict, parse
+
+FORMAT_HELP = "see the format in sumo_ipl/study/config.py"
+MAX_RUNS = 100_000
+Name = Annotated[str, Field(min_length=1, max_length=64)]
+Beta = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+
+
+def _unique(values: list, key: str) -> list:
+    if len(set(values)) != len(values):
+        raise ValueError(f"lists {key} twice or more; name each once")
+    return values
+
+
+class HeuristicSection(Strict):
+    k: list[Annotated[int, Field(ge=1, le=20)]] = Field(default=[1, 2, 3, 4], min_length=1)
+
+    @model_validator(mode="after")
+    def _no_repeats(self):
+        _unique(self.k, "a k")
+        return self
+
+
+class BetaSection(Strict):
+    sweep: list[Beta] = []
+    sweep_runs: Annotated[int, Field(ge=1, le=MAX_RUNS)] = 40
+    value: Beta | None = None
+
+    @model_validator(mode="after")
+    def _no_repeats(self):
+        _unique(self.sweep, "a beta")
+        return self
+
+
+class StudyFile(Strict):
+    """The schema of a study TOML."""
+
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")] | None = None
+    networks: Annotated[str, Field(min_length=1)] = "../networks"
+    scenarios: list[Name] = Field(default=["intersection", "lane_merge", "lane_switch"], min_length=1)
+    settings: list[Literal["safe", "unsafe"]] = Field(default=list(SETTINGS), min_length=1)
+    planners: list[Name] = Field(default=["myopic", "heuristic", "ipl", "ipl-g"], min_length=1)
+    runs: Annotated[int, Field(ge=1, le=MAX_RUNS)] = 200
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 2018
+    humans: list[Name] | None = Field(default=None, min_length=1)
+    human: Name | None = None
+    p_conservative: Annotated[float, Field(ge=0, le=1)] = 0.5
+    keep_traces: bool = False
+    heuristic: HeuristicSection = HeuristicSection()
+    beta: BetaSection = BetaSection()
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.human is not None and self.humans is not None:
+            raise ValueError("gives both 'human' and 'humans'; keep 'humans' only")
+        for key in ("scenarios", "settings", "planners", "humans"):
+            _unique(getattr(self, key) or [], f"a {key[:-1]}")
+        return self
+
 
 @dataclass(frozen=True)
 class StudyConfig:
@@ -49,7 +112,7 @@ class StudyConfig:
     planners: tuple[str, ...] = ("myopic", "heuristic", "ipl", "ipl-g")
     runs: int = 200
     seed: int = 2018
-    human: str = "table"
+    humans: tuple[str, ...] = ("table",)
     p_conservative: float = 0.5
     heuristic_k: tuple[int, ...] = (1, 2, 3, 4)
     beta_sweep: tuple[float, ...] = ()
@@ -57,6 +120,10 @@ class StudyConfig:
     beta: float | None = None
     keep_traces: bool = False
     extra: dict = field(default_factory=dict)
+
+    @property
+    def needs_beta(self) -> bool:
+        return any(p in ("ipl", "ipl-g") for p in self.planners)
 
     def network(self, scenario: str) -> Path:
         return self.networks_dir / f"{scenario}.net.xml"
@@ -86,65 +153,40 @@ def _check(cond: bool, msg: str) -> None:
 
 def load_config(path: str | Path, *, runs: int | None = None, scenarios: list[str] | None = None,
                 planners: list[str] | None = None, settings: list[str] | None = None,
-                keep_traces: bool | None = None) -> StudyConfig:
-    """Read a study TOML and apply command-line overrides; validate everything."""
+                humans: list[str] | None = None, keep_traces: bool | None = None) -> StudyConfig:
+    """Read a study TOML and apply command-line overrides (None: keep the file's); validate everything."""
     path = Path(path)
-    _check(path.is_file(), f"study file {str(path)!r} not found; give a TOML such as eval/paper.toml")
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"study file {str(path)!r} is not valid TOML ({exc}); fix its syntax") from None
+    doc = read_toml(path, "study file")
     where = f"study file {str(path)!r}"
-    known = {"name", "networks", "scenarios", "settings", "planners", "runs", "seed", "human",
-             "p_conservative", "heuristic", "beta", "keep_traces"}
-    unknown = sorted(set(doc) - known)
-    _check(not unknown, f"{where}: unknown keys {unknown}; see the format in sumo_ipl/study/config.py")
-    heur, beta = doc.get("heuristic", {}), doc.get("beta", {})
-    try:
-        cfg = StudyConfig(
-            name=str(doc.get("name", path.stem)),
-            networks_dir=(path.parent / doc.get("networks", "../networks")).resolve(),
-            scenarios=tuple(scenarios or doc.get("scenarios", ("intersection", "lane_merge", "lane_switch"))),
-            settings=tuple(settings or doc.get("settings", SETTINGS)),
-            planners=tuple(planners or doc.get("planners", StudyConfig.planners)),
-            runs=int(runs if runs is not None else doc.get("runs", 200)),
-            seed=int(doc.get("seed", 2018)),
-            human=str(doc.get("human", "table")),
-            p_conservative=float(doc.get("p_conservative", 0.5)),
-            heuristic_k=tuple(int(k) for k in heur.get("k", (1, 2, 3, 4))),
-            beta_sweep=tuple(float(b) for b in beta.get("sweep", ())),
-            beta_sweep_runs=int(beta.get("sweep_runs", 40)),
-            beta=float(beta["value"]) if "value" in beta else None,
-            keep_traces=bool(keep_traces if keep_traces is not None else doc.get("keep_traces", False)),
-        )
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{where}: a value has the wrong type ({exc}); fix it") from None
-    _check(cfg.runs >= 1, f"runs = {cfg.runs}: give at least 1 run")
-    _check(0 <= cfg.seed < 2**31, f"{where}: seed {cfg.seed} must be in 0..2**31-1")
-    _check(0.0 <= cfg.p_conservative <= 1.0, f"{where}: p_conservative = {cfg.p_conservative} must be in [0, 1]")
-    _check(all(s in SETTINGS for s in cfg.settings), f"settings {cfg.settings}: use safe and/or unsafe")
+    overrides = {"runs": runs, "scenarios": scenarios, "planners": planners, "settings": settings,
+                 "humans": humans, "keep_traces": keep_traces}
+    for key, val in overrides.items():
+        if val is not None:
+            doc[key] = val
+            if key == "humans":
+                doc.pop("human", None)
+    f = parse(StudyFile, doc, where, FORMAT_HELP)
+    cfg = StudyConfig(
+        name=f.name or re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem)[:64] or "study",
+        networks_dir=(path.parent / f.networks).resolve(),
+        scenarios=tuple(f.scenarios), settings=tuple(f.settings), planners=tuple(f.planners),
+        runs=f.runs, seed=f.seed, humans=tuple(f.humans or [f.human or "table"]),
+        p_conservative=f.p_conservative, heuristic_k=tuple(f.heuristic.k),
+        beta_sweep=tuple(float(b) for b in f.beta.sweep), beta_sweep_runs=f.beta.sweep_runs,
+        beta=None if f.beta.value is None else float(f.beta.value), keep_traces=f.keep_traces,
+    )
     for sc in cfg.scenarios:
         _check(cfg.network(sc).is_file(), f"scenario {sc!r}: no network {str(cfg.network(sc))!r}; "
                "fix 'scenarios' or 'networks'")
-    _check(len(cfg.planners) > 0, "no planners to run; list some in 'planners' or --planners")
+        check_input(cfg.network(sc), "network file")
     from ..human import HUMANS
     from ..planning import PLANNERS
 
-    bad = [p for p in cfg.planners if p not in PLANNERS and not re.fullmatch(r"heuristic-\d+", p)]
-    _check(not bad, f"unknown planner(s) {bad}; choose from {', '.join(sorted(PLANNERS))} or heuristic-K")
-    _check(cfg.human in HUMANS, f"{where}: unknown human driver {cfg.human!r}; choose from {', '.join(sorted(HUMANS))}")
-    _check(all(1 <= k <= 20 for k in cfg.heuristic_k) and cfg.heuristic_k,
-           f"{where}: heuristic k {cfg.heuristic_k} must be whole numbers in 1..20")
-    needs_beta = any(p in ("ipl", "ipl-g") for p in cfg.planners)
-    if needs_beta:
+    bad = [p for p in cfg.planners if p not in PLANNERS and not re.fullmatch(r"heuristic-(\d|1\d|20)", p)]
+    _check(not bad, f"unknown planner(s) {bad}; choose from {', '.join(sorted(PLANNERS))} or heuristic-K (K in 0..20)")
+    bad = [h for h in cfg.humans if h not in HUMANS]
+    _check(not bad, f"{where}: unknown human driver(s) {bad}; choose from {', '.join(sorted(HUMANS))}")
+    if cfg.needs_beta:
         _check(cfg.beta is not None or len(cfg.beta_sweep) > 0,
                f"{where}: IPL planners need [beta] value = ... or a sweep = [...]")
-        _check(all(math.isfinite(b) and b >= 0 for b in cfg.beta_sweep + ((cfg.beta,) if cfg.beta is not None else ())),
-               f"{where}: beta values must be finite and >= 0")
-        _check(cfg.beta_sweep_runs >= 1, f"{where}: beta sweep_runs must be >= 1")
     return cfg
-
-
-def with_overrides(cfg: StudyConfig, **kw) -> StudyConfig:
-    """A copy with some fields replaced."""
-    return replace(cfg, **kw)

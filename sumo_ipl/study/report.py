@@ -18,8 +18,9 @@ from .summary import episodes_frame, to_markdown
 ALPHA = 0.05
 
 
-def _paired(df: pd.DataFrame, sc: str, st: str, a: str, b: str) -> pd.DataFrame:
-    sel = df[(df.scenario == sc) & (df.setting == st) & (df.outcome != "error")]
+def _paired(df: pd.DataFrame, cell: tuple[str, str], st: str, a: str, b: str) -> pd.DataFrame:
+    sc, h = cell
+    sel = df[(df.scenario == sc) & (df.human == h) & (df.setting == st) & (df.outcome != "error")]
     x = sel[sel.reported == a].set_index("run")
     y = sel[sel.reported == b].set_index("run")
     return x.join(y, how="inner", lsuffix="_a", rsuffix="_b")
@@ -44,13 +45,15 @@ def wilcoxon_p(pairs: pd.DataFrame) -> float:
     return float(stats.wilcoxon(ca, cb, zero_method="zsplit").pvalue)
 
 
-def _cost(df, sc, st, p) -> float:
-    sel = df[(df.scenario == sc) & (df.setting == st) & (df.reported == p) & (df.outcome != "error")]
+def _cost(df, cell, st, p) -> float:
+    sc, h = cell
+    sel = df[(df.scenario == sc) & (df.human == h) & (df.setting == st) & (df.reported == p) & (df.outcome != "error")]
     return float(sel.apply(lambda r: episode_cost(r.to_dict()), axis=1).mean()) if len(sel) else math.nan
 
 
-def _nm(table, sc, st, p) -> float:
-    r = table[(table.scenario == sc) & (table.setting == st) & (table.planner == p)]
+def _nm(table, cell, st, p) -> float:
+    sc, h = cell
+    r = table[(table.scenario == sc) & (table.human == h) & (table.setting == st) & (table.planner == p)]
     return float(r.near_miss_rate.iloc[0]) if len(r) else math.nan
 
 
@@ -61,10 +64,15 @@ def _verdict(ok: bool | None) -> str:
 def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
     """The Markdown report."""
     df = episodes_frame(records)
-    scenarios = list(dict.fromkeys(table.scenario)) if len(table) else []
+    humans = list(dict.fromkeys(table.human)) if len(table) else []
+    cells = [(sc, h) for sc in dict.fromkeys(table.scenario) for h in humans] if len(table) else []
     have = set(table.planner) if len(table) else set()
+    betas = meta.get("beta") or {}
+    beta_text = ", ".join(f"{sc} {b:g}" for sc, b in betas.items()) if isinstance(betas, dict) else str(betas)
+    swept = bool(meta.get("beta_sweep"))
     lines = [f"# Study `{meta.get('config', {}).get('name', '?')}`: the paper's findings beside ours", "",
-             f"Episodes: {len(df)} (main phase). beta = {meta.get('beta')}, chosen by a sweep on IPL; "
+             f"Episodes: {len(df)} (main phase), humans: {', '.join(humans) or '–'}. beta per scenario: "
+             f"{beta_text or '–'} ({'chosen by a sweep on IPL against ' + humans[0] if swept and humans else 'fixed'}); "
              f"heuristic k = {meta.get('heuristic_k')} (best of {meta.get('config', {}).get('heuristic_k')}). "
              "Paired tests (same runs for every planner): McNemar exact for near-misses, Wilcoxon "
              f"signed-rank for time cost (T(goal), a failure counting as the time limit); alpha = {ALPHA}.", ""]
@@ -74,13 +82,14 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
         lines.append("")
         lines.append("| task | verdict | evidence |")
         lines.append("|---|---|---|")
-        for task, ok, ev in rows:
+        for (sc, h), ok, ev in rows:
+            task = sc if len(humans) == 1 else f"{sc} ({h})"
             lines.append(f"| {task} | {_verdict(ok)} | {ev} |")
         lines.append("")
 
     # 1. Safe: active exploration (IPL, IPL-G) reaches the goal faster than myopic and heuristic.
     rows = []
-    for sc in scenarios:
+    for sc in cells:
         if not {"ipl", "ipl-g", "myopic", "heuristic"} <= have:
             rows.append((sc, None, "needs myopic, heuristic, ipl and ipl-g"))
             continue
@@ -96,7 +105,7 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
 
     # 2. Safe: near-miss rate < 0.02 for every planner.
     rows = []
-    for sc in scenarios:
+    for sc in cells:
         rates = {p: _nm(table, sc, "safe", p) for p in ("myopic", "heuristic", "ipl", "ipl-g") if p in have}
         rows.append((sc, all(r < 0.02 for r in rates.values()) if rates else None,
                      ", ".join(f"{p} {r:.3f}" for p, r in rates.items())))
@@ -104,21 +113,21 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
 
     # 3. Unsafe: IPL is the fastest but has many near-misses (above 0.35 at the intersection).
     rows = []
-    for sc in scenarios:
+    for sc in cells:
         if "ipl" not in have:
             rows.append((sc, None, "needs ipl"))
             continue
         costs = {p: _cost(df, sc, "unsafe", p) for p in ("myopic", "heuristic", "ipl", "ipl-g") if p in have}
         fastest = min(costs, key=costs.get)
         nm = _nm(table, sc, "unsafe", "ipl")
-        ok = fastest == "ipl" and (nm > DAILY_TRAFFIC_NEAR_MISS if sc == "intersection" else True)
+        ok = fastest == "ipl" and (nm > DAILY_TRAFFIC_NEAR_MISS if sc[0] == "intersection" else True)
         rows.append((sc, ok, f"fastest: {fastest} ({', '.join(f'{p} {c:.2f} s' for p, c in costs.items())}); "
                      f"IPL near-miss rate {nm:.3f}"))
     finding("Unsafe to explore: IPL is fastest, with many near-misses (above 0.35 at the intersection)", rows)
 
     # 4. Unsafe: IPL-G has significantly fewer near-misses than IPL in every task.
     rows = []
-    for sc in scenarios:
+    for sc in cells:
         if not {"ipl", "ipl-g"} <= have:
             rows.append((sc, None, "needs ipl and ipl-g"))
             continue
@@ -130,7 +139,7 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
     # 5. Unsafe: heuristic-2 has many near-misses.
     rows = []
     h2 = "heuristic" if meta.get("heuristic_k") == 2 else "heuristic-2"
-    for sc in scenarios:
+    for sc in cells:
         if h2 not in have:
             rows.append((sc, None, "heuristic-2 not run"))
             continue
@@ -140,5 +149,34 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
                      f"heuristic-2 {nm:.3f} (IPL-G {best_ipl_g:.3f}, daily traffic {DAILY_TRAFFIC_NEAR_MISS})"))
     finding("Unsafe to explore: heuristic-2 has many near-misses (above daily traffic, or twice IPL-G's)", rows)
 
+    if {"myopic", "oracle-myopic"} <= have:
+        lines += value_of_information(df, cells, humans)
     lines += ["## Summary table", "", to_markdown(table)]
     return "\n".join(lines) + "\n"
+
+
+def value_of_information(df: pd.DataFrame, cells: list[tuple[str, str]], humans: list[str]) -> list[str]:
+    """The value of perfect information about the intention: mean T(goal) of myopic minus that of
+    oracle-myopic (myopic with its belief fixed to the true intention), over the paired runs where
+    both reached the goal, with a 95 % t-interval and the Wilcoxon signed-rank p-value."""
+    lines = ["## Value of perfect information (myopic − oracle-myopic)", "",
+             "Mean T(goal) of myopic minus mean T(goal) of oracle-myopic over the paired runs where both "
+             "reached the goal (95 % t-interval; Wilcoxon signed-rank p). Positive: knowing the intention "
+             "saves time.", "",
+             "| task | setting | pairs | myopic [s] | oracle-myopic [s] | VPI [s] (95 % CI) | p |",
+             "|---|---|---|---|---|---|---|"]
+    for cell in cells:
+        for st in ("safe", "unsafe"):
+            pairs = _paired(df, cell, st, "myopic", "oracle-myopic")
+            both = pairs[(pairs.outcome_a == "goal") & (pairs.outcome_b == "goal")]
+            task = cell[0] if len(humans) == 1 else f"{cell[0]} ({cell[1]})"
+            if len(both) < 2:
+                lines.append(f"| {task} | {st} | {len(both)} | – | – | – | – |")
+                continue
+            a, b = both.t_goal_s_a.astype(float), both.t_goal_s_b.astype(float)
+            d = (a - b).to_numpy()
+            half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d))
+            p = 1.0 if (d == 0).all() else float(stats.wilcoxon(d, zero_method="zsplit").pvalue)
+            lines.append(f"| {task} | {st} | {len(d)} | {a.mean():.2f} | {b.mean():.2f} | "
+                         f"{d.mean():.2f} ({d.mean() - half:.2f} to {d.mean() + half:.2f}) | {p:.2g} |")
+    return lines + [""]

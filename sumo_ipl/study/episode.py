@@ -1,0 +1,81 @@
+"""The worker side of a study: run one episode, return its record and its wall-clock timings apart."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import SumoIplError
+from .tasks import Task
+
+_CACHE: dict = {}
+
+
+def init_worker() -> None:
+    """In a worker process: leave Ctrl-C to the main process, which stops the workers itself."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def base_record(task: Task) -> dict:
+    """What every record of ``task`` holds, whatever happened."""
+    return {"key": task.key, "phase": task.phase, "scenario": task.scenario, "setting": task.setting,
+            "human": task.human, "planner": task.label, "params": dict(task.params), "run": task.run,
+            "seed": task.seed, "intention": task.intention}
+
+
+def error_record(task: Task, message: str) -> dict:
+    """The record of an episode that failed."""
+    return base_record(task) | {"outcome": "error", "error": message}
+
+
+def _timing(plan: np.ndarray, wall_s: float) -> dict:
+    def ms(f):
+        return float(f(plan) * 1e3) if len(plan) else math.nan
+    return {"wall_s": wall_s, "plan_ms_median": ms(np.median), "plan_ms_p99": ms(lambda p: np.percentile(p, 99)),
+            "plan_ms_max": ms(np.max), "worker_pid": os.getpid()}
+
+
+def run_task(task: Task) -> tuple[dict, dict]:
+    """Run one episode; return (record, timing). An episode that fails becomes an "error" record."""
+    from .. import cosim, scenario as scenario_mod, trace as trace_mod
+    from ..human import make_human
+    from ..planning import make_planner
+    from ..sumo import Sumo
+
+    rec = base_record(task)
+    plan = np.array([])
+    t0 = time.perf_counter()
+    try:
+        sim = _CACHE.setdefault("sim", Sumo())
+        sc = _CACHE.get(task.network)
+        if sc is None:
+            sc = _CACHE[task.network] = scenario_mod.load(task.network)
+        ep = cosim.run_episode(sc, make_planner(task.planner, **dict(task.params)), make_human(task.human),
+                               setting=task.setting, intention=task.intention, seed=task.seed, sim=sim)
+        m, tr = ep.metrics, ep.trace
+        plan = tr["plan_time_s"].dropna().to_numpy() if "plan_time_s" in tr else plan
+        rec |= {"outcome": ep.outcome, "t_goal_s": m.t_goal_s, "min_tmtc_s": m.min_tmtc_s,
+                "near_miss": m.near_miss, "collision": m.collision, "duration_s": float(tr.time_s.iloc[-1]),
+                "decisions": int(len(plan)), "time_limit_s": sc.time_limit_s, "error": ""}
+        if task.phase == "main":
+            # Every decision, and the row where the episode ended (so D(goal) reaches 0 at the goal).
+            dec = tr[(tr.step % sc.steps_per_decision == 0) | (tr.index == tr.index[-1])]
+            belief = dec["belief_conservative"] if "belief_conservative" in dec else [math.nan] * len(dec)
+            rec["series"] = {
+                "t_s": dec.time_s.round(3).tolist(),
+                "belief_conservative": [None if not np.isfinite(b) else round(float(b), 6) for b in belief],
+                "d_goal_m": [0.0 if g else round(max(float(d), 0.0), 4) for d, g in zip(dec.d_R_m, dec.at_goal)],
+            }
+        if task.keep_trace_dir:
+            Path(task.keep_trace_dir).mkdir(parents=True, exist_ok=True)
+            trace_mod.save(tr, Path(task.keep_trace_dir) / (task.key.replace("/", "__") + ".parquet"))
+    except SumoIplError as exc:
+        rec = error_record(task, str(exc))
+    except Exception as exc:  # fault isolation: one broken episode must not stop the study
+        rec = error_record(task, f"{type(exc).__name__}: {exc}")
+    return rec, _timing(plan, time.perf_counter() - t0)
