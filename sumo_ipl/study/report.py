@@ -70,9 +70,10 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
     betas = meta.get("beta") or {}
     beta_text = ", ".join(f"{sc} {b:g}" for sc, b in betas.items()) if isinstance(betas, dict) else str(betas)
     swept = bool(meta.get("beta_sweep"))
+    sweep_human = (meta.get("config", {}).get("humans") or humans or ["?"])[0]
     lines = [f"# Study `{meta.get('config', {}).get('name', '?')}`: the paper's findings beside ours", "",
              f"Episodes: {len(df)} (main phase), humans: {', '.join(humans) or '–'}. beta per scenario: "
-             f"{beta_text or '–'} ({'chosen by a sweep on IPL against ' + humans[0] if swept and humans else 'fixed'}); "
+             f"{beta_text or '–'} ({'chosen by a sweep on IPL against ' + sweep_human if swept else 'fixed'}); "
              f"heuristic k = {meta.get('heuristic_k')} (best of {meta.get('config', {}).get('heuristic_k')}). "
              "Paired tests (same runs for every planner): McNemar exact for near-misses, Wilcoxon "
              f"signed-rank for time cost (T(goal), a failure counting as the time limit); alpha = {ALPHA}.", ""]
