@@ -36,7 +36,7 @@ from pathlib import Path
 import pandas as pd
 
 from .errors import InputError
-from .files import atomic_write, check_output
+from .files import atomic_write, check_input, check_output
 
 FORMATS = (".parquet", ".csv")
 TIMING_COLUMNS = ("plan_time_s",)
@@ -58,12 +58,28 @@ def save(trace: pd.DataFrame, path: str | Path, timing: bool = False) -> Path:
 
 
 def load(path: str | Path) -> pd.DataFrame:
-    """Read a trace written by :func:`save`."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"trace file {str(path)!r} not found")
+    """Read a trace written by :func:`save`; a file cut short (e.g. a truncated CSV) is refused."""
+    path = check_input(path, "trace file")
     try:
-        return pd.read_parquet(path) if path.suffix.lower() == ".parquet" else pd.read_csv(path)
+        df = pd.read_parquet(path) if path.suffix.lower() == ".parquet" else pd.read_csv(path)
     except Exception as exc:
         raise InputError(f"trace file {str(path)!r} could not be read ({type(exc).__name__}); "
                          "give a .parquet or .csv written by sumo-ipl") from None
+    _check_whole(df, path)
+    return df
+
+
+def _check_whole(df: pd.DataFrame, path: Path) -> None:
+    """Every step from 0, an action on every row but the last, no TMTC missing: else the file is partial."""
+    where = f"trace file {str(path)!r}"
+    missing = [c for c in ("step", "action_R") if c not in df]
+    if missing or len(df) == 0:
+        raise InputError(f"{where}: the trace lacks column(s) {', '.join(missing) or '(none) but has no rows'}; "
+                         "give a trace written by sumo-ipl")
+    steps = pd.to_numeric(df["step"], errors="coerce")
+    actions = df["action_R"].fillna("").astype(str)
+    tmtc = pd.to_numeric(df["tmtc_s"], errors="coerce") if "tmtc_s" in df else pd.Series([0.0])
+    if (not steps.eq(range(len(df))).all() or (actions.iloc[:-1] == "").any() or actions.iloc[-1] != ""
+            or tmtc.isna().any()):
+        raise InputError(f"{where} is incomplete (cut short, or rows missing or damaged); write it again with "
+                         "`sumo-ipl run --trace`")

@@ -236,7 +236,7 @@ def test_cli_plot_writes_next_to_the_trace(tmp_path, capsys, plain_episode):
 @pytest.mark.parametrize("case, extra, message", [
     ("missing", [], "not found"),
     ("garbage", [], "could not be read"),
-    ("no_cols", [], "the trace lacks column(s) ego_speed_mps"),
+    ("no_cols", [], "the trace lacks column(s) step, action_R"),
     ("good", ["-o", "{tmp}/x.jpg"], "must end in .png"),
     ("good", ["-o", "{tmp}/no/dir/x.png"], "does not exist; create it first"),
 ])
