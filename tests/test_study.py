@@ -11,11 +11,11 @@ import pandas as pd
 import pytest
 
 from sumo_ipl.cli import main
-from sumo_ipl.study import load_config, run_study
+from sumo_ipl.study import StudyConfig, load_config, run_study
 from sumo_ipl.study.outputs import write_outputs
 from sumo_ipl.study.records import read_records, read_timings
 from sumo_ipl.study.tasks import main_tasks
-from sumo_ipl.study.summary import summary_table, wilson
+from sumo_ipl.study.summary import wilson
 
 from conftest import NETWORKS
 
@@ -37,11 +37,6 @@ def study_file(tmp_path):
     path = tmp_path / "tiny.toml"
     path.write_text(STUDY)
     return path
-
-
-def _table(out):
-    t = summary_table(read_records(out))
-    return t.sort_values(["scenario", "setting", "human", "planner"]).reset_index(drop=True)
 
 
 def test_every_planner_meets_the_same_runs(study_file):
@@ -78,11 +73,18 @@ def test_study_writes_records_table_figures_report(study_file, tmp_path):
     assert sorted((r["key"], r["outcome"], r["min_tmtc_s"]) for r in read_records(out)) == before
 
 
-def test_one_worker_equals_two_workers(study_file, tmp_path):
+def _summary_bytes(out):
+    write_outputs(read_records(out), out)
+    return (out / "summary.csv").read_bytes()
+
+
+def test_one_worker_equals_two_workers_byte_for_byte(study_file, tmp_path):
     cfg = load_config(study_file)
     run_study(cfg, tmp_path / "one", workers=1, bar=False)
     run_study(cfg, tmp_path / "two", workers=2, bar=False)
-    pd.testing.assert_frame_equal(_table(tmp_path / "one"), _table(tmp_path / "two"))
+    assert _summary_bytes(tmp_path / "one") == _summary_bytes(tmp_path / "two")
+    assert "plan_ms" not in (tmp_path / "one" / "summary.csv").read_text()  # timings have their own file
+    assert "plan_ms_median" in (tmp_path / "two" / "timings.csv").read_text()
 
 
 def test_killed_study_resumes_to_the_same_table(study_file, tmp_path):
@@ -103,7 +105,7 @@ def test_killed_study_resumes_to_the_same_table(study_file, tmp_path):
         fh.write('{"key": "main/half')
     run_study(load_config(study_file), killed, workers=1, resume=True, bar=False)
     assert len(read_records(killed)) == 48
-    pd.testing.assert_frame_equal(_table(ref), _table(killed))
+    assert _summary_bytes(ref) == _summary_bytes(killed)
 
 
 def test_dask_cluster_gives_the_local_table(study_file, tmp_path):
@@ -113,7 +115,7 @@ def test_dask_cluster_gives_the_local_table(study_file, tmp_path):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster:
         run_study(cfg, tmp_path / "dask", scheduler=cluster.scheduler_address, bar=False)
-    pd.testing.assert_frame_equal(_table(tmp_path / "local"), _table(tmp_path / "dask"))
+    assert _summary_bytes(tmp_path / "local") == _summary_bytes(tmp_path / "dask")
     pids = {r["worker_pid"] for r in read_timings(tmp_path / "dask")}
     assert len(pids) == 2  # one SUMO per worker process, both used
 
@@ -168,3 +170,66 @@ def test_bad_study_files(study_file, tmp_path, capsys, edit, message):
     assert main(["eval", str(study_file), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_every_human_meets_the_same_runs_and_beta_is_chosen_per_scenario(tmp_path):
+    from sumo_ipl.planning import PLANNERS, register_planner
+
+    study = tmp_path / "humans.toml"
+    study.write_text(f"""
+name = "humans"
+networks = "{NETWORKS}"
+scenarios = ["intersection", "lane_merge"]
+settings = ["unsafe"]
+planners = ["ipl", "myopic", "oracle-myopic"]
+runs = 2
+humans = ["constant", "sumo"]
+[beta]
+sweep = [0.5, 4]
+sweep_runs = 1
+""")
+    added = "oracle-myopic" not in PLANNERS
+    if added:  # until the real one is registered: myopic stands in for it
+        register_planner("oracle-myopic", PLANNERS["myopic"])
+    try:
+        out = tmp_path / "out"
+        recs = run_study(load_config(study), out, workers=1, bar=False)
+    finally:
+        if added:
+            PLANNERS.pop("oracle-myopic")
+    main_recs = [r for r in recs if r["phase"] == "main"]
+    assert len(main_recs) == 2 * 2 * 2 * 3 and {r["human"] for r in main_recs} == {"constant", "sumo"}
+    by_run = {}
+    for r in main_recs:
+        by_run.setdefault((r["scenario"], r["run"]), set()).add((r["seed"], r["intention"]))
+    assert all(len(v) == 1 for v in by_run.values())  # paired across planners and humans
+    assert {r["human"] for r in recs if r["phase"] == "sweep"} == {"constant"}  # the first human listed
+    meta = json.loads((out / "study.json").read_text())
+    assert set(meta["beta"]) == {"intersection", "lane_merge"} and set(meta["beta"].values()) <= {0.5, 4.0}
+    for r in main_recs:
+        if r["planner"] == "ipl":
+            assert r["params"]["beta"] == meta["beta"][r["scenario"]]
+    paths = write_outputs(recs, out)
+    table = pd.read_csv(paths["summary_csv"])
+    assert set(table.human) == {"constant", "sumo"} and len(table) == 2 * 2 * 3
+    report = paths["report"].read_text()
+    assert "Value of perfect information" in report and "lane_merge (sumo) | unsafe |" in report
+    assert "beta per scenario: intersection" in report
+
+
+def test_beta_is_the_best_per_scenario():
+    from sumo_ipl.study.choose import choose_betas
+
+    def rec(sc, beta, t):
+        return {"phase": "sweep", "scenario": sc, "planner": f"ipl@beta={beta:g}", "params": {"beta": beta},
+                "outcome": "goal", "t_goal_s": t, "collision": False, "near_miss": False, "time_limit_s": 40.0}
+
+    cfg = StudyConfig(name="x", networks_dir=NETWORKS, scenarios=("a", "b"))
+    recs = [rec("a", 0.5, 5.0), rec("a", 4.0, 6.0), rec("b", 0.5, 7.0), rec("b", 4.0, 6.5)]
+    assert choose_betas(recs, cfg) == {"a": 0.5, "b": 4.0}
+
+
+def test_old_human_key_is_a_one_element_list(study_file):
+    assert load_config(study_file).humans == ("sumo",)
+    study_file.write_text(study_file.read_text().replace('human = "sumo"', 'humans = ["sumo", "constant"]'))
+    assert load_config(study_file).humans == ("sumo", "constant")

@@ -23,7 +23,7 @@ def _paired(df: pd.DataFrame, cell: tuple[str, str], st: str, a: str, b: str) ->
     sel = df[(df.scenario == sc) & (df.human == h) & (df.setting == st) & (df.outcome != "error")]
     x = sel[sel.reported == a].set_index("run")
     y = sel[sel.reported == b].set_index("run")
-    return x.join(y, how="inner", lsuffix="_a", rsuffix="_b")
+    return x.join(y, how="inner", suffixes=("_a", "_b"))
 
 
 def mcnemar_p(pairs: pd.DataFrame) -> float:

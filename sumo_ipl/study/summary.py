@@ -29,8 +29,9 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
 
 
 def episodes_frame(records: list[dict]) -> pd.DataFrame:
-    """Main-phase records as a DataFrame, with the best heuristic labelled ``heuristic``."""
-    df = pd.DataFrame([r for r in records if r["phase"] == "main"])
+    """Main-phase records as a DataFrame in key order (so sums do not depend on completion order),
+    with the best heuristic labelled ``heuristic``."""
+    df = pd.DataFrame(sorted((r for r in records if r["phase"] == "main"), key=lambda r: r["key"]))
     if df.empty:
         return df
     for col, default in (("t_goal_s", math.nan), ("min_tmtc_s", math.nan), ("near_miss", False),
