@@ -1,0 +1,204 @@
+"""Studies under faults, by class: a worker killed, the main process terminated, two writers on one
+folder, records damaged, a start that fails, an episode past its time limit, bad Dask addresses.
+Every one ends with every episode recorded exactly once, or one line, exit 2 and nothing left behind."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import psutil
+import pytest
+
+from sumo_ipl.cli import main
+from sumo_ipl.study import load_config, run_study
+from sumo_ipl.study.records import read_records
+
+from conftest import NETWORKS
+
+STUDY = f"""
+name = "faults"
+networks = "{NETWORKS}"
+scenarios = ["intersection", "lane_merge"]
+planners = ["heuristic", "go", "myopic"]
+runs = 6
+seed = 5
+humans = ["constant"]
+[heuristic]
+k = [1, 2]
+"""
+N_EPISODES = 2 * 2 * 6 * 4
+
+
+@pytest.fixture
+def study_file(tmp_path):
+    path = tmp_path / "faults.toml"
+    path.write_text(STUDY)
+    return path
+
+
+def _eval(study_file, out, *extra):
+    cmd = [sys.executable, "-m", "sumo_ipl.cli", "eval", str(study_file), "--out", str(out), "--no-progress", *extra]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_records(out, n, proc, timeout=90):
+    deadline = time.time() + timeout
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            if len(read_records(out)) >= n:
+                return
+        except Exception:  # the file is being appended to
+            pass
+        time.sleep(0.05)
+
+
+def _keys(out):
+    return [r["key"] for r in read_records(out)]
+
+
+def test_a_killed_worker_never_hangs_the_study(study_file, tmp_path):
+    out = tmp_path / "out"
+    proc = _eval(study_file, out, "--workers", "2")
+    _wait_for_records(out, 5, proc)
+    workers = [c for c in psutil.Process(proc.pid).children() if "spawn_main" in " ".join(c.cmdline())]
+    assert workers, "no worker processes found"
+    os.kill(workers[0].pid, signal.SIGKILL)
+    _, err = proc.communicate(timeout=120)  # it finishes by itself
+    assert proc.returncode == 0, err
+    keys = _keys(out)
+    assert len(keys) == len(set(keys)) == N_EPISODES  # every episode recorded exactly once
+
+
+def test_sigterm_ends_like_ctrl_c_and_resume_completes(study_file, tmp_path):
+    out = tmp_path / "out"
+    proc = _eval(study_file, out, "--workers", "2")
+    _wait_for_records(out, 5, proc)
+    workers = psutil.Process(proc.pid).children(recursive=True)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err
+    psutil.wait_procs(workers, timeout=10)
+    assert not any(w.is_running() and w.status() != psutil.STATUS_ZOMBIE for w in workers)  # none left behind
+    partial = _keys(out)
+    assert 0 < len(partial) < N_EPISODES
+    run_study(load_config(study_file), out, workers=1, resume=True, bar=False)
+    keys = _keys(out)
+    assert len(keys) == len(set(keys)) == N_EPISODES and keys[: len(partial)] == partial
+
+
+def test_a_second_writer_is_refused_in_one_line(study_file, tmp_path):
+    out = tmp_path / "out"
+    first = _eval(study_file, out, "--workers", "1", "--runs", "500", "--planners", "myopic")  # minutes long
+    _wait_for_records(out, 1, first)
+    assert first.poll() is None
+    for extra in ((), ("--resume",), ("--overwrite",)):
+        second = _eval(study_file, out, "--workers", "1", "--runs", "500", "--planners", "myopic", *extra)
+        _, err = second.communicate(timeout=60)
+        assert second.returncode == 2 and err.count("\n") == 1 and "another sumo-ipl eval is writing" in err, err
+    assert first.poll() is None  # the writer was not disturbed
+    first.send_signal(signal.SIGTERM)
+    first.communicate(timeout=60)
+    keys = _keys(out)
+    assert len(keys) == len(set(keys)) > 0
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """A small finished study (4 episodes) to damage."""
+    tmp = tmp_path_factory.mktemp("finished")
+    study = tmp / "s.toml"
+    study.write_text(STUDY.replace('scenarios = ["intersection", "lane_merge"]', 'scenarios = ["intersection"]')
+                     .replace("runs = 6", "runs = 2").replace('planners = ["heuristic", "go", "myopic"]',
+                                                              'planners = ["go"]'))
+    out = tmp / "out"
+    assert main(["eval", str(study), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    return study, out
+
+
+def _copy(finished, tmp_path):
+    import shutil
+
+    study, out = finished
+    shutil.copytree(out, tmp_path / "out")
+    return study, tmp_path / "out"
+
+
+def _snapshot(folder):
+    return {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file() and p.name != ".lock"}
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda lines: [lines[0], b"42", *lines[1:]], "line 2 is not an episode record"),
+    (lambda lines: [lines[0], b"{}", *lines[1:]], "line 2 is not an episode record"),
+    (lambda lines: [b"\xff\xfe\x00binary", *lines], "line 1 is not a JSON line"),
+    (lambda lines: [lines[0], lines[1][:40], *lines[2:]], "line 2 is not a JSON line"),
+    (lambda lines: [*lines, lines[0]], "a second record of episode"),
+])
+def test_a_damaged_record_stops_resume_with_its_line_number(finished, tmp_path, capfd, damage, message):
+    study, out = _copy(finished, tmp_path)
+    lines = (out / "episodes.jsonl").read_bytes().split(b"\n")[:-1]
+    (out / "episodes.jsonl").write_bytes(b"".join(l + b"\n" for l in damage(lines)))
+    before = _snapshot(out)
+    assert main(["eval", str(study), "--out", str(out), "--resume", "--no-progress", "--workers", "1"]) == 2
+    err = capfd.readouterr().err
+    assert message in err and "--repair" in err and err.count("\n") == 1 and "Traceback" not in err
+    assert _snapshot(out) == before  # nothing written
+    # --repair quarantines the bad line and completes the study.
+    assert main(["eval", str(study), "--out", str(out), "--resume", "--repair", "--no-progress", "--workers", "1"]) == 0
+    keys = _keys(out)
+    assert len(keys) == len(set(keys)) == 4
+    assert (out / "episodes.quarantine.jsonl").is_file()
+
+
+@pytest.mark.parametrize("meta", [None, b"{not json", b"[]", b'{"fingerprint": "0000"}'])
+def test_resume_needs_a_matching_study_json(finished, tmp_path, capfd, meta):
+    study, out = _copy(finished, tmp_path)
+    if meta is None:
+        (out / "study.json").unlink()
+    else:
+        (out / "study.json").write_bytes(meta)
+    before = _snapshot(out)
+    assert main(["eval", str(study), "--out", str(out), "--resume", "--no-progress"]) == 2
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and ("study.json" in err or "other settings" in err)
+    assert _snapshot(out) == before
+
+
+def test_a_failed_start_leaves_nothing_that_blocks_the_retry(study_file, tmp_path, capfd):
+    out = tmp_path / "out"
+    assert main(["eval", str(study_file), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9",
+                 "--no-progress"]) == 2
+    assert "cannot reach a Dask scheduler" in capfd.readouterr().err
+    assert not out.exists()
+    study_file.write_text(STUDY.replace("runs = 6", "runs = 1").replace('scenarios = ["intersection", "lane_merge"]',
+                                                                        'scenarios = ["intersection"]'))
+    assert main(["eval", str(study_file), "--out", str(out), "--no-progress", "--workers", "1"]) == 0
+
+
+def test_an_episode_past_its_time_limit_is_an_error_and_the_study_finishes(study_file, tmp_path):
+    cfg = load_config(study_file, scenarios=["intersection"], planners=["go"], settings=["safe"], runs=2)
+    recs = run_study(cfg, tmp_path / "out", workers=2, episode_timeout_s=0.001, bar=False)
+    assert len(recs) == 2 and all(r["outcome"] == "error" and "time limit" in r["error"] for r in recs)
+
+
+@pytest.mark.parametrize("address", ["notaurl:::", "tcp://", "http://host:8786", "tcp://host:99999", "host"])
+def test_bad_dask_addresses_are_one_line(study_file, tmp_path, capfd, address):
+    assert main(["eval", str(study_file), "--out", str(tmp_path / "o"), "--scheduler", address]) == 2
+    err = capfd.readouterr().err
+    assert "is not a Dask scheduler address" in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_workers_are_capped_by_the_episodes(study_file, tmp_path, capfd):
+    cfg = load_config(study_file, scenarios=["intersection"], planners=["go"], settings=["safe"], runs=2)
+    notes = []
+    run_study(cfg, tmp_path / "out", workers=64, bar=False, notify=notes.append)
+    assert notes == ["episodes: 2 episodes, so 2 worker(s) instead of 64"]
+    assert main(["eval", str(study_file), "--workers", "100000"]) == 2
+    assert "out of range 1..512" in capfd.readouterr().err
