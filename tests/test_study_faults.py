@@ -92,15 +92,16 @@ def test_sigterm_ends_like_ctrl_c_and_resume_completes(study_file, tmp_path):
     assert len(keys) == len(set(keys)) == N_EPISODES and keys[: len(partial)] == partial
 
 
-def test_a_second_writer_is_refused_in_one_line(study_file, tmp_path):
+def test_a_second_writer_is_refused_in_one_line(study_file, tmp_path, capfd):
     out = tmp_path / "out"
     first = _eval(study_file, out, "--workers", "1", "--runs", "500", "--planners", "myopic")  # minutes long
     _wait_for_records(out, 1, first)
     assert first.poll() is None
     for extra in ((), ("--resume",), ("--overwrite",)):
-        second = _eval(study_file, out, "--workers", "1", "--runs", "500", "--planners", "myopic", *extra)
-        _, err = second.communicate(timeout=60)
-        assert second.returncode == 2 and err.count("\n") == 1 and "another sumo-ipl eval is writing" in err, err
+        argv = ["eval", str(study_file), "--out", str(out), "--runs", "500", "--planners", "myopic", "--no-progress"]
+        assert main([*argv, *extra]) == 2
+        err = capfd.readouterr().err
+        assert err.count("\n") == 1 and "another sumo-ipl eval is writing" in err, err
     assert first.poll() is None  # the writer was not disturbed
     first.send_signal(signal.SIGTERM)
     first.communicate(timeout=60)
@@ -170,7 +171,10 @@ def test_resume_needs_a_matching_study_json(finished, tmp_path, capfd, meta):
     assert _snapshot(out) == before
 
 
-def test_a_failed_start_leaves_nothing_that_blocks_the_retry(study_file, tmp_path, capfd):
+def test_a_failed_start_leaves_nothing_that_blocks_the_retry(study_file, tmp_path, capfd, monkeypatch):
+    from sumo_ipl.study import execute
+
+    monkeypatch.setattr(execute, "DASK_CONNECT_TIMEOUT_S", 1.0)
     out = tmp_path / "out"
     assert main(["eval", str(study_file), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9",
                  "--no-progress"]) == 2
