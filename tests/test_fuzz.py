@@ -1,0 +1,202 @@
+"""Property-based fuzzing (hypothesis) of what users write and what we read back: study files,
+scenario files and episode records. Whatever is wrong, the command ends with exit status 2, one
+line, no traceback, and nothing written."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import shutil
+import tomllib
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, event, given, settings, strategies as st
+
+from sumo_ipl.cli import main
+from sumo_ipl.study.records import EpisodeRecord
+
+from conftest import NETWORKS, ROOT
+
+FUZZ = settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+
+STUDY = {"name": "fuzz", "networks": str(NETWORKS), "scenarios": ["intersection"], "settings": ["safe"],
+         "planners": ["go"], "runs": 1, "seed": 1, "humans": ["constant"], "p_conservative": 0.5,
+         "keep_traces": False, "heuristic": {"k": [1, 2]}, "beta": {"sweep": [0.5], "sweep_runs": 1}}
+SCENARIO = tomllib.loads((ROOT / "routes" / "intersection.scenario.toml").read_text())
+SCENARIO["routes"] = str(ROOT / "routes" / "intersection.rou.xml")
+
+
+def _toml(value) -> str:
+    """A TOML value (enough for the fuzzed documents: no tables inside arrays)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value).replace("inf", "inf").replace("nan", "nan")
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    raise TypeError(value)
+
+
+def dump_toml(doc: dict) -> str:
+    top = [f"{json.dumps(k)} = {_toml(v)}" for k, v in doc.items() if not isinstance(v, dict)]
+    out = "\n".join(top) + "\n"
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            out += f"[{json.dumps(k)}]\n" + dump_toml(v)
+    return out
+
+
+scalars = st.one_of(st.booleans(), st.integers(-10**20, 10**20), st.floats(allow_nan=True),
+                    st.text(max_size=12), st.lists(st.integers(-5, 5), max_size=3),
+                    st.lists(st.text(max_size=5), max_size=3))
+
+
+def _paths(doc, prefix=()):
+    for k, v in doc.items():
+        yield (*prefix, k)
+        if isinstance(v, dict):
+            yield from _paths(v, (*prefix, k))
+
+
+def _mutate(doc: dict, draw) -> dict:
+    """One change to a valid document: a value replaced, a key added, or a key removed."""
+    doc = json.loads(json.dumps(doc))
+    path = draw(st.sampled_from(list(_paths(doc))))
+    parent = doc
+    for k in path[:-1]:
+        parent = parent[k]
+    kind = draw(st.sampled_from(["replace", "add", "remove"]))
+    if kind == "replace":
+        parent[path[-1]] = draw(scalars)
+    elif kind == "add":
+        parent[draw(st.text("abcdefghijklmnopqrstuvwxyz_", min_size=1, max_size=8))] = draw(scalars)
+    else:
+        del parent[path[-1]]
+    return doc
+
+
+def _run(argv) -> tuple[int, str]:
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = main(argv)
+    return code, err.getvalue()
+
+
+def _one_line_exit_2(code, err):
+    assert code == 2, err
+    assert err.count("\n") == 1 and err.startswith("sumo-ipl") and "Traceback" not in err, err
+
+
+def _study_is_valid(doc) -> bool:
+    from sumo_ipl.errors import InputError
+    from sumo_ipl.study import load_config
+
+    path = Path(doc["_path"])
+    try:
+        load_config(path)
+        return True
+    except InputError:
+        return False
+
+
+@FUZZ
+@given(st.data())
+def test_fuzzed_study_files(tmp_path_factory, data):
+    tmp = tmp_path_factory.mktemp("study")
+    doc = _mutate(STUDY, data.draw)
+    path = tmp / "s.toml"
+    path.write_text(dump_toml(doc))
+    if _study_is_valid({"_path": path}):  # a change that is still a valid study is not the point here
+        event("still valid")
+        return
+    code, err = _run(["eval", str(path), "--out", str(tmp / "out"), "--no-progress", "--workers", "1"])
+    _one_line_exit_2(code, err)
+    assert sorted(p.name for p in tmp.iterdir()) == ["s.toml"]  # nothing written
+
+
+@FUZZ
+@given(st.data())
+def test_fuzzed_scenario_files(tmp_path_factory, data):
+    tmp = tmp_path_factory.mktemp("scenario")
+    doc = _mutate(SCENARIO, data.draw)
+    path = tmp / "x.scenario.toml"
+    path.write_text(dump_toml(doc))
+    from sumo_ipl import scenario
+    from sumo_ipl.errors import InputError
+
+    try:
+        scenario.load(NETWORKS / "intersection.net.xml", scenario_file=path)
+        event("still valid")
+        return
+    except InputError:
+        pass
+    code, err = _run(["run", str(NETWORKS / "intersection.net.xml"), "--scenario", str(path),
+                      "--trace", str(tmp / "t.csv")])
+    _one_line_exit_2(code, err)
+    assert sorted(p.name for p in tmp.iterdir()) == ["x.scenario.toml"]
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("finished")
+    study = tmp / "s.toml"
+    study.write_text(dump_toml(STUDY))
+    assert main(["eval", str(study), "--out", str(tmp / "out"), "--no-progress", "--workers", "1"]) == 0
+    return study, tmp / "out"
+
+
+json_values = st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8),
+                           lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=5), inner, max_size=3),
+                           max_leaves=6)
+
+
+@st.composite
+def bad_lines(draw, good: dict) -> bytes:
+    kind = draw(st.sampled_from(["bytes", "json", "field", "extra", "missing"]))
+    if kind == "bytes":
+        return draw(st.binary(min_size=1, max_size=40).filter(lambda b: b"\n" not in b))
+    if kind == "json":
+        return json.dumps(draw(json_values)).encode()
+    rec = dict(good)
+    key = draw(st.sampled_from(sorted(rec)))
+    if kind == "field":
+        rec[key] = draw(json_values)
+    elif kind == "extra":
+        rec[draw(st.text(min_size=1, max_size=6).filter(lambda k: k not in good))] = draw(json_values)
+    else:
+        del rec[key]
+    return json.dumps(rec).encode()
+
+
+def _valid(line: bytes) -> bool:
+    try:
+        EpisodeRecord.model_validate(json.loads(line.decode("utf-8")))
+        return True
+    except Exception:
+        return False
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzzed_episode_records(finished, tmp_path_factory, data):
+    study, done = finished
+    out = tmp_path_factory.mktemp("rec") / "out"
+    shutil.copytree(done, out)
+    lines = (out / "episodes.jsonl").read_bytes().split(b"\n")[:-1]
+    good = json.loads(lines[0])
+    bad = data.draw(bad_lines(good))
+    if _valid(bad):
+        event("still valid")
+        return
+    where = data.draw(st.integers(0, len(lines)))
+    lines.insert(where, bad)
+    (out / "episodes.jsonl").write_bytes(b"".join(l + b"\n" for l in lines))
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    code, err = _run(["eval", str(study), "--out", str(out), "--resume", "--no-progress", "--workers", "1"])
+    _one_line_exit_2(code, err)
+    assert f"line {where + 1} " in err
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
