@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from .errors import InputError
@@ -79,7 +80,7 @@ def _check_whole(df: pd.DataFrame, path: Path) -> None:
     steps = pd.to_numeric(df["step"], errors="coerce")
     actions = df["action_R"].fillna("").astype(str)
     tmtc = pd.to_numeric(df["tmtc_s"], errors="coerce") if "tmtc_s" in df else pd.Series([0.0])
-    if (not steps.eq(range(len(df))).all() or (actions.iloc[:-1] == "").any() or actions.iloc[-1] != ""
+    if (not (steps.to_numpy() == np.arange(len(df))).all() or (actions.iloc[:-1] == "").any() or actions.iloc[-1] != ""
             or tmtc.isna().any()):
         raise InputError(f"{where} is incomplete (cut short, or rows missing or damaged); write it again with "
                          "`sumo-ipl run --trace`")
