@@ -160,11 +160,21 @@ def _bad_traces(tmp_path: Path) -> dict[str, Path]:
     ("good", ["-o", "{tmp}/x.txt"], "must end in .xml"),
     ("good", ["-o", "{tmp}/no/such/dir/x.fcd.xml"], "does not exist; create it first"),
     ("good", ["--network", "{tmp}/none.net.xml"], "network file .* not found"),
+    ("cut_mid", [], "is incomplete"),
+    ("cut_row", [], "is incomplete"),
+    ("good", ["-o", "{tmp}/dir.fcd.xml"], "is a folder"),
+    ("good", ["-o", "{tmp}/good.parquet/x.fcd.xml"], "which is a file, not a folder"),
+    ("good", ["-o", "{tmp}/" + "n" * 246 + ".fcd.xml"], "too long for this file system"),
 ])
 def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, case, extra, message, sumo_and_ours):
     ep, _, _ = sumo_and_ours
     paths = _bad_traces(tmp_path)
     paths["good"] = trace.save(ep.trace, tmp_path / "good.parquet")
+    whole = trace.save(ep.trace, tmp_path / "whole.csv").read_bytes()
+    for name, cut in (("cut_mid", len(whole) // 2), ("cut_row", whole.rfind(b"\n", 0, len(whole) // 2) + 1)):
+        paths[name] = tmp_path / f"{name}.csv"
+        paths[name].write_bytes(whole[:cut])
+    (tmp_path / "dir.fcd.xml").mkdir()
     before = sorted(tmp_path.iterdir())
     args = ["export", str(paths[case]), *(a.format(tmp=tmp_path) for a in extra)]
     assert main(args) == 2
