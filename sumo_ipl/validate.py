@@ -7,6 +7,7 @@ names the file, the key and the fix.
 
 from __future__ import annotations
 
+import re
 from typing import Any, TypeVar
 
 from pydantic import BaseModel, ConfigDict, ValidationError
@@ -36,6 +37,8 @@ def parse(model: type[M], data: Any, where: str, fix: str, error: type[SumoIplEr
         first = exc.errors(include_url=False)[0]
         key = ".".join(str(p) for p in first["loc"])
         msg = first["msg"].replace("\n", " ").removeprefix("Value error, ").removeprefix("Input ")
+        msg = re.sub(r"a valid dictionary or instance of \w+", "a table", msg)
+        msg = msg[0].lower() + msg[1:]
         if first["type"] == "extra_forbidden":
             msg = "is not a known key"
         elif first["type"] == "missing":

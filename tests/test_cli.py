@@ -61,6 +61,7 @@ def _bad_files(tmp_path):
     neg = tmp_path / "neg.scenario.toml"
     neg.write_text(toml.replace("step_length_s = 0.1", "step_length_s = -0.1")
                    .replace('routes = "intersection.rou.xml"', f'routes = "{ROOT}/routes/intersection.rou.xml"'))
+    (tmp_path / "dir.csv").mkdir()
     return {"garbage": garbage, "no_ego": no_ego, "bad_edge": bad_edge, "bad_type": bad_type,
             "broken": broken, "far": far, "neg": neg}
 
@@ -84,6 +85,14 @@ BAD = [
     (["run", NET, "--intention", "angry"], "invalid choice"),
     (["run", NET, "--trace", "{tmp}/t.txt"], "must end in .parquet or .csv"),
     (["run", NET, "--trace", "{tmp}/no/such/dir/t.csv"], "does not exist"),
+    (["run", NET, "--trace", "{tmp}/dir.csv"], "is a folder"),
+    (["run", NET, "--trace", "{tmp}/" + "n" * 246 + ".csv"], "too long for this file system"),
+    (["run", NET, "--trace", "{tmp}/\ud800.csv"], "cannot be encoded"),
+    (["run", NET, "--trace", "{garbage}/t.csv"], "which is a file, not a folder"),
+    (["run", NET, "--rerun", "{tmp}/" + "n" * 250 + ".rrd"], "too long for this file system"),
+    (["run", NET, "--scenario", "{tmp}"], "is a folder, not a file"),
+    (["run", NET, "--routes", "{tmp}/dir.csv"], "is a folder, not a file"),
+    (["collect", "--participants", "99999999999999999999"], "out of range"),
     (["launch"], "invalid choice"),
 ]
 

@@ -164,12 +164,42 @@ def test_wilson_interval():
     ('scenarios = ["intersection", "lane_switch"]', 'scenarios = ["moon"]'),
     ("seed = 3", "seed = -3"),
     ("seed = 3", "sed = 3"),
+    ("runs = 4", "runs = 1.7"),
+    ("runs = 4", "runs = true"),
+    ("seed = 3", "seed = 2.9"),
+    ("seed = 3", 'keep_traces = "no"'),
+    ("seed = 3", "beta = 0.5"),
+    ('planners = ["heuristic", "go"]', "planners = [1, 2]"),
+    ('planners = ["heuristic", "go"]', 'planners = ["heuristic-99"]'),
+    ('planners = ["heuristic", "go"]', 'planners = ["go", "go"]'),
+    ('scenarios = ["intersection", "lane_switch"]', "scenarios = []"),
+    ("k = [1, 2]", "k = [1, 2]\nkk = 3"),
+    ('human = "sumo"', 'human = "sumo"\nhumans = ["sumo"]'),
 ])
 def test_bad_study_files(study_file, tmp_path, capsys, edit, message):
     study_file.write_text(study_file.read_text().replace(edit, message))
     assert main(["eval", str(study_file), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--out", "{study}"], "is a file, not a folder"),
+    (["--out", "{study}/o"], "lies under a file"),
+    (["--planners", ","], "names nothing"),
+    (["--runs", "0"], "out of range"),
+    (["--repair"], "--repair only applies with --resume"),
+    (["--resume", "--overwrite"], "contradict"),
+])
+def test_bad_eval_options(study_file, tmp_path, capsys, argv, message):
+    argv = [a.format(study=study_file) for a in argv]
+    if "--out" not in argv:
+        argv += ["--out", str(tmp_path / "o")]
+    assert main(["eval", str(study_file), "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err, err
+    assert not (tmp_path / "o").exists()
 
 
 def test_every_human_meets_the_same_runs_and_beta_is_chosen_per_scenario(tmp_path):
