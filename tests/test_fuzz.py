@@ -33,7 +33,7 @@ def _toml(value) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (int, float)):
-        return repr(value).replace("inf", "inf").replace("nan", "nan")
+        return repr(value)  # inf, -inf and nan are TOML too
     if isinstance(value, str):
         return json.dumps(value)
     if isinstance(value, list):
@@ -91,27 +91,28 @@ def _one_line_exit_2(code, err):
     assert err.count("\n") == 1 and err.startswith("sumo-ipl") and "Traceback" not in err, err
 
 
-def _study_is_valid(doc) -> bool:
+def _invalid_file(tmp: Path, name: str, base: dict, draw, load) -> Path | None:
+    """A file holding ``base`` changed once, or None if ``load`` still accepts it (not the point here)."""
     from sumo_ipl.errors import InputError
-    from sumo_ipl.study import load_config
 
-    path = Path(doc["_path"])
+    path = tmp / name
+    path.write_text(dump_toml(_mutate(base, draw)))
     try:
-        load_config(path)
-        return True
+        load(path)
     except InputError:
-        return False
+        return path
+    event("still valid")
+    return None
 
 
 @FUZZ
 @given(st.data())
 def test_fuzzed_study_files(tmp_path_factory, data):
+    from sumo_ipl.study import load_config
+
     tmp = tmp_path_factory.mktemp("study")
-    doc = _mutate(STUDY, data.draw)
-    path = tmp / "s.toml"
-    path.write_text(dump_toml(doc))
-    if _study_is_valid({"_path": path}):  # a change that is still a valid study is not the point here
-        event("still valid")
+    path = _invalid_file(tmp, "s.toml", STUDY, data.draw, load_config)
+    if path is None:
         return
     code, err = _run(["eval", str(path), "--out", str(tmp / "out"), "--no-progress", "--workers", "1"])
     _one_line_exit_2(code, err)
@@ -121,21 +122,15 @@ def test_fuzzed_study_files(tmp_path_factory, data):
 @FUZZ
 @given(st.data())
 def test_fuzzed_scenario_files(tmp_path_factory, data):
-    tmp = tmp_path_factory.mktemp("scenario")
-    doc = _mutate(SCENARIO, data.draw)
-    path = tmp / "x.scenario.toml"
-    path.write_text(dump_toml(doc))
     from sumo_ipl import scenario
-    from sumo_ipl.errors import InputError
 
-    try:
-        scenario.load(NETWORKS / "intersection.net.xml", scenario_file=path)
-        event("still valid")
+    tmp = tmp_path_factory.mktemp("scenario")
+    net = NETWORKS / "intersection.net.xml"
+    path = _invalid_file(tmp, "x.scenario.toml", SCENARIO, data.draw,
+                         lambda p: scenario.load(net, scenario_file=p))
+    if path is None:
         return
-    except InputError:
-        pass
-    code, err = _run(["run", str(NETWORKS / "intersection.net.xml"), "--scenario", str(path),
-                      "--trace", str(tmp / "t.csv")])
+    code, err = _run(["run", str(net), "--scenario", str(path), "--trace", str(tmp / "t.csv")])
     _one_line_exit_2(code, err)
     assert sorted(p.name for p in tmp.iterdir()) == ["x.scenario.toml"]
 
