@@ -61,10 +61,9 @@ def _scenario_networks(args) -> dict:
 def cmd_collect(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from .files import check_output
     from .human import schema
     from .human.collect import collect_scenario
-
-    from .files import check_output
 
     out = Path(args.out)
     if not out.is_dir():
@@ -116,10 +115,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from .bins import Bins
+    from .files import atomic_write, check_output_dir
     from .human.train import TrainConfig, plot_fig3, train
     from .world import LANE_SWITCH_ACTIONS, SPEED_ACTIONS
-
-    from .files import check_output_dir
 
     check_output_dir(args.models, "models folder")
     check_output_dir(args.eval, "Fig. 3 folder")
@@ -132,7 +130,6 @@ def cmd_train(args: argparse.Namespace) -> int:
     eval_dir.mkdir(parents=True, exist_ok=True)
     with tqdm(desc="train GPs", unit="fit", file=sys.stderr) as bar:
         mse = train(data, actions, models_dir, config, workers=args.workers, progress=bar, data_meta=metas)
-    from .files import atomic_write
 
     csv = eval_dir / "fig3_mse.csv"
     atomic_write(csv, lambda tmp: mse.to_csv(tmp, index=False, float_format="%.6f"))
@@ -157,7 +154,7 @@ def _number(kind: type, what: str, lo: float, hi: float, shown: str):
 
 
 _positive_int = _number(int, "value", 1, 100_000, "1..100000")
-_participants = _number(int, "count", 1, 1000, "1..1000")
+_count = _number(int, "count", 1, 1000, "1..1000")
 _workers = _number(int, "workers", 1, 512, "1..512")
 _k = _number(int, "history length", 0, 8, "0..8")
 _beta = _number(float, "beta", 0.0, math.inf, "0.. (a finite number >= 0)")
@@ -205,8 +202,8 @@ def build_parser() -> argparse.ArgumentParser:
         "(docs/human_model.md), one row per decision, with how it was made in the file's metadata."))
     col.add_argument("--scenarios", nargs="+", choices=all_scenarios, default=list(all_scenarios),
                      help="scenarios to record (default: all three)")
-    col.add_argument("--participants", type=_participants, default=10, help="synthetic participants (default: 10, as the paper)")
-    col.add_argument("--runs", type=_participants, default=8, help="runs per participant and intention (default: 8, as the paper)")
+    col.add_argument("--participants", type=_count, default=10, help="synthetic participants (default: 10, as the paper)")
+    col.add_argument("--runs", type=_count, default=8, help="runs per participant and intention (default: 8, as the paper)")
     col.add_argument("--seed", type=_seed, default=0, help="seed of participants, initial states and SUMO (default: 0)")
     col.add_argument("--networks", default="networks", help="folder of the scenarios' .net.xml (default: networks)")
     col.add_argument("--out", default="data", help="output folder (default: data)")

@@ -57,7 +57,7 @@ def summary_table(records: list[dict]) -> pd.DataFrame:
     if df.empty:
         return pd.DataFrame()
     rows = []
-    labels = [p for p in PLANNER_ORDER if p in set(df.reported)] + sorted(set(df.reported) - set(PLANNER_ORDER))
+    labels = ordered(df.reported) + sorted(p for p in set(df.reported) if p.startswith("heuristic-"))
     for (sc, st, h), g in df.groupby(GROUP, sort=True):
         for label in labels:
             sel = g[g.reported == label]
