@@ -1,5 +1,6 @@
 """GP, tables and the learned drivers: tiny models trained here, the shipped ones in models/, real SUMO."""
 
+import json
 import shutil
 from pathlib import Path
 
@@ -139,6 +140,12 @@ def _run(net, capsys, human="table"):
     return code, capsys.readouterr().err
 
 
+def _edit_meta(path, **changes):
+    meta = json.loads(path.read_text())
+    meta.update(changes)
+    path.write_text(json.dumps(meta))
+
+
 @pytest.mark.parametrize("damage, message", [
     (lambda m: (m / "intersection.policy.npz").write_bytes((m / "intersection.policy.npz").read_bytes()[:1000]),
      "does not match the checksum"),
@@ -146,6 +153,13 @@ def _run(net, capsys, human="table"):
     (lambda m: [shutil.copy(m / f"lane_merge.policy.{e}", m / f"intersection.policy.{e}") for e in ("npz", "json")],
      "trained for scenario 'lane_merge'"),
     (lambda m: (m / "intersection.policy.npz").unlink(), "not found; run `sumo-ipl train`"),
+    (lambda m: (m / "intersection.policy.json").write_text("[1, 2]"), "holds a JSON list, not an object"),
+    (lambda m: (m / "intersection.policy.json").write_text('"policy"'), "holds a JSON str, not an object"),
+    (lambda m: _edit_meta(m / "intersection.policy.json", a_H_range_mps2={"aggressive": [1.0]}),
+     "'a_H_range_mps2.aggressive' list should have at least 2 items"),
+    (lambda m: _edit_meta(m / "intersection.policy.json", bins={"distance_m": "far"}), "'bins.distance_m'"),
+    (lambda m: _edit_meta(m / "intersection.safe.json", alpha=-1.0), "'alpha' should be greater than 0"),
+    (lambda m: _edit_meta(m / "intersection.safe.json", surprise=1), "'surprise' is not a known key"),
 ])
 def test_bad_model_file_gives_exit_2_and_one_line(tmp_path, capsys, damage, message):
     net = _checkout(tmp_path)
