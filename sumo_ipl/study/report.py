@@ -18,9 +18,13 @@ from .summary import episodes_frame, to_markdown
 ALPHA = 0.05
 
 
+def _in(frame: pd.DataFrame, cell: tuple[str, str], st: str) -> pd.DataFrame:
+    """The rows of one (scenario, human) cell and setting."""
+    return frame[(frame.scenario == cell[0]) & (frame.human == cell[1]) & (frame.setting == st)]
+
+
 def _paired(df: pd.DataFrame, cell: tuple[str, str], st: str, a: str, b: str) -> pd.DataFrame:
-    sc, h = cell
-    sel = df[(df.scenario == sc) & (df.human == h) & (df.setting == st) & (df.outcome != "error")]
+    sel = _in(df[df.outcome != "error"], cell, st)
     x = sel[sel.reported == a].set_index("run")
     y = sel[sel.reported == b].set_index("run")
     return x.join(y, how="inner", suffixes=("_a", "_b"))
@@ -46,15 +50,18 @@ def wilcoxon_p(pairs: pd.DataFrame) -> float:
 
 
 def _cost(df, cell, st, p) -> float:
-    sc, h = cell
-    sel = df[(df.scenario == sc) & (df.human == h) & (df.setting == st) & (df.reported == p) & (df.outcome != "error")]
+    sel = _in(df[(df.reported == p) & (df.outcome != "error")], cell, st)
     return float(sel.apply(lambda r: episode_cost(r.to_dict()), axis=1).mean()) if len(sel) else math.nan
 
 
 def _nm(table, cell, st, p) -> float:
-    sc, h = cell
-    r = table[(table.scenario == sc) & (table.human == h) & (table.setting == st) & (table.planner == p)]
+    r = _in(table[table.planner == p], cell, st)
     return float(r.near_miss_rate.iloc[0]) if len(r) else math.nan
+
+
+def _task(cell: tuple[str, str], humans: list[str]) -> str:
+    """A (scenario, human) cell as the report names it: the human only when there are several."""
+    return cell[0] if len(humans) == 1 else f"{cell[0]} ({cell[1]})"
 
 
 def _verdict(ok: bool | None) -> str:
@@ -78,75 +85,74 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
              "Paired tests (same runs for every planner): McNemar exact for near-misses, Wilcoxon "
              f"signed-rank for time cost (T(goal), a failure counting as the time limit); alpha = {ALPHA}.", ""]
 
-    def finding(title: str, rows: list[tuple[str, bool | None, str]]) -> None:
+    def finding(title: str, rows: list[tuple[tuple[str, str], bool | None, str]]) -> None:
         lines.append(f"## {title}")
         lines.append("")
         lines.append("| task | verdict | evidence |")
         lines.append("|---|---|---|")
-        for (sc, h), ok, ev in rows:
-            task = sc if len(humans) == 1 else f"{sc} ({h})"
-            lines.append(f"| {task} | {_verdict(ok)} | {ev} |")
+        for cell, ok, ev in rows:
+            lines.append(f"| {_task(cell, humans)} | {_verdict(ok)} | {ev} |")
         lines.append("")
 
     # 1. Safe: active exploration (IPL, IPL-G) reaches the goal faster than myopic and heuristic.
     rows = []
-    for sc in cells:
+    for cell in cells:
         if not {"ipl", "ipl-g", "myopic", "heuristic"} <= have:
-            rows.append((sc, None, "needs myopic, heuristic, ipl and ipl-g"))
+            rows.append((cell, None, "needs myopic, heuristic, ipl and ipl-g"))
             continue
         ev, ok = [], True
         for a in ("ipl", "ipl-g"):
             for b in ("myopic", "heuristic"):
-                pairs = _paired(df, sc, "safe", a, b)
-                ca, cb, p = _cost(df, sc, "safe", a), _cost(df, sc, "safe", b), wilcoxon_p(pairs)
+                pairs = _paired(df, cell, "safe", a, b)
+                ca, cb, p = _cost(df, cell, "safe", a), _cost(df, cell, "safe", b), wilcoxon_p(pairs)
                 ok &= ca < cb and p < ALPHA
                 ev.append(f"{a} {ca:.2f} s vs {b} {cb:.2f} s (p={p:.2g})")
-        rows.append((sc, ok, "; ".join(ev)))
+        rows.append((cell, ok, "; ".join(ev)))
     finding("Safe to explore: IPL and IPL-G reach the goal faster than myopic and heuristic", rows)
 
     # 2. Safe: near-miss rate < 0.02 for every planner.
     rows = []
-    for sc in cells:
-        rates = {p: _nm(table, sc, "safe", p) for p in ("myopic", "heuristic", "ipl", "ipl-g") if p in have}
-        rows.append((sc, all(r < 0.02 for r in rates.values()) if rates else None,
+    for cell in cells:
+        rates = {p: _nm(table, cell, "safe", p) for p in ("myopic", "heuristic", "ipl", "ipl-g") if p in have}
+        rows.append((cell, all(r < 0.02 for r in rates.values()) if rates else None,
                      ", ".join(f"{p} {r:.3f}" for p, r in rates.items())))
     finding("Safe to explore: near-miss rate below 0.02 for all planners", rows)
 
     # 3. Unsafe: IPL is the fastest but has many near-misses (above 0.35 at the intersection).
     rows = []
-    for sc in cells:
+    for cell in cells:
         if "ipl" not in have:
-            rows.append((sc, None, "needs ipl"))
+            rows.append((cell, None, "needs ipl"))
             continue
-        costs = {p: _cost(df, sc, "unsafe", p) for p in ("myopic", "heuristic", "ipl", "ipl-g") if p in have}
+        costs = {p: _cost(df, cell, "unsafe", p) for p in ("myopic", "heuristic", "ipl", "ipl-g") if p in have}
         fastest = min(costs, key=costs.get)
-        nm = _nm(table, sc, "unsafe", "ipl")
-        ok = fastest == "ipl" and (nm > DAILY_TRAFFIC_NEAR_MISS if sc[0] == "intersection" else True)
-        rows.append((sc, ok, f"fastest: {fastest} ({', '.join(f'{p} {c:.2f} s' for p, c in costs.items())}); "
+        nm = _nm(table, cell, "unsafe", "ipl")
+        ok = fastest == "ipl" and (nm > DAILY_TRAFFIC_NEAR_MISS if cell[0] == "intersection" else True)
+        rows.append((cell, ok, f"fastest: {fastest} ({', '.join(f'{p} {c:.2f} s' for p, c in costs.items())}); "
                      f"IPL near-miss rate {nm:.3f}"))
     finding("Unsafe to explore: IPL is fastest, with many near-misses (above 0.35 at the intersection)", rows)
 
     # 4. Unsafe: IPL-G has significantly fewer near-misses than IPL in every task.
     rows = []
-    for sc in cells:
+    for cell in cells:
         if not {"ipl", "ipl-g"} <= have:
-            rows.append((sc, None, "needs ipl and ipl-g"))
+            rows.append((cell, None, "needs ipl and ipl-g"))
             continue
-        pairs = _paired(df, sc, "unsafe", "ipl-g", "ipl")
-        a, b, p = _nm(table, sc, "unsafe", "ipl-g"), _nm(table, sc, "unsafe", "ipl"), mcnemar_p(pairs)
-        rows.append((sc, a < b and p < ALPHA, f"IPL-G {a:.3f} vs IPL {b:.3f} (McNemar p={p:.2g}, {len(pairs)} pairs)"))
+        pairs = _paired(df, cell, "unsafe", "ipl-g", "ipl")
+        a, b, p = _nm(table, cell, "unsafe", "ipl-g"), _nm(table, cell, "unsafe", "ipl"), mcnemar_p(pairs)
+        rows.append((cell, a < b and p < ALPHA, f"IPL-G {a:.3f} vs IPL {b:.3f} (McNemar p={p:.2g}, {len(pairs)} pairs)"))
     finding("Unsafe to explore: IPL-G has significantly fewer near-misses than IPL", rows)
 
     # 5. Unsafe: heuristic-2 has many near-misses.
     rows = []
     h2 = "heuristic" if meta.get("heuristic_k") == 2 else "heuristic-2"
-    for sc in cells:
+    for cell in cells:
         if h2 not in have:
-            rows.append((sc, None, "heuristic-2 not run"))
+            rows.append((cell, None, "heuristic-2 not run"))
             continue
-        nm = _nm(table, sc, "unsafe", h2)
-        best_ipl_g = _nm(table, sc, "unsafe", "ipl-g") if "ipl-g" in have else math.nan
-        rows.append((sc, nm > DAILY_TRAFFIC_NEAR_MISS or (not math.isnan(best_ipl_g) and nm > 2 * best_ipl_g),
+        nm = _nm(table, cell, "unsafe", h2)
+        best_ipl_g = _nm(table, cell, "unsafe", "ipl-g") if "ipl-g" in have else math.nan
+        rows.append((cell, nm > DAILY_TRAFFIC_NEAR_MISS or (not math.isnan(best_ipl_g) and nm > 2 * best_ipl_g),
                      f"heuristic-2 {nm:.3f} (IPL-G {best_ipl_g:.3f}, daily traffic {DAILY_TRAFFIC_NEAR_MISS})"))
     finding("Unsafe to explore: heuristic-2 has many near-misses (above daily traffic, or twice IPL-G's)", rows)
 
@@ -170,7 +176,7 @@ def value_of_information(df: pd.DataFrame, cells: list[tuple[str, str]], humans:
         for st in ("safe", "unsafe"):
             pairs = _paired(df, cell, st, "myopic", "oracle-myopic")
             both = pairs[(pairs.outcome_a == "goal") & (pairs.outcome_b == "goal")]
-            task = cell[0] if len(humans) == 1 else f"{cell[0]} ({cell[1]})"
+            task = _task(cell, humans)
             if len(both) < 2:
                 lines.append(f"| {task} | {st} | {len(both)} | – | – | – | – |")
                 continue
