@@ -17,7 +17,7 @@ from pydantic import Field, ValidationError
 
 from ..errors import InputError
 from ..files import atomic_write
-from ..validate import Strict
+from ..validate import Strict, describe
 
 RESULTS = "episodes.jsonl"
 TIMINGS = "timings.jsonl"
@@ -69,9 +69,7 @@ def _check_line(raw: bytes, seen: set[str]) -> tuple[dict | None, str]:
     try:
         EpisodeRecord.model_validate(rec)
     except ValidationError as exc:
-        first = exc.errors(include_url=False)[0]
-        where = ".".join(map(str, first["loc"]))
-        return None, f"not an episode record ({where + ': ' if where else ''}{first['msg']})"
+        return None, f"not an episode record ({describe(exc)})"
     if rec["key"] in seen:
         return None, f"a second record of episode {rec['key']!r}"
     return rec, ""
