@@ -36,7 +36,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import AfterValidator, Field, model_validator
 
 from ..errors import InputError
 from ..files import check_input, read_toml
@@ -49,30 +49,23 @@ Name = Annotated[str, Field(min_length=1, max_length=64)]
 Beta = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 
 
-def _unique(values: list, key: str) -> list:
+def _once(values: list) -> list:
     if len(set(values)) != len(values):
-        raise ValueError(f"lists {key} twice or more; name each once")
+        raise ValueError("lists a value twice or more; name each once")
     return values
 
 
-class HeuristicSection(Strict):
-    k: list[Annotated[int, Field(ge=1, le=20)]] = Field(default=[1, 2, 3, 4], min_length=1)
+Once = AfterValidator(_once)
 
-    @model_validator(mode="after")
-    def _no_repeats(self):
-        _unique(self.k, "a k")
-        return self
+
+class HeuristicSection(Strict):
+    k: Annotated[list[Annotated[int, Field(ge=1, le=20)]], Once] = Field(default=[1, 2, 3, 4], min_length=1)
 
 
 class BetaSection(Strict):
-    sweep: list[Beta] = []
+    sweep: Annotated[list[Beta], Once] = []
     sweep_runs: Annotated[int, Field(ge=1, le=MAX_RUNS)] = 40
     value: Beta | None = None
-
-    @model_validator(mode="after")
-    def _no_repeats(self):
-        _unique(self.sweep, "a beta")
-        return self
 
 
 class StudyFile(Strict):
@@ -80,12 +73,12 @@ class StudyFile(Strict):
 
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")] | None = None
     networks: Annotated[str, Field(min_length=1)] = "../networks"
-    scenarios: list[Name] = Field(default=["intersection", "lane_merge", "lane_switch"], min_length=1)
-    settings: list[Literal["safe", "unsafe"]] = Field(default=list(SETTINGS), min_length=1)
-    planners: list[Name] = Field(default=["myopic", "heuristic", "ipl", "ipl-g"], min_length=1)
+    scenarios: Annotated[list[Name], Once] = Field(default=["intersection", "lane_merge", "lane_switch"], min_length=1)
+    settings: Annotated[list[Literal["safe", "unsafe"]], Once] = Field(default=list(SETTINGS), min_length=1)
+    planners: Annotated[list[Name], Once] = Field(default=["myopic", "heuristic", "ipl", "ipl-g"], min_length=1)
     runs: Annotated[int, Field(ge=1, le=MAX_RUNS)] = 200
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 2018
-    humans: list[Name] | None = Field(default=None, min_length=1)
+    humans: Annotated[list[Name], Once] | None = Field(default=None, min_length=1)
     human: Name | None = None
     p_conservative: Annotated[float, Field(ge=0, le=1)] = 0.5
     keep_traces: bool = False
@@ -93,11 +86,9 @@ class StudyFile(Strict):
     beta: BetaSection = BetaSection()
 
     @model_validator(mode="after")
-    def _consistent(self):
+    def _one_spelling(self):
         if self.human is not None and self.humans is not None:
             raise ValueError("gives both 'human' and 'humans'; keep 'humans' only")
-        for key in ("scenarios", "settings", "planners", "humans"):
-            _unique(getattr(self, key) or [], f"a {key[:-1]}")
         return self
 
 
