@@ -31,9 +31,9 @@ def test_floor_keeps_every_intention_possible(b, liks):
 def test_moves_towards_the_intention_that_explains_the_data(p0, l0, l1):
     b = np.array([p0, 1 - p0])
     post = bayes_update(b, np.array([l0, l1]))
-    if l0 > l1:
+    if l0 > l1 + 1e-9:  # likelihoods a rounding error apart (0.95 vs 0.9499999999999998) leave it be
         assert post[0] > p0
-    elif l1 > l0:
+    elif l1 > l0 + 1e-9:
         assert post[1] > 1 - p0
     else:
         assert post == pytest.approx(b)
