@@ -115,3 +115,16 @@ def test_a_car_at_rest_seen_to_keep_may_have_meant_to_brake():
     at_top = observed_likelihood(probs, 1, 8.33, 8.33, 0.5, edges)  # speeding up is seen as keeping
     assert at_top == pytest.approx([0.9, 0.1])
     assert observed_likelihood(probs, 0, 0.0, 8.33, 0.5, edges) == pytest.approx([0.1, 0.9])
+
+
+def test_two_intention_bonus_equals_the_general_formula():
+    """reward_bonus's written-out two-intention path gives E_c ||tau(b, c) - b||_1 of the general one."""
+    from sumo_ipl.planning.belief import class_posteriors, reward_bonus
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        b = rng.dirichlet([1, 1])
+        p = rng.dirichlet([1, 1, 1], size=(30, 2))
+        p[rng.random(p.shape) < 0.1] = 0.0  # likelihoods under the floor
+        mix, post = class_posteriors(b, p)
+        assert np.allclose(reward_bonus(b, p), (mix * np.abs(post - b).sum(-1)).sum(-1), rtol=1e-12, atol=1e-15)

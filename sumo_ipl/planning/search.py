@@ -12,7 +12,8 @@ the bonus r_B(b, x, a_R) = the expected L1 belief change that *taking a_R* bring
 at the next decision (a_R enters its history h^k there), so r_B(b, x, a_R) is the expectation, over the
 human's action now, of :func:`sumo_ipl.planning.belief.reward_bonus` in the child cell (x', h'^k) that
 a_R leads to; p_G(x, a_R) weights exactly the information that a_R gains (eq. 5). A child that ends the
-episode (goal, collision) gains nothing. Myopic is beta = 0.
+episode (goal, collision) gains nothing, and what the last level's actions would reveal lies beyond the
+horizon (not counted, as the leaf estimate holds no bonus). Myopic is beta = 0.
 
 The tree is expanded level by level as whole numpy arrays (measured cheaper than node-by-node search): a level holds the
 robot's 3 speed actions x the human's 3 acceleration classes for every node of the level before, each
@@ -169,17 +170,33 @@ def _motion(vr, dr, vh, dh, a_h_cls, steps, cm: ConflictModel):
     return v_t[:n_r], d_t[:n_r], v_t[n_r:], d_t[n_r:]
 
 
-def _cell_probs(model: SearchModel, dr, vr, rp, dh, vh, hp) -> np.ndarray:
-    """Class probabilities (n_r, n_h, n_intentions, 3) of every (robot, human) pair's cell: the approach
-    table, or the past table (the same for both intentions) once either car is past the point."""
-    ix = model.index
-    s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh)
-    p = model.probs[(s_r * ix.n_hist + rp)[:, None] + (s_h * ix.n_hist + hp)[None, :]]
-    past = (dr < 0)[:, None] | (dh < 0)[None, :]
-    if past.any():
-        pp = model.past_probs[np.searchsorted(ix.speed_edges, vh, "right")]  # (n_h, 3)
-        p = np.where(past[:, :, None, None], pp[None, :, None, :], p)
-    return p
+@dataclass(frozen=True)
+class _BeliefCells:
+    """The mean model's class probabilities P(c | b, cell) of every table cell under the fixed belief of
+    one search (the mean MDP never updates b), computed once per decision."""
+
+    mix: np.ndarray  # (n_cells, 3)
+    past_mix: np.ndarray  # (n_speed, 3): a car past the point (the same for both intentions)
+
+    @classmethod
+    def of(cls, model: SearchModel, belief: np.ndarray) -> "_BeliefCells":
+        return cls(np.einsum("i,nic->nc", belief, model.probs), np.asarray(model.past_probs))
+
+    def at(self, model: SearchModel, dr, vr, rp, dh, vh, hp, belief=None, floors=None):
+        """P(c | b) (n_r, n_h, 3) of every (robot, human) pair's cell -- the approach table, or the past
+        table once either car is past the point -- and, given ``belief``, r_B (n_r, n_h) there (0 past
+        the point, where both intentions act alike)."""
+        ix = model.index
+        s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh)
+        cell = (s_r * ix.n_hist + rp)[:, None] + (s_h * ix.n_hist + hp)[None, :]
+        mix = self.mix[cell]
+        r_b = None if belief is None else reward_bonus(belief, model.probs[cell], **floors)
+        past = (dr < 0)[:, None] | (dh < 0)[None, :]
+        if past.any():
+            pm = self.past_mix[np.searchsorted(ix.speed_edges, vh, "right")]  # (n_h, 3)
+            mix = np.where(past[:, :, None], pm[None, :, :], mix)
+            r_b = None if r_b is None else np.where(past, 0.0, r_b)
+        return mix, r_b
 
 
 def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: float, v_r: float,
@@ -197,6 +214,7 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
     lane_switch, crossing = cm.kind == LANE_SWITCH, cm.kind == CROSSING
     floors = {"likelihood_floor": cfg.likelihood_floor, "belief_floor": cfg.belief_floor}
 
+    cells = _BeliefCells.of(model, belief)
     dr, vr, rp = np.array([d_r], float), np.array([v_r], float), np.array([history_parts[0]], np.int64)
     dh, vh, hp = np.array([d_h], float), np.array([v_h], float), np.array([history_parts[1]], np.int64)
     alive = np.ones((1, 1), dtype=bool)
@@ -207,10 +225,9 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
         steps = m * spd
         s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh)
         state = s_r[:, None] + s_h[None, :]  # (n_r, n_h)
-        p = _cell_probs(model, dr, vr, rp, dh, vh, hp)  # (n_r, n_h, I, 3)
-        mix = np.einsum("i,rhic->rhc", belief, p)
-        # r_B of this level's cells: what the human's action here reveals, credited to the parent's a_R
-        r_b = reward_bonus(belief, p, **floors) if beta else np.zeros((n_r, n_h))
+        # P(a_H | b) of this level's cells, and r_B there (what the human's action here reveals,
+        # credited to the parent's a_R; the root's own r_B is no action's)
+        mix, r_b = cells.at(model, dr, vr, rp, dh, vh, hp, *((belief, floors) if beta and levels else ()))
         if levels:
             levels[-1]["r_b_children"] = r_b
         vr_t, dr_t, vh_t, dh_t = _motion(vr, dr, vh, dh, a_h_cls, steps, cm)
@@ -259,8 +276,6 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
         if not alive.any():
             break
 
-    if beta and "r_b_children" not in levels[-1]:  # r_B of the leaves' cells
-        levels[-1]["r_b_children"] = reward_bonus(belief, _cell_probs(model, dr, vr, rp, dh, vh, hp), **floors)
 
     # back up from the horizon: V at the leaves is the r_R-only leaf estimate (no bonus)
     v_next = leaf_value(cm, dh[None, :], dr[:, None], vh[None, :], vr[:, None], rw, gamma)
@@ -268,7 +283,7 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
     for lv in reversed(levels):
         mix, child_alive, disc = lv["mix"], lv["child_alive"], lv["disc"]
         n_r, n_h = lv["alive"].shape
-        if beta:  # eq. 5: beta * p_G(x, a_R) * E_{a_H}[r_B of the child a_R leads to]
+        if beta and "r_b_children" in lv:  # eq. 5: beta * p_G(x, a_R) * E_{a_H}[r_B of the child a_R leads to]
             r_b_c = np.where(child_alive, lv["r_b_children"], 0.0).reshape(n_r, 3, n_h, 3)
             r_b_a = np.einsum("rhc,rahc->rha", mix, r_b_c)
             bonus = beta * lv["guide"] * r_b_a

@@ -43,7 +43,7 @@ class EpisodeRecord(Strict):
     run: Annotated[int, Field(ge=0)]
     seed: Annotated[int, Field(ge=0)]
     intention: Literal["aggressive", "conservative"]
-    outcome: Literal["goal", "collision", "timeout", "error"]
+    outcome: Literal["goal", "collision", "timeout", "human_left", "error"]  # cosim.OUTCOMES + error
     error: str
     t_goal_s: float | None = None
     min_tmtc_s: float | None = None

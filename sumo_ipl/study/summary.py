@@ -77,7 +77,7 @@ def summary_table(records: list[dict]) -> pd.DataFrame:
                 "t_goal_se_s": goal.std(ddof=1) / math.sqrt(len(goal)) if len(goal) > 1 else math.nan,
                 "near_miss_rate": k_nm / n if n else math.nan, "near_miss_ci_low": lo, "near_miss_ci_high": hi,
                 "collisions": int(ok.collision.astype(bool).sum()), "timeouts": int((ok.outcome == "timeout").sum()),
-                "errors": int((sel.outcome == "error").sum()),
+                "human_left": int((ok.outcome == "human_left").sum()), "errors": int((sel.outcome == "error").sum()),
             })
     return pd.DataFrame(rows)
 
