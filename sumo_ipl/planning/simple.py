@@ -45,16 +45,17 @@ class HeuristicPlanner(_RulePlanner):
     move over), then decide once from what it saw: go if the human slowed down, otherwise wait until
     the human has passed, then go.
 
-    "Slowed down" is the human's mean acceleration over the exploration below the decelerate bin edge.
+    "Slowed down" is the human's mean acceleration over the exploration (from its second decision on,
+    when k >= 2: the human needs a reaction time to answer) below the decelerate bin edge.
     A go never drives into a conflict that is not free: crossing and merging, it brakes (emergency)
-    when keeping on accelerating would meet the human within ``LOOKAHEAD_S`` at the human's current
-    speed; in lane-switch it switches only into a gap that the closing speed leaves open
+    when keeping on accelerating would meet the human within ``LOOKAHEAD_S`` (the human keeping its
+    last acceleration), and once it can no longer stop before the conflict it clears it instead of braking; in lane-switch it switches only into a gap that the closing speed leaves open
     (:meth:`~sumo_ipl.planning.model.ConflictModel.switch_collides`) and holds its speed until then.
     """
 
     name = "heuristic"
     LOOKAHEAD_S = 3.0
-    PROBE_LATERAL_M = 0.8
+    PROBE_LATERAL_M = 0.2
 
     def __init__(self, k: int = 2):
         self.k = k
@@ -68,7 +69,9 @@ class HeuristicPlanner(_RulePlanner):
         self.go = None  # decided once, after the exploration
 
     def plan(self, obs: Observation) -> Decision:
-        if self.start is None:
+        # "slowed down" is measured from the second decision on when k >= 2: over the first period the
+        # human has not yet seen the probe (a reaction time)
+        if self.start is None or (obs.decision == 1 and self.k >= 2):
             self.start = (obs.time_s, obs.v_h_mps)
         if obs.decision < self.k and not obs.human_passed:
             return Decision(self._explore(obs), {"exploring": 1.0})
@@ -82,7 +85,8 @@ class HeuristicPlanner(_RulePlanner):
 
     def _explore(self, obs: Observation) -> RobotAction:
         """Crossing and merging: accelerate (brake in an emergency). Lane-switch: start to move over,
-        up to ``PROBE_LATERAL_M`` (the footprints touch only at about 1.4 m), and hold there."""
+        while it is less than ``PROBE_LATERAL_M`` over (with SUMO's lateral inertia it peaks near 0.8 m; the
+        footprints touch at about 1.4 m), then back."""
         if self.scenario.lane_switch:
             return self._go(obs) if obs.ego_lateral_m < self.PROBE_LATERAL_M else RobotAction.KEEP
         return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
@@ -99,24 +103,37 @@ class HeuristicPlanner(_RulePlanner):
             return self._go(obs)
         return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
 
-    def _conflict_ahead(self, obs: Observation) -> bool:
-        """Would the ego, accelerating, meet the human (at its current speed) within LOOKAHEAD_S, while
-        it can still stop before the conflict zone? (Once it cannot, braking would stop it in the way.)"""
-        if self.scenario.lane_switch:
-            return False  # the ego is not on the human's lane before it switches
-        from ..world import DECEL_MPS2, euler_step
+    def _can_stop(self, obs: Observation) -> bool:
+        """Can the ego, braking, still stop before the conflict zone?"""
+        from ..world import DECEL_MPS2
 
-        cm, d_r, d_h, v_r = self.cm, obs.d_r_m, obs.d_h_m, obs.v_r_mps
-        if v_r * v_r / (2 * -DECEL_MPS2) >= d_r - cm.ego_front_m:
-            return False
+        return obs.v_r_mps * obs.v_r_mps / (2 * -DECEL_MPS2) < obs.d_r_m - self.cm.ego_front_m
+
+    def _conflict_ahead(self, obs: Observation) -> bool:
+        """Would the ego, accelerating, meet the human (keeping its last acceleration) within LOOKAHEAD_S, while
+        it can still stop before the conflict zone? (Once it cannot, braking would stop it in the way.)"""
+        if self.scenario.lane_switch or not self._can_stop(obs):
+            return False  # lane-switch: the ego is not on the human's lane before it switches
+        from ..world import euler_step
+
+        cm, d_r, d_h, v_r, v_h = self.cm, obs.d_r_m, obs.d_h_m, obs.v_r_mps, obs.v_h_mps
+        a_h = obs.history[-1][1] if obs.history else 0.0  # the human keeps its last acceleration
         for _ in range(round(self.LOOKAHEAD_S / cm.dt_s)):
             v_r, dx = euler_step(v_r, RobotAction.ACCELERATE.accel_mps2, cm.dt_s, cm.ego_max_speed_mps)
-            d_r, d_h = d_r - dx, d_h - obs.v_h_mps * cm.dt_s
+            v_h, dx_h = euler_step(v_h, a_h, cm.dt_s, cm.human_max_speed_mps)
+            d_r, d_h = d_r - dx, d_h - dx_h
             if d_r <= cm.goal_d_r_m:
                 return False
             if cm.collide(d_h, d_r):
                 return True
         return False
+
+    def _wait(self, obs: Observation) -> RobotAction:
+        """Brake -- unless the ego can no longer stop before the conflict zone (crossing, merging):
+        then braking would leave it standing in the human's way, and it clears the zone instead."""
+        if self.scenario.lane_switch or obs.d_r_m < self.cm.goal_d_r_m or self._can_stop(obs):
+            return RobotAction.DECELERATE
+        return RobotAction.ACCELERATE
 
 
 register_planner("go", GoPlanner)
