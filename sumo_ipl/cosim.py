@@ -150,8 +150,10 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
                 on_decision(sim, obs, chosen)
             row |= {"plan_time_s": plan_time, **info}
             row["decision"] = decision
-        if scenario.lane_switch:  # towards the human's lane while switching, else back to the centre
-            sim.move_lateral(ego.id, action.lane_delta * LANE_SWITCH_REQUEST_M if action.lane_delta else -e.lateral_m)
+        if action.lane_delta:  # towards the human's lane while switching ...
+            sim.move_lateral(ego.id, action.lane_delta * LANE_SWITCH_REQUEST_M)
+        elif scenario.lane_switch and e.lateral_m != 0.0:  # ... else back to the lane's centre (an abort)
+            sim.move_lateral(ego.id, -e.lateral_m)
         room = d_r if (scenario.lane_switch and e.lane_index == ego.depart_lane) else math.inf
         v_r, _ = euler_step(e.speed_mps, action.accel_mps2, dt, ego.max_speed_mps, room)
         a_r = (v_r - e.speed_mps) / dt
