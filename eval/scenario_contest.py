@@ -4,7 +4,9 @@ For every scenario and setting, ``--runs`` seeds, each intention: the rule plann
 conflict at once) and ``yield`` (wait until the human has passed) against ``--human participant``.
 A contested "safe" setting has go failing against aggressive humans (collision or near-miss) and
 succeeding against conservative ones, and go much faster than yield there: that difference bounds
-what knowing the intention can be worth. Prints one line per cell.
+what knowing the intention can be worth. Prints one line per cell: the share of go's episodes with a
+collision or near-miss, mean T(goal) of go and of yield (a failure counting as the time limit), and
+the share of episodes over at the first decision.
 
     python eval/scenario_contest.py --runs 40
 """

@@ -114,7 +114,8 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
             h = sim.read(hum.id)
         except VehicleLeft:  # the human drove off the end of its route: the episode ends without a goal
             outcome = "human_left"
-            rows[-1] |= {"action_R": "", "a_R_mps2": math.nan, "a_H_mps2": math.nan}
+            if rows:
+                rows[-1] |= {"action_R": "", "a_R_mps2": math.nan, "a_H_mps2": math.nan}
             break
         d_h, d_r = scenario.distances(e.lane_id, e.lane_pos_m, h.lane_id, h.lane_pos_m)
         at_goal = scenario.at_goal(d_r, e.lane_index)

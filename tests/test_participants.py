@@ -36,10 +36,20 @@ def test_a_participant_yields_to_a_probe_and_not_to_a_waiting_robot_by_intention
 
 def test_the_same_participant_drives_the_same_way_for_the_same_seed(scenarios):
     sc = scenarios["intersection"]
-    person = draw(1, np.random.default_rng(4))[0]
+    person = draw(1, np.random.default_rng(4), sc.human.max_speed_mps)[0]
     a, b = (cosim.run_episode(sc, make_planner("heuristic-2"), ParticipantHuman(person), seed=9).trace
             .drop(columns="plan_time_s") for _ in range(2))
     assert a.equals(b)
+
+
+def test_the_live_participant_is_a_new_person_every_episode_from_the_humans_stream(scenarios):
+    sc = scenarios["intersection"]
+    h = ParticipantHuman()
+    people = []
+    for seed in (1, 2, 1):
+        h.reset(sc, "aggressive", cosim.episode_streams(seed)[1])
+        people.append(h.driver.p)
+    assert people[0] == people[2] != people[1]  # the human's stream decides who; the seed repeats it
 
 
 def test_arrival_time_is_exact_for_constant_speed_and_acceleration():

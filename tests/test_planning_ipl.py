@@ -240,3 +240,44 @@ def test_heuristic_k_never_switches_into_a_gap_that_is_not_there(scenarios):
     assert a not in (RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT)
     # a gap of 10 m at no closing speed: switch
     assert h.plan(obs(sc, 50.0, 35.0, 4.0, 4.5, decision=2)).action is RobotAction.SWITCH_LEFT
+
+
+# -- the oracle control and the states past the point -------------------------------------------------
+def test_oracle_myopic_holds_the_true_intention_and_never_updates(scenarios):
+    sc = scenarios["intersection"]
+    with pytest.raises(InputError, match="nothing to explore"):
+        IntentionPlanner(policy=POLICY, beta=1.0, oracle=True)
+    for intention in ("aggressive", "conservative"):
+        p = IntentionPlanner(policy=POLICY, beta=0.0, oracle=True, name="oracle-myopic")
+        p.reset(sc, np.random.default_rng(0))
+        p.reveal(intention)
+        # the human brakes after a probe: a conservative's answer, which would move any belief
+        for i, o in enumerate([obs(sc, 20.0, 28.0, 5.0, 3.0, decision=0),
+                               obs(sc, 17.5, 26.0, 5.0, 3.5, ((1.0, 0.0),), decision=1),
+                               obs(sc, 15.5, 24.0, 3.0, 4.0, ((1.0, 0.0), (1.0, -2.0)), decision=2)]):
+            d = p.plan(o)
+            assert d.info["belief_conservative"] == (1.0 if intention == "conservative" else 0.0)
+    assert make_planner("oracle-myopic").oracle and make_planner("myopic").oracle is False
+
+
+def test_a_period_the_human_drove_past_the_point_does_not_move_the_belief(scenarios):
+    """Past the point the intention no longer shows: the past table is shared by both intentions."""
+    sc = scenarios["intersection"]
+    p = planner(sc, "myopic")
+    p.plan(obs(sc, -1.0, 10.0, 5.0, 3.0, decision=0))  # the human's front is past the point
+    b = p.belief_.probs.copy()
+    p.plan(obs(sc, -3.5, 8.5, 5.0, 3.0, ((0.0, -2.0),), decision=1))  # a hard brake there, yet ...
+    assert np.array_equal(p.belief_.probs, b)  # ... no update
+    mean, std = POLICY.gaussian(0, -1.0, 10.0, 5.0, 3.0, ())
+    assert (mean, std) == (POLICY.past_mean_mps2[2], POLICY.past_std_mps2[2])  # the past table, by speed
+
+
+def test_the_search_models_the_human_past_the_point_with_the_past_table(scenarios):
+    """A human past the point who (in the past table) keeps its speed: no branch of the search gives
+    the bonus anything to learn there, so IPL's exploration value is zero."""
+    sc = scenarios["lane_merge"]
+    p = planner(sc, "ipl")
+    o = obs(sc, -2.0, 20.0, 5.0, 3.0, ((1.0, 0.0),), decision=1)
+    p.observe(o)
+    _, ex = p.q_values(o)
+    assert all(v == 0.0 for v in ex["bonus_value"].values())

@@ -203,8 +203,6 @@ def test_bad_eval_options(study_file, tmp_path, capsys, argv, message):
 
 
 def test_every_human_meets_the_same_runs_and_beta_is_chosen_per_scenario(tmp_path):
-    from sumo_ipl.planning import PLANNERS, register_planner
-
     study = tmp_path / "humans.toml"
     study.write_text(f"""
 name = "humans"
@@ -218,15 +216,8 @@ humans = ["constant", "sumo"]
 sweep = [0.5, 4]
 sweep_runs = 1
 """)
-    added = "oracle-myopic" not in PLANNERS
-    if added:  # until the real one is registered: myopic stands in for it
-        register_planner("oracle-myopic", PLANNERS["myopic"])
-    try:
-        out = tmp_path / "out"
-        recs = run_study(load_config(study), out, workers=1, bar=False)
-    finally:
-        if added:
-            PLANNERS.pop("oracle-myopic")
+    out = tmp_path / "out"
+    recs = run_study(load_config(study), out, workers=1, bar=False)
     main_recs = [r for r in recs if r["phase"] == "main"]
     assert len(main_recs) == 2 * 2 * 2 * 3 and {r["human"] for r in main_recs} == {"constant", "sumo"}
     by_run = {}

@@ -9,9 +9,9 @@ Written down before training, computed from the models alone (``sumo-ipl checks`
 (b) **information**: the per-decision KL divergence between the two intentions' predicted action
     classes after a probe (last a_R "accelerate") exceeds that after waiting (last a_R
     "decelerate"), averaged over the supported approach cells, weighted by their data.
-(d) **guidance**: the safe table's p_G of the probe over the state cells of the "unsafe" setting's
-    initial ranges is below that over the "safe" setting's. The probe is the action that starts the
-    conflict: accelerating towards the point, in lane-switch moving over into the human's lane.
+(d) **guidance**: the safe table's p_G of the probe (accelerate: the action whose bonus eq. 5
+    weights; a lane switch ends the episode and earns none) over the state cells of the "unsafe"
+    setting's initial ranges is below that over the "safe" setting's.
 
 (c), the value of perfect information (oracle-myopic against myopic), needs episodes: the study
 shows it (``eval/paper/report.md``). A cell is *supported* when the GP training inputs stored with
@@ -66,13 +66,6 @@ class CheckResult:
         return self.sign_ok and self.information_ok and self.guidance_ok
 
 
-def probe_action(scenario: Scenario) -> RobotAction:
-    """The action that starts the conflict: moving over in lane-switch, accelerating elsewhere."""
-    if not scenario.lane_switch:
-        return RobotAction.ACCELERATE
-    return RobotAction.SWITCH_LEFT if scenario.target_lane_index > scenario.ego.depart_lane else RobotAction.SWITCH_RIGHT
-
-
 def kl(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """KL(p || q) over the last axis [nats]; class probabilities floored at 1e-6."""
     p, q = np.maximum(p, 1e-6), np.maximum(q, 1e-6)
@@ -92,7 +85,7 @@ def check_scenario(scenario: Scenario, models_dir: Path) -> CheckResult:
     support = np.bincount(cells, minlength=bins.n_cells)
     grid = np.unravel_index(np.arange(bins.n_cells), bins.cell_shape)
     last_r = grid[4 + 2 * (bins.history_len - 1)]  # the class of a_R[t-1]
-    # "on the approach": neither car in the first distance bin (near, which also holds "past")
+    # "on the approach": neither car in the first distance bin, near [0, 5)
     approach = (grid[0] > 0) & (grid[1] > 0) & (support >= MIN_SUPPORT)
     probe, wait = approach & (last_r == 2), approach & (last_r == 0)
     i_a, i_c = table.intention_index("aggressive"), table.intention_index("conservative")
@@ -103,7 +96,9 @@ def check_scenario(scenario: Scenario, models_dir: Path) -> CheckResult:
     def wmean(x, m):
         return float(np.sum(x[m] * w[m]) / np.sum(w[m])) if m.any() else float("nan")
 
-    i_probe = safe.action_index(probe_action(scenario))
+    if safe.bins != bins:
+        raise ModelError(f"{str(safe_path)!r} and {str(policy_path)!r} use different bins; retrain both")
+    i_probe = safe.action_index(RobotAction.ACCELERATE)
     p_g = {}
     rng = np.random.default_rng(0)
     for name, setting in scenario.settings.items():

@@ -52,6 +52,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..bins import Bins
 from ..scenario import Scenario
 from ..world import Observation
 from .base import HumanDriver, register_human
@@ -60,10 +61,12 @@ BOLDNESS_RANGE = {"aggressive": (0.45, 1.0), "conservative": (0.0, 0.55)}
 #: The robot claims the conflict when its acceleration over the last period is above this [m/s^2]
 #: (the policy table's "accelerate" bin edge), or (lane-switch) when it has started to move towards the
 #: human's lane by more than CLAIM_LATERAL_M.
-CLAIM_MPS2 = 0.2
+CLAIM_MPS2 = Bins().accel_mps2[-1]
 CLAIM_LATERAL_M = 0.3
 #: A lane-switch yield makes room in front: braking at this share of the person's hardest braking.
 MAKE_ROOM_SHARE = 0.6
+#: Lane-switch: a claim concerns the human while the robot's rear is at most this headway [s] ahead.
+REACH_S = 3.0
 STOP_BEFORE_M = 1.0  # a yielding driver stops this far before the other path (where footprints could touch)
 CLEAR_MARGIN_M = 2.0  # cleared = the rear this far past the point
 
@@ -101,7 +104,7 @@ class Participant:
         return d
 
 
-def draw_one(pid: str, rng: np.random.Generator, v_max_mps: float = 8.33) -> Participant:
+def draw_one(pid: str, rng: np.random.Generator, v_max_mps: float) -> Participant:
     """One participant from the population (the distribution the demonstrations come from)."""
     return Participant(
         id=pid,
@@ -115,7 +118,7 @@ def draw_one(pid: str, rng: np.random.Generator, v_max_mps: float = 8.33) -> Par
     )
 
 
-def draw(n: int, rng: np.random.Generator, v_max_mps: float = 8.33) -> list[Participant]:
+def draw(n: int, rng: np.random.Generator, v_max_mps: float) -> list[Participant]:
     """``n`` participants, ids p01, p02, ..."""
     return [draw_one(f"p{i + 1:02d}", rng, v_max_mps) for i in range(n)]
 
@@ -148,7 +151,6 @@ class ParticipantDriver:
         self.gap_s = person.critical_gap_s(intention)
         self.claim_s = person.claim_response_s(intention)
         self.seen: deque[Observation] = deque(maxlen=person.reaction_decisions + 1)
-        self.mode = "go"
 
     def _free(self, v: float) -> float:
         """IDM free-road acceleration towards the desired speed."""
@@ -158,49 +160,39 @@ class ParticipantDriver:
         self.seen.append(obs)
         late = self.seen[0]  # the robot as perceived with the reaction time
         v_h, d_h = obs.v_h_mps, obs.d_h_m
-        past = d_h + self.sc.human.length_m < 0 or obs.d_r_m + self.sc.ego.length_m < 0 or obs.ego_at_goal
-        if past:
-            self.mode = "free"
-            return self._noisy(self._free(v_h))
+        if d_h + self.sc.human.length_m < 0 or obs.d_r_m + self.sc.ego.length_m < 0 or obs.ego_at_goal:
+            return self._noisy(self._free(v_h))  # the conflict is behind one of them
         eps = self.rng.normal(0.0, self.p.perception_noise, 2)
         # Extrapolate the late perception to now at the perceived speed (people anticipate motion).
-        lag_s = obs.time_s - late.time_s
-        d_r = late.d_r_m * (1 + eps[0]) - late.v_r_mps * lag_s
+        d_r = late.d_r_m * (1 + eps[0]) - late.v_r_mps * (obs.time_s - late.time_s)
         v_r = max(late.v_r_mps * (1 + eps[1]), 0.0)
         a_r = late.history[-1][0] if late.history else 0.0
         claims = a_r > CLAIM_MPS2 or late.ego_lateral_m > CLAIM_LATERAL_M
         if self.sc.lane_switch:
-            return self._noisy(self._lane_switch(obs, d_r, claims))
+            return self._noisy(self._lane_switch(obs, late, d_r, v_r, claims))
         t_r = arrival_time_s(d_r, v_r, a_r, self.sc.ego.max_speed_mps)
         t_h = arrival_time_s(d_h + self.sc.human.length_m + CLEAR_MARGIN_M, v_h,
                              max(self._free(v_h), 0.0), self.p.desired_speed_mps)
         need_s = self.gap_s + (self.claim_s if claims else 0.0)
         stop_room = d_h - self.sc.human_zone_entry_m - STOP_BEFORE_M
         decel_needed = v_h * v_h / (2 * stop_room) if stop_room > 0 else math.inf
-        if t_r - t_h >= need_s or decel_needed > self.p.max_decel_mps2:
-            self.mode = "go"
-            a = self.p.max_accel_mps2 if (claims and self.b > 0.5) else self._free(v_h)
-        else:
-            self.mode = "yield"
-            if self.sc.lane_switch:  # make room in front for the robot
-                a = -MAKE_ROOM_SHARE * self.p.max_decel_mps2
-            else:  # stop before the robot's path
-                a = -min(max(1.2 * decel_needed, 0.5), self.p.max_decel_mps2)
-        return self._noisy(a)
+        if t_r - t_h >= need_s or decel_needed > self.p.max_decel_mps2:  # go
+            return self._noisy(self.p.max_accel_mps2 if (claims and self.b > 0.5) else self._free(v_h))
+        return self._noisy(-min(max(1.2 * decel_needed, 0.5), self.p.max_decel_mps2))  # yield: stop before it
 
-    def _lane_switch(self, obs: Observation, d_r: float, claims: bool) -> float:
+    def _lane_switch(self, obs: Observation, late: Observation, d_r: float, v_r: float, claims: bool) -> float:
         """The lag driver's answer to a car that wants into its lane (Hidas 2005's cooperative and
-        competitive lag vehicles): unclaimed, it drives on freely; claimed (the robot moves over or
-        accelerates to get ahead) while it is not yet past the robot, a courteous person (boldness
-        < 0.5) makes room, a competitive one closes the gap, unless the robot is already half in."""
+        competitive lag vehicles): unclaimed, or with the robot out of reach, it drives on freely;
+        claimed (the robot moves over or accelerates to get ahead) while the robot is alongside or
+        ahead within ``REACH_S`` of headway, a courteous person (claim response > 0) makes room, a
+        competitive one closes the gap -- unless the robot is already more than half way over."""
         rel = obs.d_h_m - d_r  # > 0: the human is behind the robot's front
-        if not claims or rel < -self.sc.human.length_m:
-            self.mode = "go"
+        gap_m = rel - self.sc.ego.length_m  # the human's front to the robot's rear
+        in_reach = -self.sc.human.length_m <= rel and gap_m <= REACH_S * max(obs.v_h_mps, v_r, 1.0)
+        if not (claims and in_reach):
             return self._free(obs.v_h_mps)
-        if self.claim_s > 0 or obs.ego_lateral_m > 1.0:
-            self.mode = "yield"
+        if self.claim_s > 0 or late.ego_lateral_m > 1.0:
             return -MAKE_ROOM_SHARE * self.p.max_decel_mps2
-        self.mode = "go"
         return self.p.max_accel_mps2
 
     def _noisy(self, a: float) -> float:

@@ -92,7 +92,7 @@ def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[lis
         pick = np.flatnonzero(is_train & approach)
         if len(pick) > config.n_fit:
             pick = np.sort(rng.choice(pick, size=config.n_fit, replace=False))
-        train_rows[intention] = rows.iloc[np.flatnonzero(is_train & approach)]
+        train_rows[intention] = rows.iloc[np.flatnonzero(is_train)]  # the approach and past the point
         for k in config.ks:
             X, y = design(rows, k)
             tasks.append({"scenario": scenario, "intention": intention, "k": k, "X": X[pick], "y": y[pick],
@@ -101,8 +101,9 @@ def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[lis
 
 
 def past_table(df: pd.DataFrame, bins: Bins) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and std of a_H [m/s^2] per human speed bin over the rows with a car past the point, both
-    intentions pooled (the interaction is over); a bin without rows takes all past rows' figures."""
+    """Mean and std of a_H [m/s^2] per human speed bin over the rows (of the training interactions)
+    with a car past the point, both intentions pooled (the interaction is over); a bin without rows
+    takes all past rows' figures."""
     past = df[is_past(df["d_H_m"].to_numpy(float), df["d_R_m"].to_numpy(float))]
     a = past["a_H_mps2"].to_numpy(float)
     v = bins.speed_bin(past["v_H_mps"].to_numpy(float))
@@ -168,7 +169,8 @@ def train(data: dict[str, pd.DataFrame], actions: dict[str, tuple[RobotAction, .
     for sc, df in data.items():
         models = {r["intention"]: r["model"] for r in results if r["scenario"] == sc and r["k"] == k_model}
         rows = pd.concat([train_rows[sc][i] for i in INTENTIONS])
-        points = cells.cell_points(config.bins, rows)
+        points = cells.cell_points(config.bins, rows[~is_past(rows["d_H_m"].to_numpy(float),
+                                                              rows["d_R_m"].to_numpy(float))])
         common = {"scenario": sc, "data_sha256": data_hash(df), "sumo_ipl_version": version("sumo-ipl"),
                   "n_interactions": int(df["episode"].nunique()), "n_rows": int(len(df)),
                   "train": config.to_dict(), "synthetic": bool((data_meta or {}).get(sc, {}).get("synthetic", False))}
@@ -182,7 +184,8 @@ def train(data: dict[str, pd.DataFrame], actions: dict[str, tuple[RobotAction, .
         save_gp(models, models_dir / f"{sc}.gp.npz",
                 {**common, "bins": config.bins.to_dict(), "cell_points": points,
                  "a_H_range_mps2": policy_meta["a_H_range_mps2"]})
-        save_policy(policy_table(models, config.bins, points, policy_meta, past_table(df, config.bins)), policy_path)
+        save_policy(policy_table(models, config.bins, points, policy_meta, past_table(rows, config.bins)),
+                    policy_path)
         save_safe(safe_table(df, config.bins, actions[sc], {**common, "n_pairs": int(len(df))}), safe_path)
     return pd.DataFrame([{k: r[k] for k in ("scenario", "intention", "k", "train_mse", "test_mse", "n_fit", "n_test")}
                          for r in results]).sort_values(["scenario", "intention", "k"]).reset_index(drop=True)

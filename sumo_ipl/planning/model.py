@@ -157,9 +157,8 @@ class ConflictModel:
         # bumper gaps [m] and closing speeds [m/s] with the human behind / ahead after the switch
         gap_b, close_b = rel - (self.gap_ahead_m - self.gap_margin_m), np.asarray(v_h) - np.asarray(v_r)
         gap_a, close_a = -rel - (self.gap_behind_m - self.gap_margin_m), -close_b
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fast_b = (rel > 0) & (close_b > 0) & (gap_b < SWITCH_TMTC_S * close_b)
-            fast_a = (rel <= 0) & (close_a > 0) & (gap_a < SWITCH_TMTC_S * close_a)
+        fast_b = (rel > 0) & (close_b > 0) & (gap_b < SWITCH_TMTC_S * close_b)
+        fast_a = (rel <= 0) & (close_a > 0) & (gap_a < SWITCH_TMTC_S * close_a)
         return overlap | fast_b | fast_a
 
 
@@ -264,5 +263,6 @@ def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gam
     t4 = _const_speed_time(need2 + x_stop, v_h)
     t_behind = np.where(t3 <= t_stop, t3, t4)
     t = np.minimum(t_ahead, t_behind)
-    now = ~cm.switch_collides(d_h, d_r, v_h, v_r, SWITCH_TIME_S)
+    # switch now: into a gap that stays open, with room to finish before the lane ends (as the search)
+    now = ~cm.switch_collides(d_h, d_r, v_h, v_r, SWITCH_TIME_S) & (d_r >= v_r * SWITCH_TIME_S)
     return value_of_arrival(np.where(now, 0.0, t) + SWITCH_TIME_S, reward, gamma, cm.period_s)

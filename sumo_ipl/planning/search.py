@@ -140,7 +140,6 @@ class SearchResult:
     q_speed: np.ndarray  # (3,)
     q_switch: float  # -inf when there is no switch
     bonus_value_speed: np.ndarray  # (3,): the discounted beta * p_G * r_B part of q_speed
-    bonus_value_switch: float
     r_b_speed: np.ndarray  # (3,): r_B(b, x, a_R) at the root, the information each speed action gains
     nodes: int
 
@@ -200,7 +199,7 @@ class _BeliefCells:
 
 
 def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: float, v_r: float,
-           history_parts: tuple[int, int], switch_left_s: float = 0.0) -> SearchResult:
+           history_parts: tuple[int, int], switch_left_s: float = SWITCH_TIME_S) -> SearchResult:
     """Solve the mean MDP of ``belief`` from one state by level-by-level expectimax.
 
     A level-k node is a pair (robot action sequence r, human class sequence h), held as matrices
@@ -302,6 +301,6 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
     q0, bq0 = q[0, 0], bq[0, 0]
     return SearchResult(
         q_speed=q0[:3].copy(), q_switch=float(q0[3]) if q0.size > 3 else -np.inf,
-        bonus_value_speed=bq0[:3].copy(), bonus_value_switch=0.0,
+        bonus_value_speed=bq0[:3].copy(),
         r_b_speed=r_b_a[0, 0].copy(), nodes=nodes,
     )

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from ..world import Observation, RobotAction
+from ..world import DECEL_MPS2, Observation, RobotAction, euler_step
 from .base import Decision, Planner, register_planner
+from .model import ConflictModel, switch_time_left_s
 
 #: The policy table's "decelerate" bin edge [m/s^2]: below it the human has slowed down.
 SLOWED_DOWN_MPS2 = -0.2
@@ -62,8 +63,6 @@ class HeuristicPlanner(_RulePlanner):
 
     def reset(self, scenario, rng) -> None:
         super().reset(scenario, rng)
-        from .model import ConflictModel
-
         self.cm = ConflictModel.from_scenario(scenario)
         self.start = None  # (time, human speed) at the first decision
         self.go = None  # decided once, after the exploration
@@ -93,8 +92,6 @@ class HeuristicPlanner(_RulePlanner):
 
     def _safe_go(self, obs: Observation) -> RobotAction:
         if self.scenario.lane_switch:
-            from .model import switch_time_left_s
-
             t_switch = switch_time_left_s(obs.ego_lateral_m)
             if self.cm.switch_collides(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, t_switch):
                 return RobotAction.KEEP  # no gap yet: hold (and move back to the lane's centre)
@@ -105,8 +102,6 @@ class HeuristicPlanner(_RulePlanner):
 
     def _can_stop(self, obs: Observation) -> bool:
         """Can the ego, braking, still stop before the conflict zone?"""
-        from ..world import DECEL_MPS2
-
         return obs.v_r_mps * obs.v_r_mps / (2 * -DECEL_MPS2) < obs.d_r_m - self.cm.ego_front_m
 
     def _conflict_ahead(self, obs: Observation) -> bool:
@@ -114,8 +109,6 @@ class HeuristicPlanner(_RulePlanner):
         it can still stop before the conflict zone? (Once it cannot, braking would stop it in the way.)"""
         if self.scenario.lane_switch or not self._can_stop(obs):
             return False  # lane-switch: the ego is not on the human's lane before it switches
-        from ..world import euler_step
-
         cm, d_r, d_h, v_r, v_h = self.cm, obs.d_r_m, obs.d_h_m, obs.v_r_mps, obs.v_h_mps
         a_h = obs.history[-1][1] if obs.history else 0.0  # the human keeps its last acceleration
         for _ in range(round(self.LOOKAHEAD_S / cm.dt_s)):
@@ -131,7 +124,7 @@ class HeuristicPlanner(_RulePlanner):
     def _wait(self, obs: Observation) -> RobotAction:
         """Brake -- unless the ego can no longer stop before the conflict zone (crossing, merging):
         then braking would leave it standing in the human's way, and it clears the zone instead."""
-        if self.scenario.lane_switch or obs.d_r_m < self.cm.goal_d_r_m or self._can_stop(obs):
+        if self.scenario.lane_switch or self._can_stop(obs):
             return RobotAction.DECELERATE
         return RobotAction.ACCELERATE
 
