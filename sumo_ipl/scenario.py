@@ -151,8 +151,9 @@ def _first_lane_length(sc: Scenario, car: CarSpec) -> float:
 
 
 def default_scenario_path(network: Path) -> Path:
-    """The scenario file named like ``network``: ``<net dir>/../routes/<stem>.scenario.toml``."""
-    stem = network.name.removesuffix(".xml").removesuffix(".net")
+    """The scenario file named like ``network`` (``.net.xml`` or gzipped ``.net.xml.gz``):
+    ``<net dir>/../routes/<stem>.scenario.toml``."""
+    stem = network.name.removesuffix(".gz").removesuffix(".xml").removesuffix(".net")
     return network.resolve().parent.parent / "routes" / f"{stem}.scenario.toml"
 
 
