@@ -30,6 +30,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from . import cli_viz, cosim, scenario, trace
     from .human import make_human
     from .planning import make_planner
+    from .sumo import Sumo
 
     if args.trace:
         trace.check_path(args.trace)
@@ -37,7 +38,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     params = {} if args.beta is None else {"beta": args.beta}
     planner, human = make_planner(args.planner, **params), make_human(args.human)
     viz = cli_viz.prepare_run(args, sc)  # checks --rerun/--gui before SUMO starts
+    extra = _sumo_args(args.sumo_args)
+    sim = viz.setdefault("sim", Sumo())
+    sim.check_options(str(sc.network_path), str(sc.routes_path), extra)
+    viz["sumo_args"] = (*viz.get("sumo_args", ()), *extra)
     ep = cosim.run_episode(sc, planner, human, setting=args.setting, intention=args.intention, seed=args.seed, **viz)
+    if not args.gui:
+        sim.close()  # SUMO completes its own output files (e.g. --sumo-args "--fcd-output FILE") on close
     m = ep.metrics
     print(f"{sc.name}: setting {ep.setting}, {ep.intention} human ({ep.human}), planner {args.planner}, seed {ep.seed}")
     print(f"  outcome    {ep.outcome}")
@@ -50,6 +57,21 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"  trace      {path} ({len(ep.trace)} rows, one per SUMO step)")
     cli_viz.after_run(args, ep, sc, viz)
     return 0
+
+
+def _sumo_args(text: str | None) -> tuple[str, ...]:
+    """``--sumo-args "OPTIONS"`` split as a shell would; each option must start with ``-``."""
+    import shlex
+
+    if not text:
+        return ()
+    try:
+        parts = tuple(shlex.split(text))
+    except ValueError as exc:
+        raise InputError(f"--sumo-args {text!r} cannot be split into options ({exc}); check its quotes") from None
+    if parts and not parts[0].startswith("-"):
+        raise InputError(f"--sumo-args {text!r} must start with a SUMO option (e.g. \"--fcd-output fcd.xml\")")
+    return parts
 
 
 def _scenario_networks(args) -> dict:
@@ -204,6 +226,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--trace", help="save the trace (one row per SUMO step) as .parquet or .csv")
     run.add_argument("--timing", action="store_true",
                      help="keep the planner's wall-clock time in the trace (then the file differs run to run)")
+    run.add_argument("--sumo-args", metavar="OPTIONS", dest="sumo_args",
+                     help='more options for SUMO, one quoted string, e.g. "--fcd-output fcd.xml --device.ssm.explicit ego" '
+                          "(appended to sumo-ipl's own; an option SUMO does not know ends with one line)")
     cli_viz.add_run_options(run)
     run.set_defaults(func=cmd_run)
 

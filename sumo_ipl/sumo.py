@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Sequence
 
 import libsumo
@@ -109,10 +110,27 @@ class Sumo:
             raise SimulationError(f"SUMO could not load {net_file} with {route_file}: {exc}; "
                                   "check both files with `sumo -n NET -r ROUTES`") from None
 
+    def check_options(self, net_file: str, route_file: str, extra_args: Sequence[str]) -> None:
+        """Let a separate ``sumo`` process parse ``extra_args`` (``--save-configuration`` to a temporary
+        file: nothing is simulated and no output is opened), so that an option SUMO does not take ends
+        in one line before the simulation starts."""
+        import subprocess
+        import tempfile
+
+        if not extra_args:
+            return
+        with tempfile.TemporaryDirectory(prefix="sumo-ipl-options-") as tmp:
+            cmd = [self._sumo_binary(), "-n", net_file, "-r", route_file, *extra_args,
+                   "--save-configuration", str(Path(tmp) / "check.sumocfg")]
+            run = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+        if run.returncode != 0:
+            first = next((ln.strip().rstrip(":") for ln in run.stderr.splitlines() if ln.strip()),
+                         f"exit status {run.returncode}")
+            raise SimulationError(f"SUMO refused the extra options {' '.join(extra_args)!r}: {first}; "
+                                  "see `sumo --help`")
+
     def _sumo_binary(self) -> str:
         import sumo as sumo_pkg  # the eclipse-sumo wheel: its binaries, no SUMO_HOME needed
-
-        from pathlib import Path
 
         return str(Path(sumo_pkg.SUMO_HOME) / "bin" / self._binary)
 

@@ -42,3 +42,19 @@ def test_a_gzipped_network_runs_like_the_plain_one(tmp_path):
             for net in (NETWORKS / "intersection.net.xml", gz)]
     drop = ["plan_time_s"]
     assert runs[0].trace.drop(columns=drop).equals(runs[1].trace.drop(columns=drop))
+
+
+def test_sumo_args_pass_through_and_a_bad_option_is_one_line(tmp_path, capsys):
+    from sumo_ipl import cli
+
+    fcd = tmp_path / "fcd.xml"
+    net = str(NETWORKS / "intersection.net.xml")
+    assert cli.main(["run", net, "--planner", "go", "--human", "constant", "--sumo-args", f"--fcd-output {fcd}"]) == 0
+    steps = ET.parse(fcd).getroot().findall("timestep")
+    assert len(steps) > 10 and {v.get("id") for v in steps[-1]} == {"ego", "human"}
+    capsys.readouterr()
+    for bad, says in (("--no-such-option 3", "SUMO refused the extra options"), ("fcd.xml", "must start with"),
+                      ('"--x', "cannot be split")):
+        assert cli.main(["run", net, "--sumo-args", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and says in err and "Traceback" not in err, err
