@@ -2,9 +2,10 @@
 
     python eval/bench_study.py [--workers N] [--study eval/paper.toml]
 
-Runs the whole study (beta sweep, every heuristic k, the four reported planners x 3 scenarios x
-2 settings x 200 runs) into a temporary folder and reports the wall time and episodes per second,
-for the 4,800 reported episodes and for everything run. The last line holds the figures as key=value.
+Runs the whole study (beta sweep, every heuristic k, the reported planners and the oracle control x
+both humans x 3 scenarios x 2 settings x 200 runs) into a temporary folder and reports the wall time
+and episodes per second, for the reported episodes and for everything run. The last line holds the
+figures as key=value.
 """
 
 from __future__ import annotations
