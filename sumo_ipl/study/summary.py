@@ -1,7 +1,8 @@
 """The study's summary table: per scenario x setting x human x planner, T(goal) with its standard
-error, the near-miss rate with a 95 % confidence interval (Wilson score), collisions, timeouts,
-errors, and the beta IPL / IPL-G ran with. Results only: wall-clock figures are in
-:func:`timing_table` (``timings.csv``), so the same seeds give a byte-identical ``summary.csv``."""
+error, the near-miss rate with a 95 % confidence interval (Wilson score), collisions, timeouts, humans
+that left the network, episodes over at their first decision, errors, and the beta IPL / IPL-G ran
+with. Results only: wall-clock figures are in :func:`timing_table` (``timings.csv``), so the same
+seeds give a byte-identical ``summary.csv``."""
 
 from __future__ import annotations
 
@@ -78,6 +79,8 @@ def summary_table(records: list[dict]) -> pd.DataFrame:
                 "near_miss_rate": k_nm / n if n else math.nan, "near_miss_ci_low": lo, "near_miss_ci_high": hi,
                 "collisions": int(ok.collision.astype(bool).sum()), "timeouts": int((ok.outcome == "timeout").sum()),
                 "human_left": int((ok.outcome == "human_left").sum()), "errors": int((sel.outcome == "error").sum()),
+                # episodes over at their first decision: the issue's "decided at once" share
+                "first_decision": int((ok.decisions == 1).sum()) if "decisions" in ok else 0,
             })
     return pd.DataFrame(rows)
 
@@ -102,7 +105,7 @@ def timing_table(records: list[dict], timings: list[dict]) -> pd.DataFrame:
 def to_markdown(table: pd.DataFrame) -> str:
     """The summary as a Markdown table (no extra dependency)."""
     cols = ["scenario", "setting", "human", "planner", "episodes", "T(goal) [s]", "near-miss rate (95 % CI)",
-            "collisions", "timeouts", "errors"]
+            "collisions", "timeouts", "human left", "over at 1st decision", "errors"]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in table.itertuples():
         name = (f"{r.planner} (k={r.k})" if r.planner == "heuristic"
@@ -111,5 +114,5 @@ def to_markdown(table: pd.DataFrame) -> str:
             f"{r.t_goal_mean_s:.2f} ± {r.t_goal_se_s:.2f}" if not math.isnan(r.t_goal_se_s) else f"{r.t_goal_mean_s:.2f}")
         nm = f"{r.near_miss_rate:.3f} ({r.near_miss_ci_low:.3f}–{r.near_miss_ci_high:.3f})"
         lines.append(f"| {r.scenario} | {r.setting} | {r.human} | {name} | {r.episodes} | {t} | {nm} | "
-                     f"{r.collisions} | {r.timeouts} | {r.errors} |")
+                     f"{r.collisions} | {r.timeouts} | {r.human_left} | {r.first_decision} | {r.errors} |")
     return "\n".join(lines) + "\n"
