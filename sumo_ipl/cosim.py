@@ -119,8 +119,9 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
             break
         d_h, d_r = scenario.distances(e.lane_id, e.lane_pos_m, h.lane_id, h.lane_pos_m)
         at_goal = scenario.at_goal(d_r, e.lane_index)
+        lat_m = sim.lateral_m(ego.id) if scenario.lane_switch else 0.0  # (read only where a switch exists)
         toward = scenario.target_lane_index - e.lane_index  # lane-switch: +1 left, -1 right, 0 there
-        lateral = e.lateral_m * toward if toward in (-1, 1) else 0.0
+        lateral = lat_m * toward if toward in (-1, 1) else 0.0
         row = {
             "step": step, "time_s": round(step * dt, 9), "decision": max(decision, 0),
             **_car("ego", e, ego), **_car("human", h, hum), "d_H_m": d_h, "d_R_m": d_r, "ego_lateral_m": lateral,
@@ -153,8 +154,8 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
             row["decision"] = decision
         if action.lane_delta:  # towards the human's lane while switching ...
             sim.move_lateral(ego.id, action.lane_delta * LANE_SWITCH_REQUEST_M)
-        elif scenario.lane_switch and e.lateral_m != 0.0:  # ... else back to the lane's centre (an abort)
-            sim.move_lateral(ego.id, -e.lateral_m)
+        elif lat_m != 0.0:  # ... else back to the lane's centre (an abort)
+            sim.move_lateral(ego.id, -lat_m)
         room = d_r if (scenario.lane_switch and e.lane_index == ego.depart_lane) else math.inf
         v_r, _ = euler_step(e.speed_mps, action.accel_mps2, dt, ego.max_speed_mps, room)
         a_r = (v_r - e.speed_mps) / dt

@@ -45,7 +45,6 @@ class CarState:
     lane_id: str
     lane_index: int
     lane_pos_m: float  # front bumper along the lane
-    lateral_m: float  # offset of the car's centre from its lane's centre line (> 0: to the left)
 
 
 @dataclass(frozen=True)
@@ -176,8 +175,11 @@ class Sumo:
         except self._api.TraCIException:
             raise VehicleLeft(f"vehicle {vehicle_id!r} has left the network") from None
         return CarState(x, y, v.getAngle(vehicle_id), v.getSpeed(vehicle_id), v.getAcceleration(vehicle_id),
-                        v.getLaneID(vehicle_id), v.getLaneIndex(vehicle_id), v.getLanePosition(vehicle_id),
-                        v.getLateralLanePosition(vehicle_id))
+                        v.getLaneID(vehicle_id), v.getLaneIndex(vehicle_id), v.getLanePosition(vehicle_id))
+
+    def lateral_m(self, vehicle_id: str) -> float:
+        """Offset [m] of the car's centre from its lane's centre line (> 0: to the left; sublane model)."""
+        return self._api.vehicle.getLateralLanePosition(vehicle_id)
 
     def step(self) -> list[Collision]:
         """Advance one step; return the collisions SUMO detected in it."""

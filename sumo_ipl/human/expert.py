@@ -15,7 +15,7 @@ per decision it keeps its speed instead (a hesitating driver), never when that i
 from __future__ import annotations
 
 from ..planning.base import Decision, Planner
-from ..planning.model import switch_time_left_s
+from ..planning.model import switch_has_room, switch_time_left_s
 from ..world import Observation, RobotAction
 
 SLOWED_DOWN_MPS2 = -0.2  # the "decelerate" bin edge: below it the human has yielded
@@ -79,7 +79,7 @@ class ExpertPlanner(Planner):
         need_m = 3.0 + max(obs.v_h_mps, 0.0) * self.margin_s * 0.5 + max(closing_mps, 0.0) * self.margin_s
         t_switch = switch_time_left_s(obs.ego_lateral_m)
         need_m += max(closing_mps, 0.0) * t_switch  # the gap when the switch ends
-        room = obs.d_r_m >= obs.v_r_mps * t_switch  # it can finish before its lane ends
+        room = switch_has_room(obs.d_r_m, obs.v_r_mps, t_switch)  # it can finish before its lane ends
         if room and (obs.human_passed or behind_m > need_m):
             return (RobotAction.SWITCH_LEFT if obs.ego_lane_index < self.scenario.target_lane_index
                     else RobotAction.SWITCH_RIGHT)

@@ -162,6 +162,11 @@ class ConflictModel:
         return overlap | fast_b | fast_a
 
 
+def switch_has_room(d_r, v_r, duration_s: float):
+    """Lane switch: can a switch that takes ``duration_s`` at the ego's speed end before its lane does?"""
+    return np.asarray(d_r) >= np.asarray(v_r) * duration_s
+
+
 def switch_time_left_s(lateral_m: float) -> float:
     """What is left of a lane switch [s] when the ego has already moved ``lateral_m`` towards the lane."""
     return SWITCH_TIME_S * min(max(1.0 - lateral_m / SWITCH_LATERAL_M, 0.0), 1.0)
@@ -264,5 +269,5 @@ def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gam
     t_behind = np.where(t3 <= t_stop, t3, t4)
     t = np.minimum(t_ahead, t_behind)
     # switch now: into a gap that stays open, with room to finish before the lane ends (as the search)
-    now = ~cm.switch_collides(d_h, d_r, v_h, v_r, SWITCH_TIME_S) & (d_r >= v_r * SWITCH_TIME_S)
+    now = ~cm.switch_collides(d_h, d_r, v_h, v_r, SWITCH_TIME_S) & switch_has_room(d_r, v_r, SWITCH_TIME_S)
     return value_of_arrival(np.where(now, 0.0, t) + SWITCH_TIME_S, reward, gamma, cm.period_s)

@@ -32,10 +32,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..human.tables import is_past
 from ..world import ACCEL_MPS2, DECEL_MPS2
 from .belief import BELIEF_FLOOR, LIKELIHOOD_FLOOR, reward_bonus
 from .model import (CROSSING, LANE_SWITCH, SWITCH_TIME_S, ConflictModel, Reward, euler_steps, leaf_value,
-                    value_of_arrival)
+                    switch_has_room, value_of_arrival)
 
 #: Robot speed actions inside the tree, in the order of ``sumo_ipl.world.SPEED_ACTIONS``.
 ROBOT_ACCEL_MPS2 = np.array([ACCEL_MPS2, 0.0, DECEL_MPS2])
@@ -175,24 +176,22 @@ class _BeliefCells:
     one search (the mean MDP never updates b), computed once per decision."""
 
     mix: np.ndarray  # (n_cells, 3)
-    past_mix: np.ndarray  # (n_speed, 3): a car past the point (the same for both intentions)
 
     @classmethod
     def of(cls, model: SearchModel, belief: np.ndarray) -> "_BeliefCells":
-        return cls(np.einsum("i,nic->nc", belief, model.probs), np.asarray(model.past_probs))
+        return cls(np.einsum("i,nic->nc", belief, model.probs))
 
-    def at(self, model: SearchModel, dr, vr, rp, dh, vh, hp, belief=None, floors=None):
-        """P(c | b) (n_r, n_h, 3) of every (robot, human) pair's cell -- the approach table, or the past
-        table once either car is past the point -- and, given ``belief``, r_B (n_r, n_h) there (0 past
-        the point, where both intentions act alike)."""
+    def at(self, model: SearchModel, s_r, rp, s_h, hp, dr, dh, vh, belief=None, floors=None):
+        """P(c | b) (n_r, n_h, 3) of every (robot, human) pair's cell (state parts ``s_r``, ``s_h``) --
+        the approach table, or the past table (the same for both intentions) once either car is past
+        the point -- and, given ``belief``, r_B (n_r, n_h) there (0 past the point)."""
         ix = model.index
-        s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh)
         cell = (s_r * ix.n_hist + rp)[:, None] + (s_h * ix.n_hist + hp)[None, :]
         mix = self.mix[cell]
         r_b = None if belief is None else reward_bonus(belief, model.probs[cell], **floors)
-        past = (dr < 0)[:, None] | (dh < 0)[None, :]
+        past = is_past(dh[None, :], dr[:, None])
         if past.any():
-            pm = self.past_mix[np.searchsorted(ix.speed_edges, vh, "right")]  # (n_h, 3)
+            pm = model.past_probs[np.searchsorted(ix.speed_edges, vh, "right")]  # (n_h, 3)
             mix = np.where(past[:, :, None], pm[None, :, :], mix)
             r_b = None if r_b is None else np.where(past, 0.0, r_b)
         return mix, r_b
@@ -226,7 +225,7 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
         state = s_r[:, None] + s_h[None, :]  # (n_r, n_h)
         # P(a_H | b) of this level's cells, and r_B there (what the human's action here reveals,
         # credited to the parent's a_R; the root's own r_B is no action's)
-        mix, r_b = cells.at(model, dr, vr, rp, dh, vh, hp, *((belief, floors) if beta and levels else ()))
+        mix, r_b = cells.at(model, s_r, rp, s_h, hp, dr, dh, vh, *((belief, floors) if beta and levels else ()))
         if levels:
             levels[-1]["r_b_children"] = r_b
         vr_t, dr_t, vh_t, dh_t = _motion(vr, dr, vh, dh, a_h_cls, steps, cm)
@@ -262,7 +261,7 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
         if lane_switch:  # a leaf: it ends the episode, so it gains no information (bonus 0)
             t_sw = switch_left_s if not levels else SWITCH_TIME_S
             bad = cm.switch_collides(dh[None, :], dr[:, None], vh[None, :], vr[:, None], t_sw)
-            bad |= (dr < vr * t_sw)[:, None]  # its lane would end before the switch does
+            bad |= ~switch_has_room(dr, vr, t_sw)[:, None]  # its lane would end before the switch does
             q_sw = np.where(bad, -rw.collision, value_of_arrival(t_sw, rw, gamma, period))
         else:
             q_sw = None
@@ -274,7 +273,6 @@ def search(model: SearchModel, belief: np.ndarray, d_h: float, d_r: float, v_h: 
         nodes += int(np.count_nonzero(alive))
         if not alive.any():
             break
-
 
     # back up from the horizon: V at the leaves is the r_R-only leaf estimate (no bonus)
     v_next = leaf_value(cm, dh[None, :], dr[:, None], vh[None, :], vr[:, None], rw, gamma)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ..world import DECEL_MPS2, Observation, RobotAction, euler_step
 from .base import Decision, Planner, register_planner
-from .model import ConflictModel, switch_time_left_s
+from .model import ConflictModel, switch_has_room, switch_time_left_s
 
 #: The policy table's "decelerate" bin edge [m/s^2]: below it the human has slowed down.
 SLOWED_DOWN_MPS2 = -0.2
@@ -95,7 +95,7 @@ class HeuristicPlanner(_RulePlanner):
             t_switch = switch_time_left_s(obs.ego_lateral_m)
             if self.cm.switch_collides(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, t_switch):
                 return RobotAction.KEEP  # no gap yet: hold (and move back to the lane's centre)
-            if obs.d_r_m < obs.v_r_mps * t_switch:
+            if not switch_has_room(obs.d_r_m, obs.v_r_mps, t_switch):
                 return RobotAction.DECELERATE  # no room left to finish before the lane ends: slow down
             return self._go(obs)
         return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
