@@ -260,6 +260,24 @@ def test_oracle_myopic_holds_the_true_intention_and_never_updates(scenarios):
     assert make_planner("oracle-myopic").oracle and make_planner("myopic").oracle is False
 
 
+def test_prior_myopic_keeps_the_prior_while_myopic_learns_from_the_same_answers(scenarios):
+    """The control of what updating the belief is worth: the same look-ahead as myopic, the belief
+    never moved (so it cannot explore either)."""
+    sc = scenarios["intersection"]
+    with pytest.raises(InputError, match="nothing to explore for"):
+        IntentionPlanner(policy=POLICY, beta=1.0, learns=False)
+    seen = [obs(sc, 20.0, 28.0, 5.0, 3.0, decision=0),
+            obs(sc, 17.5, 26.0, 5.0, 3.5, ((1.0, 0.0),), decision=1),
+            obs(sc, 15.5, 24.0, 3.0, 4.0, ((1.0, 0.0), (1.0, -2.0)), decision=2)]
+    beliefs = {}
+    for name in ("prior-myopic", "myopic"):
+        p = make_planner(name, policy=POLICY)
+        p.reset(sc, np.random.default_rng(0))
+        beliefs[name] = [p.plan(o).info["belief_conservative"] for o in seen]
+    assert beliefs["prior-myopic"] == [0.5, 0.5, 0.5]
+    assert beliefs["myopic"][-1] != 0.5  # the same answers move a learning belief
+
+
 def test_a_period_the_human_drove_past_the_point_does_not_move_the_belief(scenarios):
     """Past the point the intention no longer shows: the past table is shared by both intentions."""
     sc = scenarios["intersection"]

@@ -209,7 +209,7 @@ name = "humans"
 networks = "{NETWORKS}"
 scenarios = ["intersection", "lane_merge"]
 settings = ["unsafe"]
-planners = ["ipl", "myopic", "oracle-myopic"]
+planners = ["ipl", "myopic", "oracle-myopic", "prior-myopic"]
 runs = 2
 humans = ["constant", "sumo"]
 [beta]
@@ -219,7 +219,7 @@ sweep_runs = 1
     out = tmp_path / "out"
     recs = run_study(load_config(study), out, workers=1, bar=False)
     main_recs = [r for r in recs if r["phase"] == "main"]
-    assert len(main_recs) == 2 * 2 * 2 * 3 and {r["human"] for r in main_recs} == {"constant", "sumo"}
+    assert len(main_recs) == 2 * 2 * 2 * 4 and {r["human"] for r in main_recs} == {"constant", "sumo"}
     by_run = {}
     for r in main_recs:
         by_run.setdefault((r["scenario"], r["run"]), set()).add((r["seed"], r["intention"]))
@@ -232,9 +232,10 @@ sweep_runs = 1
             assert r["params"]["beta"] == meta["beta"][r["scenario"]]
     paths = write_outputs(recs, out)
     table = pd.read_csv(paths["summary_csv"])
-    assert set(table.human) == {"constant", "sumo"} and len(table) == 2 * 2 * 3
+    assert set(table.human) == {"constant", "sumo"} and len(table) == 2 * 2 * 4
     report = paths["report"].read_text()
     assert "Value of perfect information" in report and "lane_merge (sumo) | unsafe |" in report
+    assert "updating worth [s]" in report
     assert "beta per scenario: intersection" in report
 
 

@@ -7,6 +7,9 @@ One planner, its settings registered by name:
 - ``myopic``: beta = 0, no bonus: the mean MDP of the current belief;
 - ``oracle-myopic``: myopic with the belief fixed to the true intention (a control, not a planner a
   car could have): what knowing the intention is worth, the bound on what exploring can gain;
+- ``prior-myopic``: myopic whose belief never leaves the prior (a control): what *updating* the belief
+  is worth to a planner whose human model already conditions on the human's last k actions -- the
+  look-ahead branches on the human's answer, so a visible answer is used whatever the belief says;
 - ``ipl-g-shared``: IPL-G with one belief for all humans (the ablation of one belief per human; with
   one human it is ``ipl-g``).
 
@@ -93,7 +96,7 @@ class IntentionPlanner(Planner):
     def __init__(self, *, beta: float = DEFAULT_BETA, guided: bool = True, policy: PolicyTable | None = None,
                  safe: SafeTable | None = None, models_dir: str | Path | None = None,
                  config: SearchConfig = SearchConfig(), reward: Reward = Reward(), name: str | None = None,
-                 oracle: bool = False, shared_belief: bool = False):
+                 oracle: bool = False, shared_belief: bool = False, learns: bool = True):
         if not (np.isfinite(beta) and beta >= 0):
             raise InputError(f"beta = {beta} must be a finite number >= 0")
         if not config.level_decisions or any(int(m) != m or m < 1 for m in config.level_decisions):
@@ -102,9 +105,12 @@ class IntentionPlanner(Planner):
             raise InputError(f"gamma = {config.gamma} must be in (0, 1)")
         if oracle and beta != 0:
             raise InputError("an oracle knows the intention: it has nothing to explore; use beta = 0")
+        if not learns and beta != 0:
+            raise InputError("a planner that never updates its belief has nothing to explore for; use beta = 0")
         if oracle and shared_belief:
             raise InputError("an oracle knows every human's intention: it has no belief to share")
         self.beta, self.guided, self.oracle, self.shared_belief = float(beta), guided, oracle, shared_belief
+        self.learns = learns
         self.policy, self.safe, self.models_dir = policy, safe, models_dir
         self.config, self.reward = config, reward
         self.name = name or ("myopic" if beta == 0 else "ipl-g" if guided else "ipl")
@@ -211,7 +217,7 @@ class IntentionPlanner(Planner):
         for h, o in zip(self.humans_, self._views(obs)):
             bins = h.policy.bins
             # no update from a period the human acted in past the point: the intention no longer shows there
-            if h.prev_cell is not None and o.history and not self.oracle:
+            if h.prev_cell is not None and o.history and self.learns and not self.oracle:
                 seen = int(bins.accel_bin(o.history[-1][1]))
                 h.belief.update(observed_likelihood(h.probs[h.prev_cell], seen, h.prev_v_h,
                                                     h.scenario.human.max_speed_mps,
@@ -322,4 +328,5 @@ register_planner("ipl-g", _factory("ipl-g", guided=True))
 register_planner("ipl", _factory("ipl", guided=False))
 register_planner("myopic", _factory("myopic", beta=0.0))
 register_planner("oracle-myopic", _factory("oracle-myopic", beta=0.0, oracle=True))
+register_planner("prior-myopic", _factory("prior-myopic", beta=0.0, learns=False))
 register_planner("ipl-g-shared", _factory("ipl-g-shared", guided=True, shared_belief=True))

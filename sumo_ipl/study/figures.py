@@ -14,7 +14,7 @@ from .summary import episodes_frame, ordered
 
 DAILY_TRAFFIC_NEAR_MISS = 0.35  # Hayward 1972, as quoted in the paper's section 5
 COLORS = {"myopic": "#7f7f7f", "oracle-myopic": "#9467bd", "heuristic": "#ff7f0e", "ipl": "#1f77b4",
-          "ipl-g": "#2ca02c"}
+          "ipl-g": "#2ca02c", "prior-myopic": "#c5b0d5"}
 OTHER_COLORS = ("#8c564b", "#e377c2", "#bcbd22", "#17becf", "#d62728")  # none of the above
 LINESTYLES = ("-", "--", ":", "-.")
 

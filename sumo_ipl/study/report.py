@@ -169,36 +169,60 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _goal_diff(df: pd.DataFrame, cell: tuple[str, str], st: str, a: str, b: str):
+    """Paired T(goal) of ``a`` and ``b`` over the runs where both reached the goal: (the pairs, the
+    differences a - b, the half-width of their 95 % t-interval, the Wilcoxon signed-rank p), or None
+    with fewer than 2 pairs."""
+    pairs = _paired(df, cell, st, a, b)
+    both = pairs[(pairs.outcome_a == "goal") & (pairs.outcome_b == "goal")]
+    if len(both) < 2:
+        return None
+    d = (both.t_goal_s_a.astype(float) - both.t_goal_s_b.astype(float)).to_numpy()
+    half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d))
+    p = 1.0 if (d == 0).all() else float(stats.wilcoxon(d, zero_method="zsplit").pvalue)
+    return both, d, half, p
+
+
 def value_of_information(df: pd.DataFrame, cells: list[tuple[str, str]], humans: list[str]) -> list[str]:
     """The value of perfect information about the intention: mean T(goal) of myopic minus that of
     oracle-myopic (myopic with its belief fixed to the true intention), over the paired runs where
-    both reached the goal, with a 95 % t-interval and the Wilcoxon signed-rank p-value."""
+    both reached the goal, with a 95 % t-interval and the Wilcoxon signed-rank p-value; with
+    prior-myopic run too, what updating the belief is worth (prior-myopic minus myopic)."""
+    prior = "prior-myopic" in set(df.reported)
     lines = ["## Value of perfect information (myopic − oracle-myopic)", "",
              "Mean T(goal) of myopic minus mean T(goal) of oracle-myopic over the paired runs where both "
              "reached the goal (95 % t-interval; Wilcoxon signed-rank p). Positive: knowing the intention "
              "saves time.", "",
-             "The last column is what the intention changes for the robot that knows it: oracle-myopic's mean "
-             "T(goal) against aggressive humans and against conservative ones. Knowing can only be worth much "
-             "where these differ; a robot that does not know gains at most the part it cannot learn on the way.",
-             "",
-             "| task | setting | pairs | myopic [s] | oracle-myopic [s] | VPI [s] (95 % CI) | p | oracle: aggressive / conservative [s] |",
-             "|---|---|---|---|---|---|---|---|"]
+             "'oracle: aggressive / conservative' is what the intention changes for the robot that knows it: "
+             "oracle-myopic's mean T(goal) against aggressive humans and against conservative ones. Knowing "
+             "can only be worth much where these differ; a robot that does not know gains at most the part it "
+             "cannot learn on the way.", ""]
+    head = "| task | setting | pairs | myopic [s] | oracle-myopic [s] | VPI [s] (95 % CI) | p | oracle: aggressive / conservative [s] |"
+    if prior:
+        lines += ["'updating worth' is prior-myopic (myopic whose belief never leaves the prior) minus myopic, "
+                  "paired the same way: what the belief's updates add to a look-ahead that already sees the "
+                  "human's last k actions. Near zero: the human's visible answer, not the belief, carries "
+                  "the intention into the plan.", ""]
+        head += " updating worth [s] (95 % CI) |"
+    lines += [head, "|" + "---|" * (head.count("|") - 1)]
     for cell in cells:
         for st in ("safe", "unsafe"):
-            pairs = _paired(df, cell, st, "myopic", "oracle-myopic")
-            both = pairs[(pairs.outcome_a == "goal") & (pairs.outcome_b == "goal")]
             task = _task(cell, humans)
-            if len(both) < 2:
-                lines.append(f"| {task} | {st} | {len(both)} | – | – | – | – |")
+            vpi = _goal_diff(df, cell, st, "myopic", "oracle-myopic")
+            if vpi is None:
+                lines.append(f"| {task} | {st} | 0 | – | – | – | – | – |" + (" – |" if prior else ""))
                 continue
-            a, b = both.t_goal_s_a.astype(float), both.t_goal_s_b.astype(float)
-            d = (a - b).to_numpy()
-            half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d))
-            p = 1.0 if (d == 0).all() else float(stats.wilcoxon(d, zero_method="zsplit").pvalue)
+            both, d, half, p = vpi
             by = both.groupby("intention_b").t_goal_s_b.mean()
             split = " / ".join(f"{by[i]:.2f}" if i in by else "–" for i in ("aggressive", "conservative"))
-            lines.append(f"| {task} | {st} | {len(d)} | {a.mean():.2f} | {b.mean():.2f} | "
-                         f"{d.mean():.2f} ({d.mean() - half:.2f} to {d.mean() + half:.2f}) | {p:.2g} | {split} |")
+            row = (f"| {task} | {st} | {len(d)} | {both.t_goal_s_a.astype(float).mean():.2f} | "
+                   f"{both.t_goal_s_b.astype(float).mean():.2f} | "
+                   f"{d.mean():.2f} ({d.mean() - half:.2f} to {d.mean() + half:.2f}) | {p:.2g} | {split} |")
+            if prior:
+                upd = _goal_diff(df, cell, st, "prior-myopic", "myopic")
+                row += " – |" if upd is None else \
+                    f" {upd[1].mean():.2f} ({upd[1].mean() - upd[2]:.2f} to {upd[1].mean() + upd[2]:.2f}) |"
+            lines.append(row)
     return lines + [""]
 
 

@@ -14,7 +14,7 @@ import pandas as pd
 from .choose import choose_k
 
 Z95 = 1.959963984540054
-PLANNER_ORDER = ("myopic", "oracle-myopic", "heuristic", "ipl", "ipl-g")
+PLANNER_ORDER = ("myopic", "oracle-myopic", "prior-myopic", "heuristic", "ipl", "ipl-g")
 GROUP = ["scenario", "setting", "human"]
 
 
