@@ -232,11 +232,34 @@ def cmd_checks(args: argparse.Namespace) -> int:
     models = Path(args.models)
     if not models.is_dir():
         raise InputError(f"models folder {str(models)!r} does not exist; pass --models DIR (e.g. models)")
-    results = [check_scenario(sc, models) for sc in _scenario_networks(args).values()]
+    scenarios = _scenario_networks(args)
+    if args.value:
+        from .human import make_human
+
+        make_human(args.value_human)  # an unknown human is refused before anything runs
+    results = [check_scenario(sc, models) for sc in scenarios.values()]
     print(report(results))
     failed = [r.scenario for r in results if not r.ok]
-    print("all checks pass" if not failed else f"checks FAIL for {', '.join(failed)}")
+    if args.value:
+        failed += _value_check(args, scenarios, models)
+    print("all checks pass" if not failed else f"checks FAIL for {', '.join(dict.fromkeys(failed))}")
     return 0 if not failed else 1
+
+
+def _value_check(args: argparse.Namespace, scenarios: dict, models: Path) -> list[str]:
+    """Check (c) by episodes (``checks --value RUNS``); returns the scenarios that miss its target."""
+    from tqdm import tqdm
+
+    from .study.value import PLANNERS, report, value_of_information
+
+    results = []
+    with tqdm(total=len(scenarios) * 2 * len(PLANNERS) * args.value, desc="(c) value of information",
+              unit="episode", file=sys.stderr, disable=not sys.stderr.isatty()) as bar:
+        for sc in scenarios.values():
+            results += value_of_information(sc, models, args.value_human, args.value, seed=args.seed, progress=bar)
+    print()
+    print(report(results))
+    return [r.scenario for r in results if not r.ok]
 
 
 def _number(kind: type, what: str, lo: float, hi: float, shown: str):
@@ -378,8 +401,20 @@ def build_parser() -> argparse.ArgumentParser:
         "Print the checks of docs/human_model.md for a models folder: (a) after a probe the conservative "
         "mean a_H is below the aggressive one's, (b) a probe tells the intentions apart more than waiting "
         "(KL per decision), (d) p_G of the probe is lower in the unsafe setting's cells than in the safe "
-        "one's. Exit status 0 when all pass, 1 when one fails, 2 on bad input."))
+        "one's. With --value RUNS also (c), by episodes: RUNS paired runs per setting of myopic, "
+        "oracle-myopic (told the true intention) and prior-myopic (belief never updated) against "
+        "--value-human, the value of perfect information (myopic - oracle-myopic, mean T(goal)) and what "
+        "updating the belief is worth (prior-myopic - myopic); its target is a VPI of at least 1.5 s in "
+        "every safe setting. Exit status 0 when all pass, 1 when one fails, 2 on bad input."))
     ck.add_argument("--models", default="models", help="models folder (default: models)")
+    ck.add_argument("--value", type=_number(int, "runs", 0, 100_000, "0..100000"), default=0,
+                    metavar="RUNS", help="also run check (c) with RUNS paired runs per setting (default: 0, off; "
+                    "40 takes about half a minute per scenario)")
+    ck.add_argument("--value-human", default="participant",
+                    help="the human of check (c): participant (the live population), table, gp, ... "
+                         "(default: participant)")
+    ck.add_argument("--seed", type=_seed, default=0,
+                    help="first seed of check (c)'s runs (default: 0)")
     ck.add_argument("--scenarios", nargs="+", default=list(all_scenarios), metavar="SCENARIO",
                     help="scenarios: names in --networks, networks or scenario files (default: the three shipped)")
     ck.add_argument("--networks", default="networks", help="folder of the scenarios' .net.xml (default: networks)")

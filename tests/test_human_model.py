@@ -223,3 +223,29 @@ def test_table_human_noise_is_correlated_in_time_but_has_the_tables_spread():
         assert lo < mean - 2 * std and mean + 2 * std < hi  # (so that clipping does not bias the check)
         assert np.corrcoef(a[:-1], a[1:])[0, 1] == __import__("pytest").approx(rho, abs=0.05)
         assert np.std(a) == __import__("pytest").approx(std, rel=0.08)
+
+
+def test_check_c_pairs_the_three_controls_on_the_same_runs(capsys):
+    """Check (c) by episodes: myopic, oracle-myopic and prior-myopic on the same runs; VPI and the
+    worth of updating are differences of the paired means, the oracle's split by intention is the
+    stake, and only a safe setting has the 1.5 s target (printed and in the exit status)."""
+    from sumo_ipl.study.value import VPI_TARGET_S, value_of_information
+
+    sc = scenario.load(NET)
+    res = value_of_information(sc, ROOT / "models", "participant", runs=4, settings=("safe", "unsafe"))
+    assert [r.setting for r in res] == ["safe", "unsafe"]
+    for r in res:
+        assert 0 < r.pairs <= 4 and 0.0 <= r.first_decision_share <= 1.0
+        assert r.vpi_s == pytest.approx(r.myopic_s - r.oracle_s)
+        assert r.updating_s == pytest.approx(r.prior_s - r.myopic_s)
+        assert min(r.oracle_aggressive_s, r.oracle_conservative_s) <= r.oracle_s <= \
+            max(r.oracle_aggressive_s, r.oracle_conservative_s)
+    assert res[1].ok and res[0].ok == (res[0].vpi_s >= VPI_TARGET_S)
+    again = value_of_information(sc, ROOT / "models", "participant", runs=4, settings=("safe",))
+    assert again[0] == res[0]  # seeded: the same runs give the same figures
+
+    code = cli.main(["checks", "--scenarios", "intersection", "--value", "2"])
+    out = capsys.readouterr().out
+    assert f"VPI >= {VPI_TARGET_S} s" in out and "intersection  unsafe  participant" in out
+    safe_row = next(line for line in out.splitlines() if line.startswith("intersection  safe"))
+    assert code == (0 if safe_row.endswith("| pass") else 1)  # (a), (b), (d) pass on the shipped models
