@@ -214,7 +214,8 @@ class CarRows:
     lane_pos_m: np.ndarray
 
 
-def tmtc_along_tracks_s(a: CarRows, b: CarRows, a_track: Track, b_track: Track) -> np.ndarray:
+def tmtc_along_tracks_s(a: CarRows, b: CarRows, a_track: Track, b_track: Track, *,
+                        screen: bool = True) -> np.ndarray:
     """TMTC [s] with each car's footprint moved along its own path at its constant current speed.
 
     Each car keeps its current velocity in its path's own frame: its speed along the path, its
@@ -224,6 +225,11 @@ def tmtc_along_tracks_s(a: CarRows, b: CarRows, a_track: Track, b_track: Track) 
     path bends, the motion is cut into pieces of :data:`PIECE_M` of travel, and each piece is tested
     exactly for contact of the footprints as moved rigidly over it; past the last bend the rest is
     one unbounded straight piece, so "never" is still exact.
+
+    The pieces are screened in blocks of :data:`SCREEN_PIECES` (:func:`_pieces_in_reach`): a block
+    whose ends show that the footprints cannot come within touching distance during it holds no
+    contact, and its pieces are not posed. ``screen=False`` poses and tests every piece (the
+    reference the screening is checked against: both give the same bits).
     """
     closed = tmtc_s(a.x_m, a.y_m, a.angle_deg, a.speed_mps, a.length_m, a.width_m,
                     b.x_m, b.y_m, b.angle_deg, b.speed_mps, b.length_m, b.width_m)
@@ -239,15 +245,25 @@ def tmtc_along_tracks_s(a: CarRows, b: CarRows, a_track: Track, b_track: Track) 
     times = times[:, :max(1, int(np.isfinite(times).sum(axis=1).max()))]
     end = np.max(np.where(np.isfinite(times), times, 0.0), axis=1, keepdims=True)
     times = np.where(np.isfinite(times), times, end)  # padding: empty pieces at the end
-    dur = np.concatenate([np.diff(times, axis=1), np.full((len(rows), 1), np.inf)], axis=1)
-    pa, pb = _poses(ma, a_track, rows, times, dur), _poses(mb, b_track, rows, times, dur)
-    size = [np.broadcast_to(v[rows, None], times.shape) for v in (a.length_m, a.width_m, b.length_m, b.width_m)]
+    # The pieces (row i of ``rows``, column j of ``times``) to test; the last column is unbounded.
+    if screen:
+        i, j = _pieces_in_reach(ma, mb, a_track, b_track, rows, times)
+    else:
+        i, j = (k.ravel() for k in np.indices(times.shape))
+    last = j == times.shape[1] - 1
+    t0, t1 = times[i, j], np.full(len(i), np.inf)
+    t1[~last] = times[i[~last], j[~last] + 1]
+    dur = t1 - t0
+    r = rows[i]
+    pa, pb = _piece_motion(ma, a_track, r, t0, t1, last), _piece_motion(mb, b_track, r, t0, t1, last)
+    size = [v[r] for v in (a.length_m, a.width_m, b.length_m, b.width_m)]
     # Only pieces where the footprints' bounding circles meet can hold a contact: test those exactly.
     near = _circles_meet(pa, pb, *size, dur)
-    entry = np.full(times.shape, np.inf)
+    entry = np.full(len(t0), np.inf)
     pick = (*pa, size[0], size[1], *pb, size[2], size[3])
     entry[near] = _swept_entry(*(v[near] for v in pick))
-    hit = np.where(entry <= dur, times + entry, np.inf).min(axis=1)
+    hit = np.full(len(rows), np.inf)
+    np.minimum.at(hit, i, np.where(entry <= dur, t0 + entry, np.inf))
     out = closed.copy()
     out[rows] = hit
     return np.where(np.isnan(closed), np.nan, out)
@@ -276,6 +292,7 @@ class _Motion:
     cos_d: np.ndarray  # heading relative to the chord: cos and sin (> 0: turned right)
     sin_d: np.ndarray
     length_m: np.ndarray
+    width_m: np.ndarray
 
 
 def _path_motion(c: CarRows, tr: Track) -> _Motion:
@@ -288,7 +305,7 @@ def _path_motion(c: CarRows, tr: Track) -> _Motion:
     (hx, hy), _ = _heading_and_right(c.angle_deg)
     cos_d, sin_d = hx * ux + hy * uy, hx * uy - hy * ux  # heading = cos_d * chord + sin_d * right
     return _Motion(s0, (c.x_m - px) * -uy + (c.y_m - py) * ux, c.speed_mps * cos_d, -c.speed_mps * sin_d,
-                   cos_d, sin_d, c.length_m)
+                   cos_d, sin_d, c.length_m, c.width_m)
 
 
 def _piece_times(m: _Motion, tr: Track) -> np.ndarray:
@@ -312,24 +329,75 @@ def _piece_times(m: _Motion, tr: Track) -> np.ndarray:
     return np.where(use[:, None] & (j[None, :] <= pieces[:, None]), t, np.inf)
 
 
-def _poses(m: _Motion, tr: Track, rows: np.ndarray, times: np.ndarray, dur: np.ndarray):
-    """Front bumper, heading and velocity of each piece (rows x pieces) for :func:`_swept_entry`."""
-    L = m.length_m[rows, None]
-    s = m.s0[rows, None] + m.v_s[rows, None] * times
-    n = m.n0[rows, None] + m.v_n[rows, None] * times
-    ux, uy = tr.chord(s, L)
+def _pose(m: _Motion, tr: Track, r: np.ndarray, t: np.ndarray):
+    """Front bumper, heading and chord (unit vectors) of cars ``r`` (rows of ``m``) at times ``t``."""
+    s = m.s0[r] + m.v_s[r] * t
+    n = m.n0[r] + m.v_n[r] * t
+    ux, uy = tr.chord(s, m.length_m[r])
     px, py = tr.point(s)
-    fx, fy = px - n * uy, py + n * ux
-    c, d = m.cos_d[rows, None], m.sin_d[rows, None]
-    hx, hy = c * ux + d * uy, c * uy - d * ux
-    # A piece moves from its pose to the next one's; the last, unbounded one at the path's velocity.
+    c, d = m.cos_d[r], m.sin_d[r]
+    return px - n * uy, py + n * ux, c * ux + d * uy, c * uy - d * ux, ux, uy
+
+
+def _piece_motion(m: _Motion, tr: Track, r: np.ndarray, t0: np.ndarray, t1: np.ndarray, last: np.ndarray):
+    """Front bumper, heading and velocity of the car over each piece (from ``t0`` to ``t1``) for
+    :func:`_swept_entry`: from its pose at the start to the one at the end; on the ``last``,
+    unbounded piece at the path's velocity."""
+    fx, fy, hx, hy, ux, uy = _pose(m, tr, r, t0)
+    inner = ~last
+    ex, ey, *_ = _pose(m, tr, r[inner], t1[inner])
+    vx, vy = np.empty_like(fx), np.empty_like(fy)
     with np.errstate(divide="ignore", invalid="ignore"):
-        vx = np.where(dur > 0, np.diff(fx, axis=1, append=0.0) / dur, 0.0)
-        vy = np.where(dur > 0, np.diff(fy, axis=1, append=0.0) / dur, 0.0)
-    vs, vn = m.v_s[rows], m.v_n[rows]
-    vx[:, -1] = vs * ux[:, -1] - vn * uy[:, -1]
-    vy[:, -1] = vs * uy[:, -1] + vn * ux[:, -1]
+        d = t1[inner] - t0[inner]
+        vx[inner] = np.where(d > 0, (ex - fx[inner]) / d, 0.0)
+        vy[inner] = np.where(d > 0, (ey - fy[inner]) / d, 0.0)
+    vs, vn = m.v_s[r[last]], m.v_n[r[last]]
+    vx[last] = vs * ux[last] - vn * uy[last]
+    vy[last] = vs * uy[last] + vn * ux[last]
     return fx, fy, hx, hy, vx, vy
+
+
+#: Pieces per block in the screening of :func:`tmtc_along_tracks_s`.
+SCREEN_PIECES = 8
+#: Margin [m] the screening leaves for rounding: a block is skipped only when the footprints stay this
+#: much further apart than touching (the rounding of the poses is ~1e-12 m).
+SCREEN_MARGIN_M = 1e-3
+
+
+def _pieces_in_reach(ma: _Motion, mb: _Motion, a_track: Track, b_track: Track, rows: np.ndarray,
+                     times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pieces (row index into ``rows``, column of ``times``) that may hold a contact: those of the
+    blocks of :data:`SCREEN_PIECES` in which the two footprints may come within touching distance, and
+    the last, unbounded piece of every row.
+
+    Over a block from time t0 to t1 a car's front bumper stays within |v_s| (t1 - t0) + |n(t0)| +
+    max(|n(t0)|, |n(t1)|) of where it is at t0 (it moves at most its travel along the path, whose
+    points are an arc length apart at most, plus its lateral offsets on either side), so its
+    footprint's circumscribed circle stays within that plus half its length: if the two bumpers are
+    further apart than both such reaches and both circles' radii, no piece of the block passes
+    :func:`_circles_meet`, and none can hold a contact.
+    """
+    n_rows, n_cols = times.shape
+    start = np.arange(0, n_cols - 1, SCREEN_PIECES)  # blocks over the bounded pieces 0 .. n_cols - 2
+    stop = np.minimum(start + SCREEN_PIECES, n_cols - 1)
+    r = np.repeat(rows, len(start))
+    t0, t1 = times[:, start].ravel(), times[:, stop].ravel()
+    reach = CONTACT_TOLERANCE_M + SCREEN_MARGIN_M
+    bumpers = []
+    for m, tr in ((ma, a_track), (mb, b_track)):
+        fx, fy, *_ = _pose(m, tr, r, t0)
+        n0, n1 = np.abs(m.n0[r] + m.v_n[r] * t0), np.abs(m.n0[r] + m.v_n[r] * t1)
+        length, width = m.length_m[r], m.width_m[r]
+        reach = reach + np.abs(m.v_s[r]) * (t1 - t0) + n0 + np.maximum(n0, n1) + 0.5 * length \
+            + 0.5 * np.hypot(length, width)
+        bumpers.append((fx, fy))
+    (ax, ay), (bx, by) = bumpers
+    apart = np.hypot(bx - ax, by - ay) > reach
+    bi, bk = np.nonzero(~apart.reshape(n_rows, len(start)))
+    j = start[bk, None] + np.arange(SCREEN_PIECES)
+    inside = j < stop[bk, None]
+    i = np.concatenate([np.broadcast_to(bi[:, None], j.shape)[inside], np.arange(n_rows)])
+    return i, np.concatenate([j[inside], np.full(n_rows, n_cols - 1)])
 
 
 def _require_columns(trace: pd.DataFrame, columns: Iterable[str]) -> None:

@@ -8,6 +8,7 @@ is seen to meet a car that constant-heading extrapolation misses.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -117,3 +118,49 @@ def test_a_lane_not_on_the_path_is_named():
                   np.array(["elsewhere_0"], dtype=object), a.lane_pos_m)
     with pytest.raises(TraceError, match="lane 'elsewhere_0'"):
         tmtc_along_tracks_s(bad, a, turn, turn)
+
+
+def test_screening_gives_the_bits_of_testing_every_piece_through_a_bend():
+    """Many random encounters around the bend, cars off their path's centre and drifting sideways too:
+    the screened computation (blocks of pieces skipped where the cars cannot meet) equals the one that
+    tests every piece, to the bit, and both find contacts."""
+    rng = np.random.default_rng(3)
+    turn, cross = left_turn(), straight("c", (5.0, -100.0), (5.0, 100.0))
+    n = 400
+    a, b = rows(turn, "in", 0.0, 0.0, n), rows(cross, "c", 0.0, 0.0, n)
+    pos_a, pos_b = rng.uniform(60.0, 115.0, n), rng.uniform(60.0, 115.0, n)
+    sa, sb = turn.locate(["in"] * n, pos_a), cross.locate(["c"] * n, pos_b)
+    ax, ay = turn.point(sa)
+    ux, uy = turn.chord(sa, np.full(n, L))
+    off = rng.uniform(-0.5, 0.5, n)  # lateral offset [m], > 0 left
+    yaw = rng.uniform(-5.0, 5.0, n)  # heading off the chord [deg]
+    a = dataclasses.replace(a, x_m=ax - off * uy, y_m=ay + off * ux, lane_pos_m=pos_a,
+                            angle_deg=(np.degrees(np.arctan2(ux, uy)) + yaw) % 360, speed_mps=rng.uniform(0, 9, n))
+    bx, by = cross.point(sb)
+    b = dataclasses.replace(b, x_m=bx, y_m=by, lane_pos_m=pos_b, speed_mps=rng.uniform(0, 9, n))
+    screened = tmtc_along_tracks_s(a, b, turn, cross)
+    every = tmtc_along_tracks_s(a, b, turn, cross, screen=False)
+    assert np.array_equal(screened, every)
+    assert 20 <= np.isfinite(every).sum() < n
+
+
+def test_screening_gives_the_bits_of_testing_every_piece_on_sumo_traces(scenarios):
+    """Real lane-merge episodes (the ego's ramp bends): the TMTC the co-simulation recorded equals the
+    computation that tests every piece, to the bit."""
+    from sumo_ipl import cosim
+    from sumo_ipl.human import make_human
+    from sumo_ipl.planning import make_planner
+
+    sc = scenarios["lane_merge"]
+    finite = 0
+    for seed, (planner, setting) in enumerate([("heuristic-2", "unsafe"), ("myopic", "unsafe"),
+                                               ("heuristic-2", "safe"), ("ipl-g", "unsafe")]):
+        tr = cosim.run_episode(sc, make_planner(planner), make_human("table"), setting=setting, seed=seed).trace
+        cars = [CarRows(*(tr[f"{car}_{f}"].to_numpy(dtype=float) for f in
+                          ("x_m", "y_m", "angle_deg", "speed_mps", "length_m", "width_m")),
+                        tr[f"{car}_lane"].to_numpy(dtype=object), tr[f"{car}_lane_pos_m"].to_numpy(dtype=float))
+                for car in ("ego", "human")]
+        every = tmtc_along_tracks_s(*cars, *sc.tracks, screen=False)
+        assert np.array_equal(tr["tmtc_s"].to_numpy(), every)
+        finite += int(np.isfinite(every).sum())
+    assert finite >= 20
