@@ -226,7 +226,7 @@ def tmtc_along_tracks_s(a: CarRows, b: CarRows, a_track: Track, b_track: Track, 
     exactly for contact of the footprints as moved rigidly over it; past the last bend the rest is
     one unbounded straight piece, so "never" is still exact.
 
-    The pieces are screened in blocks of :data:`SCREEN_PIECES` (:func:`_pieces_in_reach`): a block
+    The pieces are screened in blocks of :data:`SCREEN_PIECES` (:func:`_blocks_in_reach`): a block
     whose ends show that the footprints cannot come within touching distance during it holds no
     contact, and its pieces are not posed. ``screen=False`` poses and tests every piece (the
     reference the screening is checked against: both give the same bits).
@@ -245,17 +245,22 @@ def tmtc_along_tracks_s(a: CarRows, b: CarRows, a_track: Track, b_track: Track, 
     times = times[:, :max(1, int(np.isfinite(times).sum(axis=1).max()))]
     end = np.max(np.where(np.isfinite(times), times, 0.0), axis=1, keepdims=True)
     times = np.where(np.isfinite(times), times, end)  # padding: empty pieces at the end
-    # The pieces (row i of ``rows``, column j of ``times``) to test; the last column is unbounded.
-    if screen:
-        i, j = _pieces_in_reach(ma, mb, a_track, b_track, rows, times)
-    else:
-        i, j = (k.ravel() for k in np.indices(times.shape))
-    last = j == times.shape[1] - 1
-    t0, t1 = times[i, j], np.full(len(i), np.inf)
-    t1[~last] = times[i[~last], j[~last] + 1]
-    dur = t1 - t0
+    # The pieces to test: those of the blocks of SCREEN_PIECES columns of ``times`` where the cars may
+    # meet (every block without screening), and the last, unbounded one of every row.
+    n_rows, n_cols = times.shape
+    start = np.arange(0, n_cols - 1, SCREEN_PIECES)
+    stop = np.minimum(start + SCREEN_PIECES, n_cols - 1)
+    keep = _blocks_in_reach(ma, mb, a_track, b_track, rows, times, start, stop) if screen \
+        else np.ones((n_rows, len(start)), dtype=bool)
+    bi, bk = np.nonzero(keep)
+    # a block's poses: the starts of its pieces and the end of its last (a short last block repeats it)
+    t = times[bi[:, None], np.minimum(start[bk, None] + np.arange(SCREEN_PIECES + 1), stop[bk, None])]
+    inside = start[bk, None] + np.arange(SCREEN_PIECES) < stop[bk, None]
+    i = np.concatenate([np.broadcast_to(bi[:, None], inside.shape)[inside], np.arange(n_rows)])
+    t0 = np.concatenate([t[:, :-1][inside], times[:, -1]])
+    dur = np.concatenate([np.diff(t, axis=1)[inside], np.full(n_rows, np.inf)])
+    pa, pb = (_piece_motion(m, tr, rows[bi], t, inside, rows, times[:, -1]) for m, tr in ((ma, a_track), (mb, b_track)))
     r = rows[i]
-    pa, pb = _piece_motion(ma, a_track, r, t0, t1, last), _piece_motion(mb, b_track, r, t0, t1, last)
     size = [v[r] for v in (a.length_m, a.width_m, b.length_m, b.width_m)]
     # Only pieces where the footprints' bounding circles meet can hold a contact: test those exactly.
     near = _circles_meet(pa, pb, *size, dur)
@@ -297,11 +302,9 @@ class _Motion:
 
 def _path_motion(c: CarRows, tr: Track) -> _Motion:
     s0 = tr.locate(c.lane, c.lane_pos_m)
-    ux, uy = tr.chord(s0, c.length_m)
-    px, py = tr.point(s0)
+    px, py, ux, uy = tr.pose(s0, c.length_m)
     s0 = s0 + (c.x_m - px) * ux + (c.y_m - py) * uy  # onto the foot of SUMO's position (lane units differ)
-    ux, uy = tr.chord(s0, c.length_m)
-    px, py = tr.point(s0)
+    px, py, ux, uy = tr.pose(s0, c.length_m)
     (hx, hy), _ = _heading_and_right(c.angle_deg)
     cos_d, sin_d = hx * ux + hy * uy, hx * uy - hy * ux  # heading = cos_d * chord + sin_d * right
     return _Motion(s0, (c.x_m - px) * -uy + (c.y_m - py) * ux, c.speed_mps * cos_d, -c.speed_mps * sin_d,
@@ -333,42 +336,40 @@ def _pose(m: _Motion, tr: Track, r: np.ndarray, t: np.ndarray):
     """Front bumper, heading and chord (unit vectors) of cars ``r`` (rows of ``m``) at times ``t``."""
     s = m.s0[r] + m.v_s[r] * t
     n = m.n0[r] + m.v_n[r] * t
-    ux, uy = tr.chord(s, m.length_m[r])
-    px, py = tr.point(s)
+    px, py, ux, uy = tr.pose(s, m.length_m[r])
     c, d = m.cos_d[r], m.sin_d[r]
     return px - n * uy, py + n * ux, c * ux + d * uy, c * uy - d * ux, ux, uy
 
 
-def _piece_motion(m: _Motion, tr: Track, r: np.ndarray, t0: np.ndarray, t1: np.ndarray, last: np.ndarray):
-    """Front bumper, heading and velocity of the car over each piece (from ``t0`` to ``t1``) for
-    :func:`_swept_entry`: from its pose at the start to the one at the end; on the ``last``,
-    unbounded piece at the path's velocity."""
-    fx, fy, hx, hy, ux, uy = _pose(m, tr, r, t0)
-    inner = ~last
-    ex, ey, *_ = _pose(m, tr, r[inner], t1[inner])
-    vx, vy = np.empty_like(fx), np.empty_like(fy)
+def _piece_motion(m: _Motion, tr: Track, r_blocks: np.ndarray, t: np.ndarray, inside: np.ndarray,
+                  r_last: np.ndarray, t_last: np.ndarray):
+    """Front bumper, heading and velocity of the car over each piece for :func:`_swept_entry`: the
+    pieces of blocks (cars ``r_blocks``, a row of times ``t`` per block: the pieces' starts and the
+    last one's end; those ``inside`` are taken), moving from its pose at a piece's start to the one at
+    its end, then the last, unbounded pieces (cars ``r_last`` from ``t_last``) at the path's velocity."""
+    fx, fy, hx, hy, _, _ = _pose(m, tr, np.broadcast_to(r_blocks[:, None], t.shape), t)
+    dur = np.diff(t, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        d = t1[inner] - t0[inner]
-        vx[inner] = np.where(d > 0, (ex - fx[inner]) / d, 0.0)
-        vy[inner] = np.where(d > 0, (ey - fy[inner]) / d, 0.0)
-    vs, vn = m.v_s[r[last]], m.v_n[r[last]]
-    vx[last] = vs * ux[last] - vn * uy[last]
-    vy[last] = vs * uy[last] + vn * ux[last]
-    return fx, fy, hx, hy, vx, vy
+        vx = np.where(dur > 0, np.diff(fx, axis=1) / dur, 0.0)
+        vy = np.where(dur > 0, np.diff(fy, axis=1) / dur, 0.0)
+    lx, ly, lhx, lhy, ux, uy = _pose(m, tr, r_last, t_last)
+    vs, vn = m.v_s[r_last], m.v_n[r_last]
+    blocks = (fx[:, :-1], fy[:, :-1], hx[:, :-1], hy[:, :-1], vx, vy)
+    last = (lx, ly, lhx, lhy, vs * ux - vn * uy, vs * uy + vn * ux)
+    return tuple(np.concatenate([u[inside], v]) for u, v in zip(blocks, last))
 
 
 #: Pieces per block in the screening of :func:`tmtc_along_tracks_s`.
-SCREEN_PIECES = 8
+SCREEN_PIECES = 16
 #: Margin [m] the screening leaves for rounding: a block is skipped only when the footprints stay this
 #: much further apart than touching (the rounding of the poses is ~1e-12 m).
 SCREEN_MARGIN_M = 1e-3
 
 
-def _pieces_in_reach(ma: _Motion, mb: _Motion, a_track: Track, b_track: Track, rows: np.ndarray,
-                     times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The pieces (row index into ``rows``, column of ``times``) that may hold a contact: those of the
-    blocks of :data:`SCREEN_PIECES` in which the two footprints may come within touching distance, and
-    the last, unbounded piece of every row.
+def _blocks_in_reach(ma: _Motion, mb: _Motion, a_track: Track, b_track: Track, rows: np.ndarray,
+                     times: np.ndarray, start: np.ndarray, stop: np.ndarray) -> np.ndarray:
+    """Per row of ``rows`` and block of pieces (from column ``start`` to ``stop`` of ``times``): may
+    the two footprints come within touching distance during it?
 
     Over a block from time t0 to t1 a car's front bumper stays within |v_s| (t1 - t0) + |n(t0)| +
     max(|n(t0)|, |n(t1)|) of where it is at t0 (it moves at most its travel along the path, whose
@@ -377,9 +378,6 @@ def _pieces_in_reach(ma: _Motion, mb: _Motion, a_track: Track, b_track: Track, r
     further apart than both such reaches and both circles' radii, no piece of the block passes
     :func:`_circles_meet`, and none can hold a contact.
     """
-    n_rows, n_cols = times.shape
-    start = np.arange(0, n_cols - 1, SCREEN_PIECES)  # blocks over the bounded pieces 0 .. n_cols - 2
-    stop = np.minimum(start + SCREEN_PIECES, n_cols - 1)
     r = np.repeat(rows, len(start))
     t0, t1 = times[:, start].ravel(), times[:, stop].ravel()
     reach = CONTACT_TOLERANCE_M + SCREEN_MARGIN_M
@@ -392,12 +390,7 @@ def _pieces_in_reach(ma: _Motion, mb: _Motion, a_track: Track, b_track: Track, r
             + 0.5 * np.hypot(length, width)
         bumpers.append((fx, fy))
     (ax, ay), (bx, by) = bumpers
-    apart = np.hypot(bx - ax, by - ay) > reach
-    bi, bk = np.nonzero(~apart.reshape(n_rows, len(start)))
-    j = start[bk, None] + np.arange(SCREEN_PIECES)
-    inside = j < stop[bk, None]
-    i = np.concatenate([np.broadcast_to(bi[:, None], j.shape)[inside], np.arange(n_rows)])
-    return i, np.concatenate([j[inside], np.full(n_rows, n_cols - 1)])
+    return ~(np.hypot(bx - ax, by - ay) > reach).reshape(len(rows), len(start))
 
 
 def _require_columns(trace: pd.DataFrame, columns: Iterable[str]) -> None:

@@ -55,18 +55,25 @@ class Track:
     def point(self, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The track's point at arc positions ``s_m`` (straight on beyond either end)."""
         s, x, y = self.s, self.x, self.y
-        before, after = np.minimum(s_m - s[0], 0.0), np.maximum(s_m - s[-1], 0.0)
+        if s_m.size and s_m.min() >= s[0] and s_m.max() <= s[-1]:
+            before = after = 0.0  # (what the arrays below hold then: the same sums, fewer operations)
+        else:
+            before, after = np.minimum(s_m - s[0], 0.0), np.maximum(s_m - s[-1], 0.0)
         px = np.interp(s_m, s, x) + before * (x[1] - x[0]) / (s[1] - s[0]) + after * (x[-1] - x[-2]) / (s[-1] - s[-2])
         py = np.interp(s_m, s, y) + before * (y[1] - y[0]) / (s[1] - s[0]) + after * (y[-1] - y[-2]) / (s[-1] - s[-2])
         return px, py
 
     def chord(self, s_m: np.ndarray, length_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Unit vectors from the track's point ``length_m`` behind ``s_m`` to the one at ``s_m``."""
+        return self.pose(s_m, length_m)[2:]
+
+    def pose(self, s_m: np.ndarray, length_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The track's point at ``s_m`` and the :meth:`chord` there: (x, y, ux, uy)."""
         fx, fy = self.point(s_m)
         rx, ry = self.point(s_m - length_m)
         dx, dy = fx - rx, fy - ry
         norm = np.hypot(dx, dy)
-        return dx / norm, dy / norm
+        return fx, fy, dx / norm, dy / norm
 
 
 def track(net: sumolib.net.Net, path: Path) -> Track:

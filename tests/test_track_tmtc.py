@@ -144,9 +144,9 @@ def test_screening_gives_the_bits_of_testing_every_piece_through_a_bend():
     assert 20 <= np.isfinite(every).sum() < n
 
 
-def test_screening_gives_the_bits_of_testing_every_piece_on_sumo_traces(scenarios):
-    """Real lane-merge episodes (the ego's ramp bends): the TMTC the co-simulation recorded equals the
-    computation that tests every piece, to the bit."""
+def test_the_recorded_tmtc_is_every_piece_tested_row_by_row_on_sumo_traces(scenarios):
+    """Real lane-merge episodes (the ego's ramp bends): the TMTC column the co-simulation computed over
+    the whole trace at once, screened, equals the TMTC of each row alone with every piece tested, to the bit."""
     from sumo_ipl import cosim
     from sumo_ipl.human import make_human
     from sumo_ipl.planning import make_planner
@@ -160,7 +160,9 @@ def test_screening_gives_the_bits_of_testing_every_piece_on_sumo_traces(scenario
                           ("x_m", "y_m", "angle_deg", "speed_mps", "length_m", "width_m")),
                         tr[f"{car}_lane"].to_numpy(dtype=object), tr[f"{car}_lane_pos_m"].to_numpy(dtype=float))
                 for car in ("ego", "human")]
-        every = tmtc_along_tracks_s(*cars, *sc.tracks, screen=False)
-        assert np.array_equal(tr["tmtc_s"].to_numpy(), every)
-        finite += int(np.isfinite(every).sum())
+        per_row = [tmtc_along_tracks_s(*(dataclasses.replace(c, **{f.name: getattr(c, f.name)[k:k + 1]
+                                                                  for f in dataclasses.fields(c)}) for c in cars),
+                                       *sc.tracks, screen=False)[0] for k in range(len(tr))]
+        assert np.array_equal(tr["tmtc_s"].to_numpy(), np.array(per_row))
+        finite += int(np.isfinite(per_row).sum())
     assert finite >= 20
