@@ -149,10 +149,13 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
     rec = TraceRecorder(dt, {"ego": ego, **dict(zip(roles, cars))}, intentions)
     near: list = []  # background: SUMO's snapshot of the cars near the ego, one per row
     action, a_h = RobotAction.KEEP, [math.nan] * len(views)
-    accel_cmd, lane_delta = action.accel_mps2, action.lane_delta  # of the action in force
+    accel_cmd, lane_delta, action_name = action.accel_mps2, action.lane_delta, action.value  # of the action in force
     v_at_decision = (initial.v_R_mps, *(st.v_H_mps for st in states))
     collided, collided_with, outcome, decision = False, "", "timeout", -1
     keeps_gap = planner.keeps_gap
+    # what the loop reads every step, looked up once
+    lane_switch, target_lane, ego_lane, v_max_r = (scenario.lane_switch, scenario.target_lane_index,
+                                                   ego.depart_lane, ego.max_speed_mps)
     for step in range(max_steps + 1):
         e = sim.read(ego.id)
         try:
@@ -162,9 +165,9 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
             rec.no_action()
             break
         dist = [v.distances(e.lane_id, e.lane_pos_m, h.lane_id, h.lane_pos_m) for v, h in zip(views, hs)]
-        at_goal = all(v.at_goal(d_r, e.lane_index) for v, (_, d_r) in zip(views, dist))
-        lat_m = sim.lateral_m(ego.id) if scenario.lane_switch else 0.0  # (read only where a switch exists)
-        toward = scenario.target_lane_index - e.lane_index  # lane-switch: +1 left, -1 right, 0 there
+        at_goal = all([v.at_goal(d_r, e.lane_index) for v, (_, d_r) in zip(views, dist)])
+        lat_m = sim.lateral_m(ego.id) if lane_switch else 0.0  # (read only where a switch exists)
+        toward = target_lane - e.lane_index  # lane-switch: +1 left, -1 right, 0 there
         lateral = lat_m * toward if toward in (-1, 1) else 0.0
         ended = collided or at_goal or step == max_steps
         deciding = not ended and step % spd == 0
@@ -196,7 +199,7 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
             chosen = planner.plan(obs)
             plan_time = time.perf_counter() - t0
             action = chosen.action
-            accel_cmd, lane_delta = action.accel_mps2, action.lane_delta
+            accel_cmd, lane_delta, action_name = action.accel_mps2, action.lane_delta, action.value
             if human.external:
                 a_h = [d.act(o) for d, o in zip(drivers, pairs)]
             if lane_delta:
@@ -208,11 +211,11 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
             sim.move_lateral(ego.id, lane_delta * LANE_SWITCH_REQUEST_M)
         elif lat_m != 0.0:  # ... else back to the lane's centre (an abort)
             sim.move_lateral(ego.id, -lat_m)
-        room = dist[0][1] if (scenario.lane_switch and e.lane_index == ego.depart_lane) else math.inf
+        room = dist[0][1] if (lane_switch and e.lane_index == ego_lane) else math.inf
         accel = accel_cmd
         if leader is not None and keeps_gap:  # the planner keeps a safe gap behind the car ahead
             accel = min(accel, float(follow_accel_cap_mps2(leader[0], e.speed_mps, leader[1], dt)))
-        v_r, _ = euler_step(e.speed_mps, accel, dt, ego.max_speed_mps, room)
+        v_r, _ = euler_step(e.speed_mps, accel, dt, v_max_r, room)
         a_r = (v_r - e.speed_mps) / dt
         sim.set_accel(ego.id, a_r, dt)
         a_h_eff = None  # (SUMO drives the humans: NaN)
@@ -221,7 +224,7 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
                        for car, h, a in zip(cars, hs, a_h)]
             for car, a in zip(cars, a_h_eff):
                 sim.set_accel(car.id, a, dt)
-        rec.act(action.value, a_r, a_h_eff)
+        rec.act(action_name, a_r, a_h_eff)
         for c in sim.step():  # any contact of the ego ends the episode, with whomever it was
             if ego.id in (c.collider, c.victim) and not collided:
                 collided, collided_with = True, c.victim if c.collider == ego.id else c.collider
@@ -236,7 +239,7 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
         with ssm_dir:
             ttc = sim.ssm_ttc(ssm_file, ego.id, cars[0].id)
         cols["ssm_ttc_s"] = [ttc.get(round(t, 6), math.nan) for t in cols["time_s"]]
-    trace = pd.DataFrame(cols)
+    trace = pd.DataFrame(cols, copy=False)  # (the arrays are this frame's own)
     return Episode(trace, outcome, intentions[0], initial, seed, setting, planner.name, human.name, intentions)
 
 

@@ -37,13 +37,12 @@ class TraceRecorder:
         self.dt_s, self.cars, self.intentions = dt_s, dict(cars), tuple(intentions)
         self.n_humans = len(self.intentions)
         self._states: dict[str, list[CarState]] = {p: [] for p in self.cars}
-        self._cols: dict[str, list] = {c: [] for c in ("decision", "ego_lateral_m", "collision", "at_goal",
-                                                      "action_R", "a_R_mps2")}
-        # per human, in order: the lists its d_H, d_R and a_H go to (looked up once, not every step)
-        self._per_human = [tuple(self._cols.setdefault(human_column(name, i), []) for name in ("d_H_m", "d_R_m"))
-                           for i in range(self.n_humans)]
-        self._a_h = [self._cols.setdefault(human_column("a_H_mps2", i), []) for i in range(self.n_humans)]
         self._car_lists = list(self._states.values())  # ego first, then the humans, as ``cars``
+        # one tuple per row: (decision, ego_lateral_m, collision, at_goal), the (d_H, d_R) of every human,
+        # and (action_R, a_R_mps2, the a_H of every human or None)
+        self._flags: list[tuple[int, float, bool, bool]] = []
+        self._distances: list[Sequence[tuple[float, float]]] = []
+        self._actions: list[tuple[str, float, Sequence[float] | None]] = []
         self._sparse: dict[str, dict[int, float]] = {}  # name -> {row: value}, in order of first appearance
         self._sparse_first_row: list[str] = []  # sparse columns on row 0: they come before the actions
         self.rows = 0
@@ -52,15 +51,10 @@ class TraceRecorder:
               distances: Sequence[tuple[float, float]], lateral_m: float, collision: bool, at_goal: bool) -> None:
         """Start a row: the state after this step (``humans`` and their ``(d_H, d_R)``: one per human)."""
         self._car_lists[0].append(ego)
-        for states, s, (d_h, d_r), (col_h, col_r) in zip(self._car_lists[1:], humans, distances, self._per_human):
+        for states, s in zip(self._car_lists[1:], humans):
             states.append(s)
-            col_h.append(d_h)
-            col_r.append(d_r)
-        c = self._cols
-        c["decision"].append(decision)
-        c["ego_lateral_m"].append(lateral_m)
-        c["collision"].append(collision)
-        c["at_goal"].append(at_goal)
+        self._distances.append(distances)
+        self._flags.append((decision, lateral_m, collision, at_goal))
         self.rows += 1
 
     def decided(self, values: Mapping[str, float]) -> None:
@@ -76,24 +70,15 @@ class TraceRecorder:
 
     def act(self, action: str, a_r_mps2: float, a_h_mps2: Sequence[float] | None = None) -> None:
         """End the row with the actions applied from its state (``a_h_mps2``: one per human; None: NaN)."""
-        c = self._cols
-        c["action_R"].append(action)
-        c["a_R_mps2"].append(a_r_mps2)
-        for i, col in enumerate(self._a_h):
-            col.append(math.nan if a_h_mps2 is None else a_h_mps2[i])
+        self._actions.append((action, a_r_mps2, a_h_mps2))
 
     def no_action(self) -> None:
         """End the last row of an episode: no action follows it (replaces one already recorded)."""
-        c = self._cols
         if not self.rows:
             return
-        if len(c["action_R"]) == self.rows:
-            for name in self._action_columns():
-                c[name].pop()
+        if len(self._actions) == self.rows:
+            self._actions.pop()
         self.act("", math.nan)
-
-    def _action_columns(self) -> list[str]:
-        return ["action_R", "a_R_mps2", *(human_column("a_H_mps2", i) for i in range(self.n_humans))]
 
     def frame(self) -> pd.DataFrame:
         """The trace so far as a DataFrame (columns in :mod:`sumo_ipl.trace`'s order)."""
@@ -101,29 +86,34 @@ class TraceRecorder:
 
     def columns(self) -> dict[str, list | np.ndarray]:
         """The trace so far as columns, name -> values (in :mod:`sumo_ipl.trace`'s order): what
-        :meth:`frame` builds its DataFrame from, for computing further columns before it exists."""
-        n, c = self.rows, self._cols
-        data: dict[str, list] = {"step": list(range(n)), "time_s": [round(i * self.dt_s, 9) for i in range(n)],
-                                 "decision": c["decision"]}
+        :meth:`frame` builds its DataFrame from, for computing further columns before it exists. Numbers
+        come as arrays of their column's type (cheaper for pandas than lists)."""
+        n = self.rows
+        decision, lateral, collision, at_goal = _transposed(self._flags, 4)
+        data: dict[str, list | np.ndarray] = {
+            "step": np.arange(n, dtype=np.int64), "time_s": np.array([round(i * self.dt_s, 9) for i in range(n)]),
+            "decision": np.array(decision, dtype=np.int64)}
         for prefix, spec in self.cars.items():
-            fields = list(zip(*self._states[prefix])) if n else [()] * len(CarState._fields)
-            for name, i in _CAR_FIELDS:  # numbers as float arrays (cheaper for pandas than lists)
+            fields = _transposed(self._states[prefix], len(CarState._fields))
+            for name, i in _CAR_FIELDS:
                 data[f"{prefix}_{name}"] = list(fields[i]) if name == "lane" else np.array(fields[i], dtype=float)
             data[f"{prefix}_length_m"] = np.full(n, spec.length_m)
             data[f"{prefix}_width_m"] = np.full(n, spec.width_m)
-        for name in ("d_H_m", "d_R_m", "ego_lateral_m"):
-            data[name] = np.array(c[name], dtype=float)
+        per_human = [np.array([d[i] for d in self._distances], dtype=float).reshape(n, 2) for i in range(self.n_humans)]
+        data["d_H_m"], data["d_R_m"] = per_human[0].T
+        data["ego_lateral_m"] = np.array(lateral, dtype=float)
         for i in range(1, self.n_humans):
-            for name in ("d_H_m", "d_R_m"):
-                data[human_column(name, i)] = np.array(c[human_column(name, i)], dtype=float)
+            data[human_column("d_H_m", i)], data[human_column("d_R_m", i)] = per_human[i].T
         for i, intention in enumerate(self.intentions):
             data[human_column("intention", i)] = [intention] * n
-        data["collision"], data["at_goal"] = c["collision"], c["at_goal"]
+        data["collision"], data["at_goal"] = np.array(collision, dtype=bool), np.array(at_goal, dtype=bool)
         late = [k for k in self._sparse if k not in self._sparse_first_row]
         for name in self._sparse_first_row:
             data[name] = self._filled(name)
-        for name in self._action_columns():
-            data[name] = c[name]
+        actions, a_r, a_h = _transposed(self._actions, 3)
+        data["action_R"], data["a_R_mps2"] = list(actions), np.array(a_r, dtype=float)
+        for i in range(self.n_humans):
+            data[human_column("a_H_mps2", i)] = np.array([math.nan if a is None else a[i] for a in a_h], dtype=float)
         for name in late:
             data[name] = self._filled(name)
         return data
@@ -133,3 +123,8 @@ class TraceRecorder:
         for row, v in self._sparse[name].items():
             col[row] = v
         return col
+
+
+def _transposed(rows: Sequence[Sequence], width: int) -> list[tuple]:
+    """Columns of a list of equal-length rows (``width`` empty columns when there are none)."""
+    return list(zip(*rows)) if rows else [()] * width
