@@ -44,13 +44,14 @@ class Track:
 
     def locate(self, lane_ids, lane_pos_m) -> np.ndarray:
         """Arc positions [m] of SUMO lane positions (front bumpers) on this track."""
-        uniq, inv = np.unique(np.asarray(lane_ids, dtype=str), return_inverse=True)
-        start = np.array([self.lane_start_m.get(u, np.nan) for u in uniq])
-        if np.isnan(start).any():
-            raise TraceError(f"lane {str(uniq[np.isnan(start)][0])!r} of the trace is not on the car's path; compute "
+        lanes = [str(u) for u in lane_ids]
+        missing = next((u for u in lanes if u not in self.lane_start_m), None)
+        if missing is not None:
+            raise TraceError(f"lane {missing!r} of the trace is not on the car's path; compute "
                              "TMTC along the paths of the scenario the trace was run in")
-        scale = np.array([self.lane_scale[u] for u in uniq])
-        return start[inv] + np.asarray(lane_pos_m, dtype=np.float64) * scale[inv]
+        start = np.array([self.lane_start_m[u] for u in lanes], dtype=np.float64)
+        scale = np.array([self.lane_scale[u] for u in lanes], dtype=np.float64)
+        return start + np.asarray(lane_pos_m, dtype=np.float64) * scale
 
     def point(self, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The track's point at arc positions ``s_m`` (straight on beyond either end)."""
