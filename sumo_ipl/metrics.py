@@ -371,25 +371,24 @@ def _blocks_in_reach(ma: _Motion, mb: _Motion, a_track: Track, b_track: Track, r
     """Per row of ``rows`` and block of pieces (from column ``start`` to ``stop`` of ``times``): may
     the two footprints come within touching distance during it?
 
-    Over a block from time t0 to t1 a car's front bumper stays within |v_s| (t1 - t0) + |n(t0)| +
-    max(|n(t0)|, |n(t1)|) of where it is at t0 (it moves at most its travel along the path, whose
-    points are an arc length apart at most, plus its lateral offsets on either side), so its
-    footprint's circumscribed circle stays within that plus half its length: if the two bumpers are
-    further apart than both such reaches and both circles' radii, no piece of the block passes
+    Over a block from time t0 to t1 a car's front bumper stays within |v_s| (t1 - t0) +
+    max(|n(t0)|, |n(t1)|) of its path's point at t0 (its travel along the path, whose points are an
+    arc length apart at most, plus its lateral offset, linear in time), so its footprint's
+    circumscribed circle stays within that plus half its length: if the two path points are further
+    apart than both such reaches and both circles' radii, no piece of the block passes
     :func:`_circles_meet`, and none can hold a contact.
     """
     r = np.repeat(rows, len(start))
     t0, t1 = times[:, start].ravel(), times[:, stop].ravel()
     reach = CONTACT_TOLERANCE_M + SCREEN_MARGIN_M
-    bumpers = []
+    points = []
     for m, tr in ((ma, a_track), (mb, b_track)):
-        fx, fy, *_ = _pose(m, tr, r, t0)
+        points.append(tr.point(m.s0[r] + m.v_s[r] * t0))
         n0, n1 = np.abs(m.n0[r] + m.v_n[r] * t0), np.abs(m.n0[r] + m.v_n[r] * t1)
         length, width = m.length_m[r], m.width_m[r]
-        reach = reach + np.abs(m.v_s[r]) * (t1 - t0) + n0 + np.maximum(n0, n1) + 0.5 * length \
+        reach = reach + np.abs(m.v_s[r]) * (t1 - t0) + np.maximum(n0, n1) + 0.5 * length \
             + 0.5 * np.hypot(length, width)
-        bumpers.append((fx, fy))
-    (ax, ay), (bx, by) = bumpers
+    (ax, ay), (bx, by) = points
     return ~(np.hypot(bx - ax, by - ay) > reach).reshape(len(rows), len(start))
 
 
