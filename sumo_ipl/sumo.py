@@ -38,6 +38,7 @@ SUBLANE_RESOLUTION_M = 0.8
 #: The variables subscribed for every watched car, in the order of :class:`CarState`'s fields.
 _CAR_VARS = (tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_ACCELERATION, tc.VAR_LANE_ID,
              tc.VAR_LANE_INDEX, tc.VAR_LANEPOSITION)
+_POSITION, _ANGLE, _SPEED, _ACCELERATION, _LANE_ID, _LANE_INDEX, _LANE_POSITION = _CAR_VARS
 #: What a context subscription reads of every car near the ego: enough for its footprint (TMTC).
 _NEAR_VARS = (tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_LENGTH, tc.VAR_WIDTH)
 
@@ -96,6 +97,7 @@ class Sumo:
             self._api, self._key, self._binary = traci, "traci", "sumo-gui"
         else:
             self._api, self._key, self._binary = libsumo, "libsumo", "sumo"
+        self._results = self._api.vehicle.getSubscriptionResults  # (read every step: looked up once)
         #: Wall time [s] spent inside libsumo's ``simulationStep`` and ``load``/``start`` (benchmarks).
         self.step_time_s = 0.0
         self.load_time_s = 0.0
@@ -231,7 +233,7 @@ class Sumo:
     def read(self, vehicle_id: str) -> CarState:
         """The car's current state (a watched car's subscription results); :class:`VehicleLeft` when it is
         no longer in the simulation."""
-        r = self._api.vehicle.getSubscriptionResults(vehicle_id)
+        r = self._results(vehicle_id)
         if not r:  # not watched, or gone: the getters tell which
             v = self._api.vehicle
             try:
@@ -240,9 +242,8 @@ class Sumo:
                 raise VehicleLeft(f"vehicle {vehicle_id!r} has left the network") from None
             return CarState(x, y, v.getAngle(vehicle_id), v.getSpeed(vehicle_id), v.getAcceleration(vehicle_id),
                             v.getLaneID(vehicle_id), v.getLaneIndex(vehicle_id), v.getLanePosition(vehicle_id))
-        x, y = r[tc.VAR_POSITION]
-        return CarState(x, y, r[tc.VAR_ANGLE], r[tc.VAR_SPEED], r[tc.VAR_ACCELERATION], r[tc.VAR_LANE_ID],
-                        r[tc.VAR_LANE_INDEX], r[tc.VAR_LANEPOSITION])
+        x, y = r[_POSITION]
+        return CarState(x, y, r[_ANGLE], r[_SPEED], r[_ACCELERATION], r[_LANE_ID], r[_LANE_INDEX], r[_LANE_POSITION])
 
     def expected_others(self, *vehicle_ids: str) -> int:
         """How many vehicles besides ``vehicle_ids`` SUMO has on the road or still expects to insert
@@ -342,14 +343,11 @@ def near_columns(snapshots: Sequence[dict[str, Any]], exclude: Sequence[str]) ->
     ``id``, ``x_m``, ``y_m``, ``angle_deg``, ``speed_mps``, ``length_m``, ``width_m``, one entry per car and step, ordered by step and id; the cars in
     ``exclude`` (the ego, the humans) are left out. Unpacked once per episode, not every step."""
     skip = set(exclude)
-    rows = [(step, vid, r) for step, snap in enumerate(snapshots) for vid, r in sorted(snap.items())
-            if vid not in skip]
-    pos = [r[tc.VAR_POSITION] for _, _, r in rows]
-    out = {"step": np.array([s for s, _, _ in rows], dtype=np.int64),
-           "id": np.array([v for _, v, _ in rows], dtype=object)}
-    out["x_m"] = np.array([p[0] for p in pos], dtype=float)
-    out["y_m"] = np.array([p[1] for p in pos], dtype=float)
-    for name, var in (("angle_deg", tc.VAR_ANGLE), ("speed_mps", tc.VAR_SPEED), ("length_m", tc.VAR_LENGTH),
-                      ("width_m", tc.VAR_WIDTH)):
-        out[name] = np.array([r[var] for _, _, r in rows], dtype=float)
+    angle, speed, length, width = _NEAR_VARS[1:]
+    rows = [(step, vid, *r[_POSITION], r[angle], r[speed], r[length], r[width])
+            for step, snap in enumerate(snapshots) for vid, r in sorted(snap.items()) if vid not in skip]
+    step, ids, *fields = zip(*rows) if rows else [()] * 8
+    out = {"step": np.array(step, dtype=np.int64), "id": np.array(ids, dtype=object)}
+    for name, values in zip(("x_m", "y_m", "angle_deg", "speed_mps", "length_m", "width_m"), fields):
+        out[name] = np.array(values, dtype=float)
     return out
