@@ -10,6 +10,14 @@ turn away from both): the cost of reading and recording background traffic. It s
 libsumo (``simulationStep``, ``load``) from everything else the loop does (observing, planning,
 applying actions, recording, the TMTC of the trace), and reports medians over the repeats.
 The last line holds the figures as key=value.
+
+"ours" is everything ``run_episode`` (and making its planner and human) takes besides those two
+libsumo calls, divided by the SUMO steps: the per-step loop (the cars' subscription results, the
+other libsumo calls, the planner's decisions, the actions, the recorder) and what an episode does
+once (inserting the cars, the random streams, the TMTC columns, the trace's DataFrame), the latter
+spread over an episode's ~115 steps (~200 with ``--background``). It is timed as it runs, between
+SUMO's steps, whose work evicts ours from the CPU caches: the per-episode parts take about 1.5 times
+as long as when timed alone on a warm cache.
 """
 
 from __future__ import annotations
