@@ -259,7 +259,8 @@ def tmtc_along_tracks_s(a: CarRows, b: CarRows, a_track: Track, b_track: Track, 
     i = np.concatenate([np.broadcast_to(bi[:, None], inside.shape)[inside], np.arange(n_rows)])
     t0 = np.concatenate([t[:, :-1][inside], times[:, -1]])
     dur = np.concatenate([np.diff(t, axis=1)[inside], np.full(n_rows, np.inf)])
-    pa, pb = (_piece_motion(m, tr, rows[bi], t, inside, rows, times[:, -1]) for m, tr in ((ma, a_track), (mb, b_track)))
+    pa, pb = (_piece_motion(m, tr, rows[bi], t, inside, rows, times[:, -1])
+              for m, tr in ((ma, a_track), (mb, b_track)))
     r = rows[i]
     size = [v[r] for v in (a.length_m, a.width_m, b.length_m, b.width_m)]
     # Only pieces where the footprints' bounding circles meet can hold a contact: test those exactly.

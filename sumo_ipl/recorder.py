@@ -1,10 +1,10 @@
 """Recording the co-simulation trace column by column: a few list appends per step, one DataFrame at the end.
 
-The columns and their meaning are :mod:`sumo_ipl.trace`'s. Cars are kept as the :class:`~sumo_ipl.sumo.CarState`
-tuples SUMO's subscriptions gave (one append per car and step) and turned into columns once; what is the
-same on every row (footprints, the intention) is not stored per step; the planner's numbers, which exist on
-decision rows only, are kept sparse and filled with NaN elsewhere, as a table built row by row would hold
-them.
+The columns and their meaning are :mod:`sumo_ipl.trace`'s. Cars are kept as the
+:class:`~sumo_ipl.sumo.CarState` tuples SUMO's subscriptions gave (one append per car and step), the rest of a
+row as a few tuples, and all turned into columns once; what is the same on every row (footprints, the
+intention) is not stored per step; the planner's numbers, which exist on decision rows only, are kept sparse
+and filled with NaN elsewhere, as a table built row by row would hold them.
 """
 
 from __future__ import annotations
@@ -99,7 +99,8 @@ class TraceRecorder:
                 data[f"{prefix}_{name}"] = list(fields[i]) if name == "lane" else np.array(fields[i], dtype=float)
             data[f"{prefix}_length_m"] = np.full(n, spec.length_m)
             data[f"{prefix}_width_m"] = np.full(n, spec.width_m)
-        per_human = [np.array([d[i] for d in self._distances], dtype=float).reshape(n, 2) for i in range(self.n_humans)]
+        per_human = [np.array([d[i] for d in self._distances], dtype=float).reshape(n, 2)
+                     for i in range(self.n_humans)]  # (d_H, d_R) per row
         data["d_H_m"], data["d_R_m"] = per_human[0].T
         data["ego_lateral_m"] = np.array(lateral, dtype=float)
         for i in range(1, self.n_humans):
