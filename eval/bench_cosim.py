@@ -17,7 +17,9 @@ other libsumo calls, the planner's decisions, the actions, the recorder) and wha
 once (inserting the cars, the random streams, the TMTC columns, the trace's DataFrame), the latter
 spread over an episode's ~115 steps (~200 with ``--background``). It is timed as it runs, between
 SUMO's steps, whose work evicts ours from the CPU caches: the per-episode parts take about 1.5 times
-as long as when timed alone on a warm cache.
+as long as when timed alone on a warm cache. ``planner_us_per_step`` is the part of "ours" inside the
+planner's ``plan()`` (the trace's ``plan_time_s``, per SUMO step): a planner's cost, not the
+co-simulation's, shown so the two can be told apart.
 """
 
 from __future__ import annotations
@@ -42,15 +44,18 @@ def one_batch(scenarios, n_episodes: int, seed0: int) -> dict:
     sim = Sumo()
     sim.step_time_s = sim.load_time_s = 0.0
     sim.steps = 0
+    plan_s = 0.0
     t0 = time.perf_counter()
     for i in range(n_episodes):
         sc = scenarios[i % len(scenarios)]
-        cosim.run_episode(sc, make_planner("heuristic-2"), make_human("sumo"),
-                          setting=("safe", "unsafe")[(i // len(scenarios)) % 2], seed=seed0 + i, sim=sim)
+        ep = cosim.run_episode(sc, make_planner("heuristic-2"), make_human("sumo"),
+                               setting=("safe", "unsafe")[(i // len(scenarios)) % 2], seed=seed0 + i, sim=sim)
+        plan_s += float(ep.trace["plan_time_s"].sum())
     wall = time.perf_counter() - t0
     ours = wall - sim.step_time_s - sim.load_time_s
     return {"wall_s": wall, "episodes_per_s": n_episodes / wall, "steps": sim.steps,
             "overhead_us_per_step": 1e6 * ours / sim.steps,
+            "planner_us_per_step": 1e6 * plan_s / sim.steps,
             "sumo_step_us": 1e6 * sim.step_time_s / sim.steps,
             "load_ms_per_episode": 1e3 * sim.load_time_s / n_episodes}
 
@@ -99,12 +104,13 @@ def main() -> None:
         res = one_batch(scenarios, args.episodes, 1000 * r)
         runs.append(res)
         print(f"repeat {r}: {res['episodes_per_s']:.1f} episodes/s, {res['steps'] / args.episodes:.0f} steps/episode, "
-              f"ours {res['overhead_us_per_step']:.1f} us/step, simulationStep {res['sumo_step_us']:.1f} us/step, "
+              f"ours {res['overhead_us_per_step']:.1f} us/step (of it heuristic-2's plan() "
+              f"{res['planner_us_per_step']:.1f}), simulationStep {res['sumo_step_us']:.1f} us/step, "
               f"load {res['load_ms_per_episode']:.2f} ms/episode")
     med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
     print(f"median over {args.repeats} repeats of {args.episodes} episodes (one core):")
-    print(" ".join(f"{k}={med[k]:.2f}" for k in ("episodes_per_s", "overhead_us_per_step", "sumo_step_us",
-                                                 "load_ms_per_episode")) +
+    print(" ".join(f"{k}={med[k]:.2f}" for k in ("episodes_per_s", "overhead_us_per_step", "planner_us_per_step",
+                                                 "sumo_step_us", "load_ms_per_episode")) +
           f" ratio_overhead_to_step={med['overhead_us_per_step'] / med['sumo_step_us']:.2f}")
 
 
