@@ -141,8 +141,8 @@ def cmd_collect(args: argparse.Namespace) -> int:
     if not out.is_dir():
         raise InputError(f"output folder {str(out)!r} does not exist; create it or pass --out DIR")
     scenarios = _scenario_networks(args)
-    for name in scenarios:
-        check_output(out / f"{name}.demos.parquet", (".parquet",), "demonstration file")
+    paths = [check_output(out / f"{name}.demos.parquet", (".parquet",), "demonstration file") for name in scenarios]
+    _refuse_overwrite(args, paths)
     total = len(scenarios) * args.participants * args.runs * 2
     with tqdm(total=total, desc="collect", unit="episode", file=sys.stderr) as bar:
         for name, sc in scenarios.items():
@@ -369,6 +369,8 @@ def build_parser() -> argparse.ArgumentParser:
     col.add_argument("--seed", type=_seed, default=0, help="seed of participants, initial states and SUMO (default: 0)")
     col.add_argument("--networks", default="networks", help="folder of the scenarios' .net.xml (default: networks)")
     col.add_argument("--out", default="data", help="output folder (default: data)")
+    col.add_argument("--overwrite", action="store_true",
+                     help="replace existing demonstration files (e.g. the committed data/); without it they are kept")
     col.set_defaults(func=cmd_collect)
 
     tr = sub.add_parser("train", help="fit the GP human models and write the policy and safe-probability tables",

@@ -128,3 +128,17 @@ def test_help_explains(capsys):
     assert main(["run", "--help"]) == 0
     out = capsys.readouterr().out
     assert "--setting" in out and "heuristic-K" in out and "--trace" in out
+
+
+def test_collect_keeps_existing_demonstrations_unless_told_to_overwrite(tmp_path, capsys):
+    argv = ["collect", "--scenarios", "intersection", "--participants", "1", "--runs", "1", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    path = tmp_path / "intersection.demos.parquet"
+    first = path.read_bytes()
+    path.write_bytes(b"mine")  # e.g. a user's own recordings under the same name
+    capsys.readouterr()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "exists" in err and "--overwrite" in err and err.count("\n") == 1
+    assert path.read_bytes() == b"mine"
+    assert main([*argv, "--overwrite"]) == 0 and path.read_bytes() == first  # the same seed, the same bytes
