@@ -235,7 +235,7 @@ sweep_runs = 1
     assert set(table.human) == {"constant", "sumo"} and len(table) == 2 * 2 * 4
     report = paths["report"].read_text()
     assert "Value of perfect information" in report and "lane_merge (sumo) | unsafe |" in report
-    assert "updating worth [s]" in report
+    assert "updating worth [s]" in report and "## How soon the belief knows the intention" in report
     assert "beta per scenario: intersection" in report
 
 
@@ -255,3 +255,23 @@ def test_old_human_key_is_a_one_element_list(study_file):
     assert load_config(study_file).humans == ("sumo",)
     study_file.write_text(study_file.read_text().replace('human = "sumo"', 'humans = ["sumo", "constant"]'))
     assert load_config(study_file).humans == ("sumo", "constant")
+
+
+def test_sweep_scores_do_not_depend_on_the_order_records_came_in():
+    """Workers finish in any order; the mean cost that chooses beta must be the same number."""
+    from sumo_ipl.study.choose import sweep_table
+
+    recs = [{"phase": "sweep", "scenario": "x", "params": {"beta": 1.0}, "outcome": "goal", "t_goal_s": t,
+             "time_limit_s": 40.0, "collision": False, "near_miss": False} for t in (0.1, 0.2, 0.3)]
+    assert sum(r["t_goal_s"] for r in recs) != sum(r["t_goal_s"] for r in recs[::-1])  # plain sums differ ...
+    assert sweep_table(recs) == sweep_table(recs[::-1])  # ... the scores do not
+
+
+def test_the_belief_knows_once_it_puts_0_9_on_the_true_intention():
+    from sumo_ipl.study.report import know_time_s
+
+    series = {"t_s": [0.0, 0.5, 1.0, 1.5], "belief_conservative": [0.5, 0.7, 0.92, None]}
+    assert know_time_s(series, "conservative") == 1.0
+    assert know_time_s(series, "aggressive") != know_time_s(series, "aggressive")  # NaN: it never did
+    assert know_time_s({"t_s": [0.0, 0.5], "belief_conservative": [0.5, 0.05]}, "aggressive") == 0.5
+    assert know_time_s(None, "aggressive") != 0.0  # a record without a series (e.g. an error)

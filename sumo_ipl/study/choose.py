@@ -26,7 +26,8 @@ def _score(recs: list[dict]) -> tuple[float, float]:
     ok = [r for r in recs if r.get("outcome") != "error"]
     if not ok:
         return math.inf, math.inf
-    return (sum(episode_cost(r) for r in ok) / len(ok), sum(bool(r.get("near_miss")) for r in ok) / len(ok))
+    # math.fsum is exactly rounded, so the score (and the choice) cannot depend on the order the records came in
+    return (math.fsum(episode_cost(r) for r in ok) / len(ok), sum(bool(r.get("near_miss")) for r in ok) / len(ok))
 
 
 def choose_betas(records: list[dict], cfg) -> dict[str, float]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pandas as pd
 from scipy import stats
 
@@ -163,6 +164,9 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
 
     if {"myopic", "oracle-myopic"} <= have:
         lines += value_of_information(df, cells, humans)
+    learners = [p for p in ("myopic", "ipl", "ipl-g") if p in have]
+    if learners and "series" in df:
+        lines += time_to_know(df, cells, humans, learners)
     if {"ipl-g", "ipl-g-shared"} <= have:
         lines += shared_belief(df, cells, humans)
     lines += ["## Summary table", "", to_markdown(table)]
@@ -223,6 +227,53 @@ def value_of_information(df: pd.DataFrame, cells: list[tuple[str, str]], humans:
                 row += " – |" if upd is None else \
                     f" {upd[1].mean():.2f} ({upd[1].mean() - upd[2]:.2f} to {upd[1].mean() + upd[2]:.2f}) |"
             lines.append(row)
+    return lines + [""]
+
+
+#: The belief "knows" the intention once it puts at least this on the true one (0.5 -> 0.9: docs/human_model.md).
+KNOW_P = 0.9
+
+
+def know_time_s(series: dict, intention: str) -> float:
+    """The first decision time [s] at which the belief (an episode record's ``series``) puts at least
+    :data:`KNOW_P` on the true ``intention`` (of the first human); NaN if it never does."""
+    if not isinstance(series, dict):
+        return math.nan
+    for t, b in zip(series.get("t_s", []), series.get("belief_conservative", [])):
+        if b is not None and (b if intention == "conservative" else 1.0 - b) >= KNOW_P:
+            return float(t)
+    return math.nan
+
+
+def time_to_know(df: pd.DataFrame, cells: list[tuple[str, str]], humans: list[str], planners: list[str]) -> list[str]:
+    """How soon each learning planner's belief knows the first human's intention (the paper's mechanism:
+    exploring should make it know sooner than myopic), and IPL-G minus myopic over the runs where both knew."""
+    ref = "ipl-g" if "ipl-g" in planners else planners[-1]
+    lines = ["## How soon the belief knows the intention", "",
+             f"Per planner: the share of runs in which its belief came to put at least {KNOW_P} on the first "
+             f"human's true intention, and the mean time [s] it took in those runs. The last column is {ref} "
+             "minus myopic over the runs where both knew (Wilcoxon p): negative, exploring learned sooner.", "",
+             "| task | setting | " + " | ".join(f"{p}: knew, mean t [s]" for p in planners) +
+             f" | {ref} − myopic [s] (p) |",
+             "|---|---|" + "---|" * (len(planners) + 1)]
+    main = df[df.outcome != "error"]
+    for cell in cells:
+        for st in ("safe", "unsafe"):
+            sel = _in(main, cell, st)
+            t = {p: sel[sel.reported == p].set_index("run").apply(
+                lambda r: know_time_s(r["series"], r["intention"]), axis=1) for p in planners}
+            if not any(len(v) for v in t.values()):
+                continue
+            cols = [f"{np.isfinite(v).mean():.2f}, {v[np.isfinite(v)].mean():.2f}" if len(v) else "–"
+                    for v in t.values()]
+            diff = "–"
+            if "myopic" in t and ref != "myopic":
+                both = pd.concat([t[ref], t["myopic"]], axis=1, join="inner").dropna()
+                if len(both) >= 2:
+                    d = (both.iloc[:, 0] - both.iloc[:, 1]).to_numpy()
+                    p = 1.0 if (d == 0).all() else float(stats.wilcoxon(d, zero_method="zsplit").pvalue)
+                    diff = f"{d.mean():+.2f} ({p:.2g})"
+            lines.append(f"| {_task(cell, humans)} | {st} | " + " | ".join(cols) + f" | {diff} |")
     return lines + [""]
 
 
