@@ -117,13 +117,14 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     return 0
 
 
-def _scenario_networks(args) -> dict:
-    """The scenarios ``--scenarios`` names (names in --networks, networks or scenario files), by name."""
+def _scenario_networks(args, models_dir: str | Path | None = None) -> dict:
+    """The scenarios ``--scenarios`` names (names in --networks, networks or scenario files), by name;
+    ``models_dir``: where their learned models are (default: each scenario's own)."""
     from . import scenario
 
     out = {}
     for spec in args.scenarios:
-        sc = scenario.resolve(spec, args.networks)
+        sc = scenario.resolve(spec, args.networks, models_dir=models_dir)
         if sc.name in out:
             raise InputError(f"--scenarios names scenario {sc.name!r} twice; name each once")
         out[sc.name] = sc
@@ -232,7 +233,9 @@ def cmd_checks(args: argparse.Namespace) -> int:
     models = Path(args.models)
     if not models.is_dir():
         raise InputError(f"models folder {str(models)!r} does not exist; pass --models DIR (e.g. models)")
-    scenarios = _scenario_networks(args)
+    if args.value == 1:
+        raise InputError("--value 1 cannot give a confidence interval; pass at least 2 runs (e.g. --value 40)")
+    scenarios = _scenario_networks(args, models_dir=models)  # a learned --value-human reads --models too
     if args.value:
         from .human import make_human
 
@@ -410,8 +413,8 @@ def build_parser() -> argparse.ArgumentParser:
         "every safe setting. Exit status 0 when all pass, 1 when one fails, 2 on bad input."))
     ck.add_argument("--models", default="models", help="models folder (default: models)")
     ck.add_argument("--value", type=_number(int, "runs", 0, 100_000, "0..100000"), default=0,
-                    metavar="RUNS", help="also run check (c) with RUNS paired runs per setting (default: 0, off; "
-                    "40 takes about half a minute per scenario)")
+                    metavar="RUNS", help="also run check (c) with RUNS (>= 2) paired runs per setting (default: 0, off; "
+                    "40 take about 10 s per scenario)")
     ck.add_argument("--value-human", default="participant",
                     help="the human of check (c): participant (the live population), table, gp, ... "
                          "(default: participant)")

@@ -236,8 +236,9 @@ def test_check_c_pairs_the_three_controls_on_the_same_runs(capsys):
     assert [r.setting for r in res] == ["safe", "unsafe"]
     for r in res:
         assert 0 < r.pairs <= 4 and 0.0 <= r.first_decision_share <= 1.0
-        assert r.vpi_s == pytest.approx(r.myopic_s - r.oracle_s)
-        assert r.updating_s == pytest.approx(r.prior_s - r.myopic_s)
+        assert r.vpi_s == pytest.approx(r.myopic_s - r.oracle_s)  # both over the VPI's pairs
+        if r.pairs == r.runs:  # every episode reached the goal: the updating pairs are the same runs
+            assert r.updating_s == pytest.approx(r.prior_s - r.myopic_s)
         assert min(r.oracle_aggressive_s, r.oracle_conservative_s) <= r.oracle_s <= \
             max(r.oracle_aggressive_s, r.oracle_conservative_s)
     assert res[1].ok and res[0].ok == (res[0].vpi_s >= VPI_TARGET_S)
@@ -246,6 +247,22 @@ def test_check_c_pairs_the_three_controls_on_the_same_runs(capsys):
 
     code = cli.main(["checks", "--scenarios", "intersection", "--value", "2"])
     out = capsys.readouterr().out
-    assert f"VPI >= {VPI_TARGET_S} s" in out and "intersection  unsafe  participant" in out
-    safe_row = next(line for line in out.splitlines() if line.startswith("intersection  safe"))
+    rows = {tuple(line.split()[:3]): line for line in out.splitlines()}
+    assert f"VPI >= {VPI_TARGET_S} s" in out and ("intersection", "unsafe", "participant") in rows
+    safe_row = rows[("intersection", "safe", "participant")]
     assert code == (0 if safe_row.endswith("| pass") else 1)  # (a), (b), (d) pass on the shipped models
+
+
+def test_check_c_reads_the_learned_human_from_the_models_folder_given(tmp_path, capsys):
+    """--value-human table with --models elsewhere: the human's tables come from --models too (a network
+    folder without models beside it must not matter), and --value 1 is refused in one line."""
+    for d in ("networks", "routes"):
+        shutil.copytree(ROOT / d, tmp_path / d, ignore=shutil.ignore_patterns("*.py"))
+    shutil.copytree(ROOT / "models", tmp_path / "elsewhere")
+    argv = ["checks", "--scenarios", "intersection", "--networks", str(tmp_path / "networks"),
+            "--models", str(tmp_path / "elsewhere"), "--value-human", "table"]
+    assert cli.main([*argv, "--value", "2"]) in (0, 1)
+    assert any(line.split()[:3] == ["intersection", "safe", "table"] for line in capsys.readouterr().out.splitlines())
+    assert cli.main([*argv, "--value", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "at least 2 runs" in err and err.count("\n") == 1

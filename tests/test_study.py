@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import time
@@ -274,4 +275,36 @@ def test_the_belief_knows_once_it_puts_0_9_on_the_true_intention():
     assert know_time_s(series, "conservative") == 1.0
     assert know_time_s(series, "aggressive") != know_time_s(series, "aggressive")  # NaN: it never did
     assert know_time_s({"t_s": [0.0, 0.5], "belief_conservative": [0.5, 0.05]}, "aggressive") == 0.5
-    assert know_time_s(None, "aggressive") != 0.0  # a record without a series (e.g. an error)
+    assert math.isnan(know_time_s(None, "aggressive"))  # a record without a series (e.g. an error)
+
+
+def _rec(planner, run, t_goal, beliefs, intention="conservative"):
+    return {"key": f"x/{planner}/{run}", "phase": "main", "scenario": "x", "setting": "safe", "human": "h",
+            "planner": planner, "params": {}, "run": run, "seed": run, "intention": intention, "outcome": "goal",
+            "t_goal_s": t_goal, "near_miss": False, "collision": False, "time_limit_s": 40.0,
+            "series": {"t_s": [0.5 * i for i in range(len(beliefs))], "belief_conservative": beliefs}}
+
+
+def test_report_sections_pair_the_same_runs_with_the_documented_signs():
+    """VPI = myopic - oracle, updating worth = prior - myopic, and the belief comparison IPL-G vs myopic,
+    on made-up records whose answers are known."""
+    from sumo_ipl.study.report import time_to_know, value_of_information
+    from sumo_ipl.study.summary import episodes_frame
+
+    recs = []
+    for run in range(4):
+        recs += [_rec("myopic", run, 8.0 + run, [0.5, 0.6, 0.7, 0.95]),       # knows at 1.5 s
+                 _rec("oracle-myopic", run, 6.0 + run, [1.0, 1.0, 1.0, 1.0]),
+                 _rec("prior-myopic", run, 9.0 + run, [0.5, 0.5, 0.5, 0.5]),   # never knows
+                 _rec("ipl-g", run, 7.0 + run, [0.5, 0.95, 0.95, 0.95] if run < 3 else [0.5, 0.5, 0.5, 0.5])]
+    df = episodes_frame(recs)
+    vpi_row = next(line for line in value_of_information(df, [("x", "h")], ["h"]) if line.startswith("| x"))
+    cells = [c.strip() for c in vpi_row.split("|")[1:-1]]
+    assert cells[2] == "4" and cells[5].startswith("2.00 (2.00 to 2.00)")  # myopic 2 s slower than the oracle
+    assert cells[-1].startswith("1.00 (")  # prior-myopic 1 s slower than myopic
+    know_row = next(line for line in time_to_know(df, [("x", "h")], ["h"], ["myopic", "ipl-g"])
+                    if line.startswith("| x"))
+    cells = [c.strip() for c in know_row.split("|")[1:-1]]
+    assert cells[2] == "1.00, 1.50" and cells[3] == "0.75, 0.50"
+    assert cells[4].startswith("-1 (")  # one run only myopic knew, none only ipl-g
+    assert cells[5].startswith("-1.00 (")  # where both knew, ipl-g knew 1 s sooner

@@ -10,10 +10,10 @@ import math
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from .choose import episode_cost
 from .figures import DAILY_TRAFFIC_NEAR_MISS
+from .paired import mcnemar_p, mean_ci, signed_rank_p
 from .summary import episodes_frame, to_markdown
 
 ALPHA = 0.05
@@ -31,13 +31,9 @@ def _paired(df: pd.DataFrame, cell: tuple[str, str], st: str, a: str, b: str) ->
     return x.join(y, how="inner", suffixes=("_a", "_b"))
 
 
-def mcnemar_p(pairs: pd.DataFrame) -> float:
+def near_miss_p(pairs: pd.DataFrame) -> float:
     """Two-sided exact McNemar p-value for near-miss (a) vs near-miss (b)."""
-    a, b = pairs.near_miss_a.astype(bool), pairs.near_miss_b.astype(bool)
-    n01, n10 = int((~a & b).sum()), int((a & ~b).sum())
-    if n01 + n10 == 0:
-        return 1.0
-    return float(stats.binomtest(n10, n01 + n10, 0.5).pvalue)
+    return mcnemar_p(pairs.near_miss_a, pairs.near_miss_b)
 
 
 def paired_costs(pairs: pd.DataFrame) -> tuple[pd.Series, pd.Series]:
@@ -49,10 +45,7 @@ def paired_costs(pairs: pd.DataFrame) -> tuple[pd.Series, pd.Series]:
 def wilcoxon_p(pairs: pd.DataFrame) -> float:
     """Two-sided Wilcoxon signed-rank p-value on paired time costs."""
     ca, cb = paired_costs(pairs)
-    d = (ca - cb).to_numpy()
-    if len(d) < 2 or (d == 0).all():
-        return 1.0
-    return float(stats.wilcoxon(ca, cb, zero_method="zsplit").pvalue)
+    return signed_rank_p((ca - cb).to_numpy())
 
 
 def _cost(df, cell, st, p) -> float:
@@ -145,7 +138,7 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
             rows.append((cell, None, "needs ipl and ipl-g"))
             continue
         pairs = _paired(df, cell, "unsafe", "ipl-g", "ipl")
-        a, b, p = _nm(table, cell, "unsafe", "ipl-g"), _nm(table, cell, "unsafe", "ipl"), mcnemar_p(pairs)
+        a, b, p = _nm(table, cell, "unsafe", "ipl-g"), _nm(table, cell, "unsafe", "ipl"), near_miss_p(pairs)
         rows.append((cell, a < b and p < ALPHA, f"IPL-G {a:.3f} vs IPL {b:.3f} (McNemar p={p:.2g}, {len(pairs)} pairs)"))
     finding("Unsafe to explore: IPL-G has significantly fewer near-misses than IPL", rows)
 
@@ -174,24 +167,25 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
 
 
 def _goal_diff(df: pd.DataFrame, cell: tuple[str, str], st: str, a: str, b: str):
-    """Paired T(goal) of ``a`` and ``b`` over the runs where both reached the goal: (the pairs, the
-    differences a - b, the half-width of their 95 % t-interval, the Wilcoxon signed-rank p), or None
-    with fewer than 2 pairs."""
+    """Paired T(goal) of ``a`` and ``b`` over the runs where both reached the goal: (those pairs, the
+    differences a - b)."""
     pairs = _paired(df, cell, st, a, b)
     both = pairs[(pairs.outcome_a == "goal") & (pairs.outcome_b == "goal")]
-    if len(both) < 2:
-        return None
-    d = (both.t_goal_s_a.astype(float) - both.t_goal_s_b.astype(float)).to_numpy()
-    half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d))
-    p = 1.0 if (d == 0).all() else float(stats.wilcoxon(d, zero_method="zsplit").pvalue)
-    return both, d, half, p
+    return both, (both.t_goal_s_a.astype(float) - both.t_goal_s_b.astype(float)).to_numpy()
+
+
+def _ci_text(d) -> str:
+    """'mean (low to high)' of paired differences, '–' with fewer than 2."""
+    m, half = mean_ci(d)
+    return "–" if len(d) < 2 else f"{m:.2f} ({m - half:.2f} to {m + half:.2f})"
 
 
 def value_of_information(df: pd.DataFrame, cells: list[tuple[str, str]], humans: list[str]) -> list[str]:
     """The value of perfect information about the intention: mean T(goal) of myopic minus that of
     oracle-myopic (myopic with its belief fixed to the true intention), over the paired runs where
     both reached the goal, with a 95 % t-interval and the Wilcoxon signed-rank p-value; with
-    prior-myopic run too, what updating the belief is worth (prior-myopic minus myopic)."""
+    prior-myopic run too, what updating the belief is worth (prior-myopic minus myopic, paired the same
+    way)."""
     prior = "prior-myopic" in set(df.reported)
     lines = ["## Value of perfect information (myopic − oracle-myopic)", "",
              "Mean T(goal) of myopic minus mean T(goal) of oracle-myopic over the paired runs where both "
@@ -204,28 +198,24 @@ def value_of_information(df: pd.DataFrame, cells: list[tuple[str, str]], humans:
     head = "| task | setting | pairs | myopic [s] | oracle-myopic [s] | VPI [s] (95 % CI) | p | oracle: aggressive / conservative [s] |"
     if prior:
         lines += ["'updating worth' is prior-myopic (myopic whose belief never leaves the prior) minus myopic, "
-                  "paired the same way: what the belief's updates add to a look-ahead that already sees the "
-                  "human's last k actions. Near zero: the human's visible answer, not the belief, carries "
-                  "the intention into the plan.", ""]
+                  "over the runs where both reached the goal: what the belief's updates add to a look-ahead "
+                  "that already branches on the human's answer. Where it is about as large as the VPI, myopic "
+                  "learns on the way nearly all that knowing would give.", ""]
         head += " updating worth [s] (95 % CI) |"
     lines += [head, "|" + "---|" * (head.count("|") - 1)]
     for cell in cells:
         for st in ("safe", "unsafe"):
-            task = _task(cell, humans)
-            vpi = _goal_diff(df, cell, st, "myopic", "oracle-myopic")
-            if vpi is None:
-                lines.append(f"| {task} | {st} | 0 | – | – | – | – | – |" + (" – |" if prior else ""))
-                continue
-            both, d, half, p = vpi
-            by = both.groupby("intention_b").t_goal_s_b.mean()
-            split = " / ".join(f"{by[i]:.2f}" if i in by else "–" for i in ("aggressive", "conservative"))
-            row = (f"| {task} | {st} | {len(d)} | {both.t_goal_s_a.astype(float).mean():.2f} | "
-                   f"{both.t_goal_s_b.astype(float).mean():.2f} | "
-                   f"{d.mean():.2f} ({d.mean() - half:.2f} to {d.mean() + half:.2f}) | {p:.2g} | {split} |")
+            both, d = _goal_diff(df, cell, st, "myopic", "oracle-myopic")
+            row = f"| {_task(cell, humans)} | {st} | {len(d)} | "
+            if len(d) < 2:
+                row += "– | – | – | – | – |"
+            else:
+                by = both.groupby("intention_b").t_goal_s_b.mean()
+                split = " / ".join(f"{by[i]:.2f}" if i in by else "–" for i in ("aggressive", "conservative"))
+                row += (f"{both.t_goal_s_a.astype(float).mean():.2f} | {both.t_goal_s_b.astype(float).mean():.2f} | "
+                        f"{_ci_text(d)} | {signed_rank_p(d):.2g} | {split} |")
             if prior:
-                upd = _goal_diff(df, cell, st, "prior-myopic", "myopic")
-                row += " – |" if upd is None else \
-                    f" {upd[1].mean():.2f} ({upd[1].mean() - upd[2]:.2f} to {upd[1].mean() + upd[2]:.2f}) |"
+                row += f" {_ci_text(_goal_diff(df, cell, st, 'prior-myopic', 'myopic')[1])} |"
             lines.append(row)
     return lines + [""]
 
@@ -247,15 +237,19 @@ def know_time_s(series: dict, intention: str) -> float:
 
 def time_to_know(df: pd.DataFrame, cells: list[tuple[str, str]], humans: list[str], planners: list[str]) -> list[str]:
     """How soon each learning planner's belief knows the first human's intention (the paper's mechanism:
-    exploring should make it know sooner than myopic), and IPL-G minus myopic over the runs where both knew."""
+    exploring should make it know in more runs, or sooner, than myopic), and the reference (IPL-G)
+    against myopic on the same runs: in how many more runs it knew (McNemar), and how much sooner where
+    both knew (Wilcoxon)."""
     ref = "ipl-g" if "ipl-g" in planners else planners[-1]
     lines = ["## How soon the belief knows the intention", "",
              f"Per planner: the share of runs in which its belief came to put at least {KNOW_P} on the first "
-             f"human's true intention, and the mean time [s] it took in those runs. The last column is {ref} "
-             "minus myopic over the runs where both knew (Wilcoxon p): negative, exploring learned sooner.", "",
+             f"human's true intention, and the mean time [s] it took in those runs. The last columns compare "
+             f"{ref} with myopic on the same runs: the runs only {ref} knew minus those only myopic knew "
+             f"(McNemar p), and {ref} minus myopic in time over the runs where both knew (Wilcoxon p; "
+             "negative: exploring learned sooner).", "",
              "| task | setting | " + " | ".join(f"{p}: knew, mean t [s]" for p in planners) +
-             f" | {ref} − myopic [s] (p) |",
-             "|---|---|" + "---|" * (len(planners) + 1)]
+             f" | only {ref} − only myopic knew (p) | {ref} − myopic [s] (p) |",
+             "|---|---|" + "---|" * (len(planners) + 2)]
     main = df[df.outcome != "error"]
     for cell in cells:
         for st in ("safe", "unsafe"):
@@ -266,14 +260,16 @@ def time_to_know(df: pd.DataFrame, cells: list[tuple[str, str]], humans: list[st
                 continue
             cols = [f"{np.isfinite(v).mean():.2f}, {v[np.isfinite(v)].mean():.2f}" if len(v) else "–"
                     for v in t.values()]
-            diff = "–"
+            knew = sooner = "–"
             if "myopic" in t and ref != "myopic":
-                both = pd.concat([t[ref], t["myopic"]], axis=1, join="inner").dropna()
-                if len(both) >= 2:
-                    d = (both.iloc[:, 0] - both.iloc[:, 1]).to_numpy()
-                    p = 1.0 if (d == 0).all() else float(stats.wilcoxon(d, zero_method="zsplit").pvalue)
-                    diff = f"{d.mean():+.2f} ({p:.2g})"
-            lines.append(f"| {_task(cell, humans)} | {st} | " + " | ".join(cols) + f" | {diff} |")
+                pair = pd.concat([t[ref], t["myopic"]], axis=1, join="inner").to_numpy()
+                k = np.isfinite(pair)
+                knew = f"{int((k[:, 0] & ~k[:, 1]).sum()) - int((~k[:, 0] & k[:, 1]).sum()):+d} " \
+                       f"({mcnemar_p(k[:, 0], k[:, 1]):.2g})"
+                d = (pair[:, 0] - pair[:, 1])[k.all(axis=1)]
+                if len(d):
+                    sooner = f"{d.mean():+.2f} ({signed_rank_p(d):.2g})"
+            lines.append(f"| {_task(cell, humans)} | {st} | " + " | ".join(cols) + f" | {knew} | {sooner} |")
     return lines + [""]
 
 
@@ -301,5 +297,5 @@ def shared_belief(df: pd.DataFrame, cells: list[tuple[str, str]], humans: list[s
                 ca, cb = paired_costs(sel)
                 lines.append(f"| {_task(cell, humans)} | {st} | {label} | {len(sel)} | {ca.mean():.2f} | {cb.mean():.2f} | "
                              f"{wilcoxon_p(sel):.2g} | {sel.near_miss_a.astype(bool).mean():.3f} | "
-                             f"{sel.near_miss_b.astype(bool).mean():.3f} | {mcnemar_p(sel):.2g} |")
+                             f"{sel.near_miss_b.astype(bool).mean():.3f} | {near_miss_p(sel):.2g} |")
     return lines + [""]
