@@ -26,13 +26,14 @@ from sumo_ipl.sumo import Sumo
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=40)
-    ap.add_argument("--scenarios", default="intersection,lane_merge,lane_switch")
+    ap.add_argument("--scenarios", default="intersection,lane_merge,lane_switch",
+                    help="comma-separated names in networks/, networks or scenario files")
     ap.add_argument("--human", default="participant")
     args = ap.parse_args()
     sim = Sumo()
     print(f"{'scenario':13s} {'setting':7s} {'intention':12s} {'go: bad':>8s} {'go T':>6s} {'yield T':>8s} {'first':>6s}")
     for name in args.scenarios.split(","):
-        sc = scenario.load(f"networks/{name}.net.xml")
+        sc = scenario.resolve(name)  # a name in networks/, a network or a scenario file
         for setting in ("safe", "unsafe"):
             for intention in ("aggressive", "conservative"):
                 res = {}
@@ -43,7 +44,7 @@ def main() -> None:
                     t = np.mean([e.metrics.t_goal_s if e.outcome == "goal" else sc.time_limit_s for e in eps])
                     first = np.mean([e.trace["decision"].iloc[-1] == 0 for e in eps])
                     res[pl] = (bad, t, first)
-                print(f"{name:13s} {setting:7s} {intention:12s} {res['go'][0]:8.2f} {res['go'][1]:6.1f} "
+                print(f"{sc.name:13s} {setting:7s} {intention:12s} {res['go'][0]:8.2f} {res['go'][1]:6.1f} "
                       f"{res['yield'][1]:8.1f} {max(res['go'][2], res['yield'][2]):6.2f}")
 
 
