@@ -64,12 +64,9 @@ class Track:
         py = np.interp(s_m, s, y) + before * (y[1] - y[0]) / (s[1] - s[0]) + after * (y[-1] - y[-2]) / (s[-1] - s[-2])
         return px, py
 
-    def chord(self, s_m: np.ndarray, length_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Unit vectors from the track's point ``length_m`` behind ``s_m`` to the one at ``s_m``."""
-        return self.pose(s_m, length_m)[2:]
-
     def pose(self, s_m: np.ndarray, length_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The track's point at ``s_m`` and the :meth:`chord` there: (x, y, ux, uy)."""
+        """The track's point at ``s_m`` and the chord there, the unit vector from the track's point
+        ``length_m`` behind ``s_m`` to the one at ``s_m``: (x, y, ux, uy)."""
         fx, fy = self.point(s_m)
         rx, ry = self.point(s_m - length_m)
         dx, dy = fx - rx, fy - ry

@@ -44,7 +44,7 @@ def rows(track, lane, pos, speed, n=1):
     """A car on ``track`` at lane position ``pos``, pose as SUMO gives it (front on the track, chord heading)."""
     s = track.locate([lane], [pos])
     x, y = track.point(s)
-    ux, uy = track.chord(s, np.array([L]))
+    ux, uy = track.pose(s, np.array([L]))[2:]
     angle = math.degrees(math.atan2(ux[0], uy[0])) % 360
     f = lambda v: np.full(n, v, dtype=np.float64)  # noqa: E731
     return CarRows(f(x[0]), f(y[0]), f(angle), f(speed), f(L), f(W), np.array([lane] * n, dtype=object), f(pos))
@@ -53,7 +53,7 @@ def rows(track, lane, pos, speed, n=1):
 def footprints(track, s):
     """Corners of footprints with their front at arc positions ``s``, oriented along the chord."""
     fx, fy = track.point(s)
-    ux, uy = track.chord(s, np.full_like(s, L))
+    ux, uy = track.pose(s, np.full_like(s, L))[2:]
     return corners(fx, fy, np.degrees(np.arctan2(ux, uy)), np.full_like(s, L), np.full_like(s, W))
 
 
@@ -131,7 +131,7 @@ def test_screening_gives_the_bits_of_testing_every_piece_through_a_bend():
     pos_a, pos_b = rng.uniform(60.0, 115.0, n), rng.uniform(60.0, 115.0, n)
     sa, sb = turn.locate(["in"] * n, pos_a), cross.locate(["c"] * n, pos_b)
     ax, ay = turn.point(sa)
-    ux, uy = turn.chord(sa, np.full(n, L))
+    ux, uy = turn.pose(sa, np.full(n, L))[2:]
     off = rng.uniform(-0.5, 0.5, n)  # lateral offset [m], > 0 left
     yaw = rng.uniform(-5.0, 5.0, n)  # heading off the chord [deg]
     a = dataclasses.replace(a, x_m=ax - off * uy, y_m=ay + off * ux, lane_pos_m=pos_a,

@@ -110,7 +110,7 @@ class IntentionPlanner(Planner):
         if oracle and shared_belief:
             raise InputError("an oracle knows every human's intention: it has no belief to share")
         self.beta, self.guided, self.oracle, self.shared_belief = float(beta), guided, oracle, shared_belief
-        self.learns = learns
+        self.learns = learns and not oracle  # an oracle's belief is the truth: it never updates either
         self.policy, self.safe, self.models_dir = policy, safe, models_dir
         self.config, self.reward = config, reward
         self.name = name or ("myopic" if beta == 0 else "ipl-g" if guided else "ipl")
@@ -217,7 +217,7 @@ class IntentionPlanner(Planner):
         for h, o in zip(self.humans_, self._views(obs)):
             bins = h.policy.bins
             # no update from a period the human acted in past the point: the intention no longer shows there
-            if h.prev_cell is not None and o.history and self.learns and not self.oracle:
+            if h.prev_cell is not None and o.history and self.learns:
                 seen = int(bins.accel_bin(o.history[-1][1]))
                 h.belief.update(observed_likelihood(h.probs[h.prev_cell], seen, h.prev_v_h,
                                                     h.scenario.human.max_speed_mps,
