@@ -395,7 +395,7 @@ def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_pa
         else:
             q_sw = None
         levels.append({"mix": mix, "r": r, "alive": alive,
-                       "guide": None if horizon else model.guide_speed[s_r[:, :, None] + s_h[:, None, :]],
+                       "guide": model.guide_speed[s_r[:, :, None] + s_h[:, None, :]] if beta and not horizon else None,
                        "child_alive": child_alive, "q_sw": q_sw, "disc": gamma ** m, "m": m})
         dr, vr, rp = dr_t[..., -1].reshape(n_p, R), vr_t[..., -1].reshape(n_p, R), c_rp
         dh, vh, hp = dh_t[..., -1].reshape(n_p, H), vh_t[..., -1].reshape(n_p, H), c_hp
@@ -412,26 +412,33 @@ def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_pa
                        for k in range(np.shape(block_arrival_s)[1]))
     v_next = leaf_value(cmj, dh[:, None, :], dr[:, :, None], vh[:, None, :], vr[:, :, None], rw, gamma, blocks)
     bv_next = np.zeros_like(v_next)
+    r_b_a = bonus = 0.0  # beta = 0 (myopic and its controls): no bonus, and no part of Q to track for it
     for lv in reversed(levels):
         mix, child_alive, disc = lv["mix"], lv["child_alive"], lv["disc"]
         shape = lv["alive"].shape[:2] + (3,) + lv["alive"].shape[2:] + (3,)  # (P, n_r, 3, n_h, 3)
-        if beta and "r_b_children" in lv:  # eq. 5: beta * p_G(x, a_R) * E_{a_H}[r_B of the child a_R leads to]
-            r_b_c = np.where(child_alive, lv["r_b_children"], 0.0).reshape(shape)
-            r_b_a = np.einsum("prhc,prahc->prha", mix, r_b_c)
-            bonus = beta * lv["guide"] * r_b_a
-        else:
-            r_b_a = bonus = np.zeros(mix.shape)
+        if beta:
+            if "r_b_children" in lv:  # eq. 5: beta * p_G(x, a_R) * E_{a_H}[r_B of the child a_R leads to]
+                r_b_c = np.where(child_alive, lv["r_b_children"], 0.0).reshape(shape)
+                r_b_a = np.einsum("prhc,prahc->prha", mix, r_b_c)
+                bonus = beta * lv["guide"] * r_b_a
+            else:
+                r_b_a = bonus = np.zeros(mix.shape)
         v_c = np.where(child_alive, disc * v_next, 0.0).reshape(shape)
-        bv_c = np.where(child_alive, disc * bv_next, 0.0).reshape(shape)
         q = bonus + np.einsum("prhc,prahc->prha", mix, lv["r"].reshape(shape) + v_c)
-        bq = bonus + np.einsum("prhc,prahc->prha", mix, bv_c)
+        if beta:
+            bv_c = np.where(child_alive, disc * bv_next, 0.0).reshape(shape)
+            bq = bonus + np.einsum("prhc,prahc->prha", mix, bv_c)
         if lv["q_sw"] is not None:
             q = np.concatenate([q, lv["q_sw"][..., None]], axis=3)
-            bq = np.concatenate([bq, np.zeros(mix.shape[:3] + (1,))], axis=3)
+            if beta:
+                bq = np.concatenate([bq, np.zeros(mix.shape[:3] + (1,))], axis=3)
         v_next = q.max(axis=3)
-        bv_next = q.argmax(axis=3).choose(bq.transpose(3, 0, 1, 2))  # bq of the maximal action
-    q0, bq0 = q[:, 0, 0], bq[:, 0, 0]
+        if beta:
+            bv_next = q.argmax(axis=3).choose(bq.transpose(3, 0, 1, 2))  # bq of the maximal action
+    q0 = q[:, 0, 0]
+    bq0 = bq[:, 0, 0] if beta else np.zeros_like(q0)
+    r_b0 = r_b_a[:, 0, 0] if beta else np.zeros((n_p, 3))
     return SearchResult(
         q_speed=q0[:, :3].copy(), q_switch=q0[:, 3].copy() if q0.shape[1] > 3 else np.full(n_p, -np.inf),
-        bonus_value_speed=bq0[:, :3].copy(), r_b_speed=r_b_a[:, 0, 0].copy(), nodes=nodes,
+        bonus_value_speed=bq0[:, :3].copy(), r_b_speed=r_b0.copy(), nodes=nodes,
     )
