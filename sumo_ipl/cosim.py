@@ -231,7 +231,7 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
     # the derived columns from the recorded arrays, then one DataFrame (cheaper than adding columns to it)
     cols = rec.columns()
     for i, v in enumerate(views):  # TMTC to each human along the paths: tmtc_s, tmtc_s_human2, ...
-        cols[human_column("tmtc_s", i)] = metrics.tmtc_of_columns(_as_first(cols, roles[i]), v.tracks)
+        cols[human_column("tmtc_s", i)] = metrics.tmtc_of_columns(cols, v.tracks, human=roles[i])
     cols["nearest_id"], cols["nearest_tmtc_s"] = metrics.nearest_of_columns(
         cols, near_columns(near[:rec.rows], (ego.id, *humans)), rec.rows)
     cols["collision_with"] = np.where(np.asarray(cols["collision"], dtype=bool), collided_with, "")
@@ -241,14 +241,6 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
         cols["ssm_ttc_s"] = [ttc.get(round(t, 6), math.nan) for t in cols["time_s"]]
     trace = pd.DataFrame(cols, copy=False)  # (the arrays are this frame's own)
     return Episode(trace, outcome, intentions[0], initial, seed, setting, planner.name, human.name, intentions)
-
-
-def _as_first(cols: dict, role: str) -> dict:
-    """The columns of the ego and of the human ``role``, that human's named as the first's."""
-    if role == "human":
-        return cols
-    return {**{c: v for c, v in cols.items() if c.startswith("ego_")},
-            **{"human_" + c[len(role) + 1:]: v for c, v in cols.items() if c.startswith(f"{role}_")}}
 
 
 def _check_switch(scenario: Scenario, planner: Planner, lane_index: int) -> None:

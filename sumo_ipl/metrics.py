@@ -426,23 +426,26 @@ def tmtc_series(trace: pd.DataFrame, tracks: tuple[Track, Track] | None = None) 
     return pd.Series(tmtc_of_columns(trace, tracks), index=trace.index, name="tmtc_s", dtype=np.float64)
 
 
-def tmtc_of_columns(trace: Mapping[str, np.ndarray], tracks: tuple[Track, Track] | None = None) -> np.ndarray:
+def tmtc_of_columns(trace: Mapping[str, np.ndarray], tracks: tuple[Track, Track] | None = None,
+                    human: str = "human") -> np.ndarray:
     """:func:`tmtc_series` of a trace's columns (a DataFrame, or a mapping of column name to array, as
-    the co-simulation has them before it builds its DataFrame), validated the same way."""
-    _require_columns(trace, TMTC_COLUMNS)
-    values = [_finite_column(trace, c) for c in TMTC_COLUMNS]
-    for column, v in zip(TMTC_COLUMNS, values):
+    the co-simulation has them before it builds its DataFrame), validated the same way; ``human`` is
+    the prefix of the other car's columns (``human2`` for a further human)."""
+    columns = CAR_COLUMNS["ego"] + tuple(f"{human}_{field}" for field in _CAR_FIELDS)
+    _require_columns(trace, columns)
+    values = [_finite_column(trace, c) for c in columns]
+    for column, v in zip(columns, values):
         # A footprint needs a real extent; zero or negative sizes are a logging bug.
         if column.endswith(("_length_m", "_width_m")) and (v <= 0).any():
             raise TraceError(f"trace column {column!r} has non-positive values")
     if tracks is None:
         result = tmtc_s(*values)
     else:
-        _require_columns(trace, [f"{car}_{q}" for car in ("ego", "human") for q in ("lane", "lane_pos_m")])
-        ego, human = (CarRows(*values[6 * i:6 * i + 6], np.asarray(trace[f"{car}_lane"]),
+        _require_columns(trace, [f"{car}_{q}" for car in ("ego", human) for q in ("lane", "lane_pos_m")])
+        ego, other = (CarRows(*values[6 * i:6 * i + 6], np.asarray(trace[f"{car}_lane"]),
                               _finite_column(trace, f"{car}_lane_pos_m"))
-                      for i, car in enumerate(("ego", "human")))
-        result = tmtc_along_tracks_s(ego, human, *tracks)
+                      for i, car in enumerate(("ego", human)))
+        result = tmtc_along_tracks_s(ego, other, *tracks)
     return np.asarray(result, dtype=np.float64)
 
 
