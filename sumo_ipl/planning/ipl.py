@@ -37,7 +37,7 @@ from ..errors import InputError, ModelError, SimulationError
 from ..human.tables import (PolicyTable, SafeTable, is_past, load_policy, load_safe,
                             model_paths)
 from ..scenario import Scenario
-from ..world import DECEL_MPS2, SPEED_ACTIONS, Observation, RobotAction, human_role
+from ..world import DECEL_MPS2, SPEED_ACTIONS, Observation, RobotAction, human_column
 from .base import Decision, Planner, register_planner
 from .belief import IntentionBelief, observed_likelihood
 from .model import ConflictModel, Reward, switch_time_left_s
@@ -300,21 +300,16 @@ class IntentionPlanner(Planner):
         q, extra = self.q_values(obs)
         acts = self.actions()
         best = max(acts, key=lambda a: q[a])  # first of the maximal ones in action order: deterministic
-        info = {}
-        for i, (h, o) in enumerate(zip(self.humans_, obs.pairs)):
-            suffix = "" if i == 0 else f"_{human_role(i)}"
-            state = int(h.index.state_code(o.d_h_m, o.d_r_m, o.v_h_mps, o.v_r_mps))
-            info[f"belief_conservative{suffix}"] = h.belief.p("conservative")
-            info[f"p_G{suffix}"] = float(h.guide[state, acts.index(best)])
-        return Decision(best, {
-            "belief_conservative": info.pop("belief_conservative"),
-            "bonus": float(extra["r_b"][best]),
-            "p_G": info.pop("p_G"),
-            "q_value": float(q[best]),
-            "exploration_value": float(extra["bonus_value"][best]),
-            "search_nodes": float(extra["nodes"]),
-            **info,
-        })
+        col = acts.index(best)
+        (belief, p_g), *further = [
+            (h.belief.p("conservative"), float(h.guide[int(h.index.state_code(o.d_h_m, o.d_r_m, o.v_h_mps, o.v_r_mps)), col]))
+            for h, o in zip(self.humans_, obs.pairs)]
+        info = {"belief_conservative": belief, "bonus": float(extra["r_b"][best]), "p_G": p_g,
+                "q_value": float(q[best]), "exploration_value": float(extra["bonus_value"][best]),
+                "search_nodes": float(extra["nodes"])}
+        for i, (b, p) in enumerate(further, start=1):  # further humans' columns: belief_conservative_human2, ...
+            info[human_column("belief_conservative", i)], info[human_column("p_G", i)] = b, p
+        return Decision(best, info)
 
 
 def _factory(name: str, **defaults):
