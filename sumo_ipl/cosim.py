@@ -175,6 +175,7 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
         leader = None
         if background:
             near.append(sim.near(ego.id))
+        if background and (deciding or keeps_gap):  # the leader: for the observation, and for a gap-keeping planner
             found = sim.leader(ego.id, LEADER_LOOKAHEAD_M)
             if found is not None and found[0] not in humans:  # a human is the intention model's, not a leader
                 leader = (found[1], sim.speed_mps(found[0]))
