@@ -13,7 +13,6 @@ import math
 from typing import Mapping, Sequence
 
 import numpy as np
-import pandas as pd
 
 from .scenario import CarSpec
 from .sumo import CarState
@@ -26,7 +25,7 @@ _CAR_FIELDS = (("x_m", 0), ("y_m", 1), ("angle_deg", 2), ("speed_mps", 3), ("acc
 
 class TraceRecorder:
     """The trace of one episode: call :meth:`state` once per step, then :meth:`decided` on decision rows,
-    then :meth:`act` (or :meth:`no_action` on the last row); :meth:`frame` builds the table.
+    then :meth:`act` (or :meth:`no_action` on the last row); :meth:`columns` gives the table's columns.
 
     ``cars`` are the ego and the humans in order (``ego``, ``human``, ``human2``, ...), ``intentions`` one
     per human; the per-human quantities (d_H, d_R to that human's point, a_H) come as one value per human,
@@ -80,14 +79,10 @@ class TraceRecorder:
             self._actions.pop()
         self.act("", math.nan)
 
-    def frame(self) -> pd.DataFrame:
-        """The trace so far as a DataFrame (columns in :mod:`sumo_ipl.trace`'s order)."""
-        return pd.DataFrame(self.columns())
-
     def columns(self) -> dict[str, list | np.ndarray]:
-        """The trace so far as columns, name -> values (in :mod:`sumo_ipl.trace`'s order): what
-        :meth:`frame` builds its DataFrame from, for computing further columns before it exists. Numbers
-        come as arrays of their column's type (cheaper for pandas than lists)."""
+        """The trace so far as columns, name -> values (in :mod:`sumo_ipl.trace`'s order), from which the
+        co-simulation computes its further columns and then builds one DataFrame. Numbers come as arrays
+        of their column's type (cheaper for pandas than lists)."""
         n = self.rows
         decision, lateral, collision, at_goal = _transposed(self._flags, 4)
         data: dict[str, list | np.ndarray] = {
