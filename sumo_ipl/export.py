@@ -24,7 +24,7 @@ from . import trace as trace_io
 from .errors import InputError
 from .files import atomic_file, check_output
 from .scenario import Scenario
-from .sumo import SUBLANE_RESOLUTION_M
+from .sumo import COLLISION_OPTIONS, SUBLANE_RESOLUTION_M
 
 CARS = ("ego", "human")
 #: ``--format`` -> the file ending it writes.
@@ -126,8 +126,7 @@ def to_replay(trace: pd.DataFrame, path: str | Path, scenario: Scenario | None) 
         rel = lambda p: os.path.relpath(Path(p).resolve(), config.resolve().parent)  # noqa: E731  (SUMO reads paths relative to the config)
         options = [("net-file", rel(scenario.network_path)), ("additional-files", types.name),
                    ("begin", "0"), ("step-length", repr(dt)), ("end", f"{float(trace['time_s'].iloc[-1]) + dt:.2f}"),
-                   ("device.fcd-replay.files", fcd.name),
-                   ("collision.action", "warn"), ("collision.check-junctions", "true"), ("collision.mingap-factor", "0")]
+                   ("device.fcd-replay.files", fcd.name), *COLLISION_OPTIONS]
         if scenario.lane_switch:
             options.append(("lateral-resolution", repr(SUBLANE_RESOLUTION_M)))
         lines = ['<?xml version="1.0" encoding="UTF-8"?>\n',

@@ -28,7 +28,7 @@ from . import geometry
 from .errors import InputError
 from .files import atomic_text, check_output
 from .scenario import STATE_KEYS, SETTINGS, _read_net, load
-from .sumo import SUBLANE_RESOLUTION_M
+from .sumo import COLLISION_OPTIONS, SUBLANE_RESOLUTION_M
 
 #: (low, high) per setting: speeds as fractions of v_lim, distances as seconds at v_lim (README).
 RULE = {
@@ -294,6 +294,7 @@ value = 0.5                 # the paper study's sweep chose 0.5 at the intersect
 
 def _sumocfg_xml(name, sublane) -> str:
     lateral = f'\n        <lateral-resolution value="{SUBLANE_RESOLUTION_M!r}"/>' if sublane else ""
+    collision = "\n".join(f'        <{k} value="{v}"/>' for k, v in COLLISION_OPTIONS)
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <!-- {name} for plain SUMO: `sumo -c {name}.sumocfg` or `sumo-gui -c {name}.sumocfg` runs the route file's two
      cars with SUMO's own driver models, at the scenario's step length and with the collision settings
@@ -308,9 +309,7 @@ def _sumocfg_xml(name, sublane) -> str:
         <end value="40"/>
     </time>
     <processing>
-        <collision.action value="warn"/>
-        <collision.check-junctions value="true"/>
-        <collision.mingap-factor value="0"/>
+{collision}
         <time-to-teleport value="-1"/>{lateral}
     </processing>
 </configuration>

@@ -33,6 +33,10 @@ LANE_CHANGE_MODE_EXTERNAL = 0
 #: gradual lateral motion (``move_lateral``) at the vType's maxSpeedLat, seen by the other car, that can
 #: be reversed, and SUMO detects collisions of the partly shifted footprints.
 SUBLANE_RESOLUTION_M = 0.8
+#: How SUMO is told to detect collisions (DESIGN.md: warn and go on, junctions checked, no minGap
+#: padding): the options of every run and of the .sumocfg files we write, as (option, value).
+COLLISION_OPTIONS = (("collision.action", "warn"), ("collision.check-junctions", "true"),
+                     ("collision.mingap-factor", "0"))
 
 
 #: The variables subscribed for every watched car, in the order of :class:`CarState`'s fields.
@@ -114,9 +118,7 @@ class Sumo:
             "-n", net_file, "-r", route_file,
             "--step-length", repr(step_length_s),
             "--seed", str(seed),
-            "--collision.action", "warn",
-            "--collision.check-junctions", "true",
-            "--collision.mingap-factor", "0",
+            *(arg for k, v in COLLISION_OPTIONS for arg in (f"--{k}", v)),
             "--insertion-checks", "none",  # we insert at an exact state and verify the departure
             "--time-to-teleport", "-1",
             "--no-step-log", "true",
