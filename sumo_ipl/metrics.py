@@ -489,22 +489,32 @@ def _with_others(trace: pd.DataFrame, m: float) -> float:
     return m
 
 
-def min_tmtc_s(trace: pd.DataFrame) -> float:
+def min_tmtc_s(trace: pd.DataFrame, tmtc: pd.Series | None = None,
+               tracks: tuple[Track, Track] | None = None) -> float:
     """Smallest TMTC [s] over the trace, to the human or any other car in reach (``nearest_tmtc_s``);
-    inf for an empty trace or no conflict."""
-    series = tmtc_series(trace)
-    return _with_others(trace, float(series.min()) if len(series) else float("inf"))
+    inf for an empty trace or no conflict. ``tmtc`` is the trace's :func:`tmtc_series` if already
+    computed (a recorded trace's ``tmtc_s`` column: what the co-simulation's metrics use), else it is
+    computed, along ``tracks`` when given."""
+    if tmtc is None:
+        tmtc = tmtc_series(trace, tracks)
+    return _with_others(trace, float(tmtc.min()) if len(tmtc) else float("inf"))
 
 
-def near_miss(trace: pd.DataFrame, threshold_s: float = NEAR_MISS_THRESHOLD_S) -> bool:
-    """True if the minimum TMTC is strictly below threshold_s (Hayward 1972).
+def _check_threshold(threshold_s: float) -> None:
+    if not threshold_s >= 0:  # also rejects NaN
+        raise TraceError(f"threshold_s must be >= 0, got {threshold_s!r}")
+
+
+def near_miss(trace: pd.DataFrame, threshold_s: float = NEAR_MISS_THRESHOLD_S, tmtc: pd.Series | None = None,
+              tracks: tuple[Track, Track] | None = None) -> bool:
+    """True if the minimum TMTC (:func:`min_tmtc_s`, same ``tmtc`` and ``tracks``) is strictly below
+    threshold_s (Hayward 1972).
 
     Overlapping footprints have TMTC 0, so a collision that shows in the
     positions also counts as a near miss.
     """
-    if not threshold_s >= 0:  # also rejects NaN
-        raise TraceError(f"threshold_s must be >= 0, got {threshold_s!r}")
-    return bool(min_tmtc_s(trace) < threshold_s)
+    _check_threshold(threshold_s)
+    return bool(min_tmtc_s(trace, tmtc, tracks) < threshold_s)
 
 
 def collided(trace: pd.DataFrame) -> bool:
@@ -540,11 +550,8 @@ def summarize(trace: pd.DataFrame, threshold_s: float = NEAR_MISS_THRESHOLD_S,
     else it is computed (along ``tracks`` when given)."""
     # Check every column first, so one error names everything that is missing.
     _require_columns(trace, ["time_s", *TMTC_COLUMNS, "collision", "at_goal"])
-    if not threshold_s >= 0:
-        raise TraceError(f"threshold_s must be >= 0, got {threshold_s!r}")
-    if tmtc is None:
-        tmtc = tmtc_series(trace, tracks)
-    m = _with_others(trace, float(tmtc.min()) if len(tmtc) else float("inf"))
+    _check_threshold(threshold_s)
+    m = min_tmtc_s(trace, tmtc, tracks)
     crashed = collided(trace)
     return EpisodeMetrics(
         # A goal reached in the step that also collided is no goal: T(goal) is NaN then.
