@@ -6,17 +6,24 @@ from __future__ import annotations
 
 import json
 import os
+import random
 import signal
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
+from pathlib import Path
 
 import psutil
 import pytest
 
 from sumo_ipl.cli import main
 from sumo_ipl.study import load_config, run_study
+from sumo_ipl.study.episode import run_task
+from sumo_ipl.study.execute import execute
+from sumo_ipl.study.outputs import write_outputs
 from sumo_ipl.study.records import read_records
+from sumo_ipl.study.tasks import Task, main_tasks
 
 from conftest import NETWORKS
 
@@ -61,17 +68,68 @@ def _keys(out):
     return [r["key"] for r in read_records(out)]
 
 
+def _workers(pid):
+    try:
+        return [c for c in psutil.Process(pid).children() if "spawn_main" in " ".join(c.cmdline())]
+    except psutil.Error:  # the study (or a worker) ended meanwhile
+        return []
+
+
 def test_a_killed_worker_never_hangs_the_study(study_file, tmp_path):
     out = tmp_path / "out"
     proc = _eval(study_file, out, "--workers", "2")
     _wait_for_records(out, 5, proc)
-    workers = [c for c in psutil.Process(proc.pid).children() if "spawn_main" in " ".join(c.cmdline())]
+    workers = _workers(proc.pid)
     assert workers, "no worker processes found"
     os.kill(workers[0].pid, signal.SIGKILL)
     _, err = proc.communicate(timeout=120)  # it finishes by itself
     assert proc.returncode == 0, err
     keys = _keys(out)
     assert len(keys) == len(set(keys)) == N_EPISODES  # every episode recorded exactly once
+
+
+CHAOS = f"""
+name = "chaos"
+networks = "{NETWORKS}"
+scenarios = ["intersection", "lane_merge", "lane_switch"]
+planners = ["go", "heuristic"]
+runs = 25
+seed = 11
+humans = ["constant"]
+[heuristic]
+k = [2]
+"""  # 300 episodes, ~8 s on one core
+
+
+def test_chaos_a_worker_killed_every_few_seconds_costs_nothing(tmp_path):
+    """300 episodes on 2 workers, a worker SIGKILLed every 2.5 s (every third time both): every episode
+    recorded once, no errors, and the summary and report byte-identical to an undisturbed run."""
+    study = tmp_path / "chaos.toml"
+    study.write_text(CHAOS)
+    base = tmp_path / "base"
+    write_outputs(run_study(load_config(study), base, workers=1, bar=False), base)
+    out = tmp_path / "out"
+    proc = _eval(study, out, "--workers", "2")
+    rng, kills, hit = random.Random(0), 0, 0
+    while proc.poll() is None:
+        time.sleep(2.5)
+        workers = _workers(proc.pid)
+        for w in workers if kills % 3 == 2 else rng.sample(workers, min(1, len(workers))):
+            try:
+                w.kill()
+            except psutil.Error:
+                continue
+            kills += 1
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    recs = read_records(out)
+    keys = [r["key"] for r in recs]
+    assert len(keys) == len(set(keys)) == 300
+    assert not [r for r in recs if r["outcome"] == "error"]
+    retried = err.count("running it again")
+    assert kills >= 3 and retried >= 2, (kills, err)  # the kills did land on running episodes
+    for name in ("summary.csv", "summary.md", "report.md"):
+        assert (out / name).read_bytes() == (base / name).read_bytes(), name
 
 
 def test_sigterm_ends_like_ctrl_c_and_resume_completes(study_file, tmp_path):
@@ -206,3 +264,41 @@ def test_workers_are_capped_by_the_episodes(study_file, tmp_path, capfd):
     assert notes == ["episodes: 2 episodes, so 2 worker(s) instead of 64"]
     assert main(["eval", str(study_file), "--workers", "100000"]) == 2
     assert "out of range 1..512" in capfd.readouterr().err
+
+
+@dataclass(frozen=True)
+class CrashingTask(Task):
+    """An episode that kills its worker (exit code 3, as it is handed over) the first ``times`` times;
+    ``marks`` is a folder that counts them."""
+
+    marks: str = ""
+    times: int = 1
+
+    def __setstate__(self, state):  # runs in the worker, unpickling the task
+        marks = Path(state["marks"])
+        n = len(list(marks.iterdir()))
+        if n < state["times"]:
+            (marks / str(n)).touch()
+            os._exit(3)
+        for k, v in state.items():
+            object.__setattr__(self, k, v)
+
+
+@pytest.mark.parametrize("times, error", [(1, False), (2, True)])
+def test_an_episode_is_an_error_only_if_it_kills_its_worker_twice(study_file, tmp_path, times, error):
+    cfg = load_config(study_file, scenarios=["intersection"], planners=["go"], settings=["safe"], runs=3)
+    tasks = main_tasks(cfg, {}, tmp_path)
+    (tmp_path / "marks").mkdir()
+    deadly = CrashingTask(**{f: getattr(tasks[0], f) for f in Task.__dataclass_fields__},
+                          marks=str(tmp_path / "marks"), times=times)
+    notes = []
+    results = {rec["key"]: rec for rec, _ in execute([deadly, *tasks[1:]], workers=2, notify=notes.append)}
+    assert len(results) == 3 and all(r["outcome"] != "error" for k, r in results.items() if k != deadly.key)
+    rec = results[deadly.key]
+    assert len(notes) == 1 and "exit code 3" in notes[0] and "running it again" in notes[0]
+    if error:
+        assert rec["outcome"] == "error"
+        assert rec["error"] == ("2 workers failed running this episode: its worker process died (exit code 3); "
+                                "its worker process died (exit code 3)")
+    else:
+        assert rec == run_task(tasks[0])[0]  # run again, as if nothing had happened

@@ -14,11 +14,29 @@ from ..errors import SumoIplError
 from .tasks import Task, further_intentions
 
 _CACHE: dict = {}
+READY = "ready"  # a worker's first message: it has started and takes episodes
 
 
 def init_worker() -> None:
     """In a worker process: leave Ctrl-C to the main process, which stops the workers itself."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def serve(conn) -> None:
+    """A worker process's life: say it is ready, then run each task the main process sends on
+    ``conn`` and send back (record, timing), until the main process closes its end."""
+    init_worker()
+    conn.send(READY)
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            return
+        result = run_task(task)
+        try:
+            conn.send(result)
+        except (EOFError, OSError):
+            return
 
 
 def base_record(task: Task) -> dict:

@@ -1,30 +1,41 @@
 """Executing a study's episodes: in the main process, in worker processes, or on a Dask cluster.
 
-Worker processes (pebble's process pool, ``spawn``: a fresh interpreter and one SUMO each) may die
-or hang without hanging the study: an episode whose worker died is run once more on a new worker,
-and recorded as an error if that one dies too; an episode that runs past the per-episode time
-limit has its worker killed and is recorded as an error. On a Dask cluster, Dask itself reruns
-the tasks of a worker that died (up to its ``allowed-failures``), then the episode is an error.
+Worker processes (``spawn``: a fresh interpreter and one SUMO each) may die or hang without
+costing an episode. Each worker has a pipe of its own and holds one episode at a time, so the
+main process always knows which episode a dead worker was running: that episode is run again on
+another worker (a fresh one replaces the dead), and only an episode whose worker died twice
+running it is recorded as an error, with both reasons. A worker past the per-episode time limit
+is killed and counts as dead. A worker that dies while starting or idle costs nothing. (pebble's
+pool, used before, shares one channel and its locks between its workers: a kill landing between
+two tasks broke the whole pool, one landing inside a hand-over could lose a task.) On a Dask
+cluster, Dask itself reruns the tasks of a worker that died (up to its ``allowed-failures``),
+then the episode is an error.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import re
+import signal
 import threading
-from concurrent.futures import FIRST_COMPLETED, TimeoutError as FutureTimeout, wait
-from typing import Iterator
+import time
+from collections import deque
+from dataclasses import dataclass
+from multiprocessing.connection import wait
+from typing import Callable, Iterator
 
-from ..errors import InputError
-from .episode import error_record, init_worker, run_task
+from ..errors import InputError, SimulationError
+from .episode import READY, error_record, run_task, serve
 from .tasks import Task
 
 DEFAULT_EPISODE_TIMEOUT_S = 300.0
 DASK_CONNECT_TIMEOUT_S = 10.0
 RETRIES_AFTER_WORKER_DEATH = 1
+STARTS_WITHOUT_READY = 5  # workers in a row that die before they are ready: the study cannot run
 _DASK_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ucx)://)?(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):\d{1,5}$")
 
 Result = tuple[dict, dict | None]  # an episode's record and its timings (None if it never ran)
+Notify = Callable[[str], None]
 
 
 def _in_process(tasks: list[Task]) -> Iterator[Result]:
@@ -32,32 +43,99 @@ def _in_process(tasks: list[Task]) -> Iterator[Result]:
         yield run_task(t)
 
 
-def _processes(tasks: list[Task], workers: int, timeout_s: float) -> Iterator[Result]:
-    from pebble import ProcessExpired, ProcessPool
+@dataclass
+class _Worker:
+    """A worker process, its end of the pipe, and the episode it runs (with why it failed before)."""
 
-    pool = ProcessPool(max_workers=workers, context=mp.get_context("spawn"), initializer=init_worker)
+    proc: mp.process.BaseProcess
+    conn: mp.connection.Connection
+    ready: bool = False
+    job: tuple[Task, list[str]] | None = None
+    deadline: float = float("inf")
+
+    @classmethod
+    def start(cls, ctx) -> "_Worker":
+        conn, child = ctx.Pipe()
+        proc = ctx.Process(target=serve, args=(child,), daemon=True, name="sumo-ipl worker")
+        proc.start()
+        child.close()
+        return cls(proc, conn)
+
+    def receive(self):
+        """The worker's next message, or None if it is dead (its pipe at EOF or cut mid-message)."""
+        try:
+            return self.conn.recv() if self.conn.poll(0) else None
+        except (EOFError, OSError, ValueError, TypeError, AttributeError, ImportError, IndexError):
+            return None  # (unpickling a message cut short raises any of these)
+
+    def stop(self) -> str:
+        """Kill and reap the process; how it ended, in words."""
+        self.conn.close()
+        if self.proc.is_alive():
+            self.proc.kill()
+        self.proc.join()
+        code = self.proc.exitcode
+        if code is not None and code < 0:
+            try:
+                return f"killed by {signal.Signals(-code).name}"
+            except ValueError:
+                return f"killed by signal {-code}"
+        return f"exit code {code}"
+
+
+def _processes(tasks: list[Task], workers: int, timeout_s: float, notify: Notify) -> Iterator[Result]:
+    ctx = mp.get_context("spawn")
+    queue: deque[tuple[Task, list[str]]] = deque((t, []) for t in tasks)
+    pool = [_Worker.start(ctx) for _ in range(workers)]
+    unready_deaths = 0
     try:
-        pending = {pool.schedule(run_task, args=(t,), timeout=timeout_s): (t, 0) for t in tasks}
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                task, deaths = pending.pop(fut)
-                try:
-                    yield fut.result()
-                except ProcessExpired as exc:
-                    if deaths < RETRIES_AFTER_WORKER_DEATH:
-                        pending[pool.schedule(run_task, args=(task,), timeout=timeout_s)] = (task, deaths + 1)
+        while queue or any(w.job for w in pool):
+            for w in pool:
+                if w.ready and w.job is None and queue:
+                    w.job, w.deadline = queue.popleft(), time.monotonic() + timeout_s
+                    try:
+                        w.conn.send(w.job[0])
+                    except OSError:
+                        pass  # it has just died: seen below
+            deadlines = [w.deadline for w in pool if w.job]
+            left = max(0.0, min(deadlines) - time.monotonic()) if deadlines else None
+            seen = set(wait([w.conn for w in pool] + [w.proc.sentinel for w in pool], left))
+            for i, w in enumerate(pool):
+                why = None
+                if w.conn in seen or w.proc.sentinel in seen:
+                    msg = w.receive()
+                    if msg is None:
+                        why = "its worker process died ({})"
+                    elif msg == READY:
+                        w.ready, unready_deaths = True, 0
+                        continue
                     else:
-                        yield error_record(task, f"the worker process died (exit code {exc.exitcode}) running "
-                                                 f"this episode, {deaths + 1} times"), None
-                except FutureTimeout:
-                    yield error_record(task, f"did not finish within the per-episode time limit of {timeout_s:g} s "
-                                             "(its worker was killed)"), None
-                except Exception as exc:  # the task could not even be sent or returned
-                    yield error_record(task, f"{type(exc).__name__}: {exc}"), None
-    finally:
-        pool.stop()  # also on Ctrl-C / SIGTERM: the workers are ended, not left running
-        pool.join()
+                        w.job = None
+                        yield msg
+                        continue
+                elif w.job and time.monotonic() >= w.deadline:
+                    why = f"it ran past the per-episode time limit of {timeout_s:g} s (its worker was killed, {{}})"
+                if why is None:
+                    continue
+                how = w.stop()
+                if not w.ready:
+                    unready_deaths += 1
+                    if unready_deaths >= STARTS_WITHOUT_READY:
+                        raise SimulationError(f"{unready_deaths} worker processes in a row died while starting "
+                                              f"({how}); run with --workers 1 to see why")
+                pool[i] = _Worker.start(ctx)
+                if w.job:
+                    task, reasons = w.job
+                    reasons.append(why.format(how))
+                    if len(reasons) > RETRIES_AFTER_WORKER_DEATH:
+                        yield error_record(task, f"{len(reasons)} workers failed running this episode: "
+                                                 + "; ".join(reasons)), None
+                    else:
+                        notify(f"episode {task.key}: {reasons[-1]}; running it again")
+                        queue.appendleft((task, reasons))  # on the next worker that is free
+    finally:  # also on Ctrl-C / SIGTERM: the workers are ended, not left running
+        for w in pool:
+            w.stop()
 
 
 def check_dask_address(address: str) -> str:
@@ -110,15 +188,16 @@ def _dask(tasks: list[Task], client) -> Iterator[Result]:
             yield error_record(futures[fut], f"{type(exc).__name__} on the Dask cluster: {exc}"), None
 
 
-def execute(tasks: list[Task], workers: int = 1, client=None,
-            timeout_s: float = DEFAULT_EPISODE_TIMEOUT_S) -> Iterator[Result]:
+def execute(tasks: list[Task], workers: int = 1, client=None, timeout_s: float = DEFAULT_EPISODE_TIMEOUT_S,
+            notify: Notify | None = None) -> Iterator[Result]:
     """Run ``tasks`` and yield (record, timing) as they finish, in completion order: on ``client``
     (Dask) if given, else in ``workers`` processes, else (``workers == 1``) in this process, where
-    registrations made at run time are seen and no time limit applies."""
+    registrations made at run time are seen and no time limit applies. ``notify`` hears of each
+    episode run again because its worker died."""
     if not tasks:
         return iter(())
     if client is not None:
         return _dask(tasks, client)
     if workers <= 1:
         return _in_process(tasks)
-    return _processes(tasks, workers, timeout_s)
+    return _processes(tasks, workers, timeout_s, notify or (lambda msg: None))

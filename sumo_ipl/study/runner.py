@@ -48,7 +48,7 @@ def run_study(cfg: StudyConfig, out: str | Path, *, workers: int = 1, scheduler:
                     notify(f"{desc}: {len(todo)} episodes, so {n} worker(s) instead of {workers}")
                 with (out / RESULTS).open("a", encoding="utf-8") as fh, \
                         (out / TIMINGS).open("a", encoding="utf-8") as th, _progress(len(todo), desc, bar) as pbar:
-                    for rec, timing in execute(todo, n, client, episode_timeout_s):
+                    for rec, timing in execute(todo, n, client, episode_timeout_s, notify):
                         fh.write(json.dumps(rec) + "\n")
                         fh.flush()
                         if timing is not None:
