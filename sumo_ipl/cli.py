@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import re
 import signal
 import sys
 import threading
@@ -96,12 +95,12 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     from . import scenario_make as mk
     from .files import check_input
     from .scenario import _read_net
+    from .validate import check_name
 
-    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", args.name or "x"):
-        raise InputError(f"--name {args.name!r}: use letters, digits, '.', '_' or '-' (at most 64)")
     network = check_input(Path(args.network), "network file")
     routes = check_input(Path(args.routes), "route file") if args.routes else None
     name = args.name or network.name.removesuffix(".gz").removesuffix(".xml").removesuffix(".net")
+    check_name(name, "--name" if args.name else "the network's name", "pass --name NAME")
     overrides = {s: mk.parse_ranges(getattr(args, s), s) for s in ("safe", "unsafe")}
     net = _read_net(network)
     ego = mk.route_edges(net, args.ego, "ego", routes)
@@ -134,7 +133,7 @@ def _scenario_networks(args, models_dir: str | Path | None = None) -> dict:
 def cmd_collect(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from .files import check_output
+    from .files import check_output_in
     from .human import schema
     from .human.collect import collect_scenario
 
@@ -142,14 +141,15 @@ def cmd_collect(args: argparse.Namespace) -> int:
     if not out.is_dir():
         raise InputError(f"output folder {str(out)!r} does not exist; create it or pass --out DIR")
     scenarios = _scenario_networks(args)
-    paths = [check_output(out / f"{name}.demos.parquet", (".parquet",), "demonstration file") for name in scenarios]
-    _refuse_overwrite(args, paths)
+    paths = {name: check_output_in(out, f"{name}.demos.parquet", (".parquet",), "demonstration file")
+             for name in scenarios}
+    _refuse_overwrite(args, list(paths.values()))
     total = len(scenarios) * args.participants * args.runs * 2
     with tqdm(total=total, desc="collect", unit="episode", file=sys.stderr) as bar:
         for name, sc in scenarios.items():
             bar.set_postfix_str(name)
             df, meta = collect_scenario(sc, args.participants, args.runs, args.seed, progress=bar)
-            path = schema.write(df, out / f"{name}.demos.parquet", meta)
+            path = schema.write(df, paths[name], meta)
             tqdm.write(f"{path}: {df['episode'].nunique()} synthetic interactions, {len(df)} decisions "
                        f"({', '.join(f'{k} {v}' for k, v in meta['outcomes'].items())})", file=sys.stderr)
     return 0
@@ -189,7 +189,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from .bins import Bins
-    from .files import atomic_write, check_output_dir
+    from .files import atomic_write, check_output_dir, check_output_in
     from .human.train import TrainConfig, plot_fig3, train
     from .world import LANE_SWITCH_ACTIONS, SPEED_ACTIONS
 
@@ -201,9 +201,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     data, metas = _read_demos(args, list(scenarios))
     scenarios = {n: sc for n, sc in scenarios.items() if n in data}
     args.scenarios = list(scenarios)
-    _refuse_overwrite(args, [Path(args.models) / f"{n}.{kind}.{ext}" for n in scenarios
-                             for kind in ("policy", "safe", "gp") for ext in ("npz", "json")]
-                      + [Path(args.eval) / f"fig3_mse.{ext}" for ext in ("csv", "png")])
+    _refuse_overwrite(args, [check_output_in(args.models, f"{n}.{kind}.{ext}", (f".{ext}",), "model file")
+                             for n in scenarios for kind in ("policy", "safe", "gp") for ext in ("npz", "json")]
+                      + [check_output_in(args.eval, f"fig3_mse.{ext}", (f".{ext}",), "Fig. 3 file")
+                         for ext in ("csv", "png")])
     actions = {n: LANE_SWITCH_ACTIONS if sc.lane_switch else SPEED_ACTIONS for n, sc in scenarios.items()}
     config = TrainConfig(tuple(args.ks), args.n_fit, 0.2, args.seed, Bins())
     models_dir, eval_dir = Path(args.models), Path(args.eval)

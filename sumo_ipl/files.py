@@ -29,6 +29,7 @@ def _tmp_prefix(path: Path) -> str:
 
 def _encoded(path: Path, what: str) -> bytes:
     try:
+        str(path).encode("utf-8")  # (pyarrow and SUMO take UTF-8 names only)
         return os.fsencode(path)
     except UnicodeEncodeError:
         raise InputError(f"the {what} name {str(path)!r} cannot be encoded for this file system; "
@@ -93,6 +94,20 @@ def check_output(path: str | Path, suffixes: tuple[str, ...], what: str) -> Path
         raise InputError(f"the {what} {str(path)!r} is a folder; give a file name")
     _name_fits(path, what, extra=len(_tmp_prefix(path)) - len(path.name) + _TMP_RANDOM + len(path.suffix))
     return path
+
+
+def check_output_in(folder: str | Path, name: str, suffixes: tuple[str, ...], what: str) -> Path:
+    """``folder / name`` if it is a file name in ``folder`` (no folder part, not absolute, not a
+    symbolic link, which a write would replace or follow out of it) and :func:`check_output` accepts
+    it; else a one-line InputError."""
+    folder, path = Path(folder), Path(folder) / name
+    if Path(name).name != name or name in ("", ".", "..") or os.path.isabs(name) or "\0" in name:
+        raise InputError(f"the {what} name {name!r} is not a plain file name: it would be written outside "
+                         f"{str(folder)!r}; rename it (letters, digits, '.', '_', '-')")
+    if path.is_symlink():
+        raise InputError(f"the {what} {str(path)!r} is a symbolic link (to {os.readlink(path)!r}); remove it "
+                         "or choose another folder")
+    return check_output(path, suffixes, what)
 
 
 def check_output_dir(path: str | Path, what: str) -> Path:

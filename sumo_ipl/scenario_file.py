@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from .validate import Strict
+from .validate import Name, Strict
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 Id = Annotated[str, Field(min_length=1)]
@@ -73,7 +73,7 @@ class OtherHumanSection(Strict):
 
 
 class ScenarioFile(Strict):
-    name: Id
+    name: Name  # it becomes file names: models/<name>.*, <out>/<name>.demos.parquet
     network: str | None = None  # the network it was written for (informative)
     routes: Id
     conflict: Literal["path_crossing", "lane_end"]
@@ -87,7 +87,7 @@ class ScenarioFile(Strict):
     settings: SettingsSection
     other_humans: list[OtherHumanSection] = []
     #: The scenario whose learned models (models/<name>.*) drive and predict the humans; default: this one.
-    models: Id | None = None
+    models: Name | None = None
 
     @model_validator(mode="after")
     def _distinct_humans(self):

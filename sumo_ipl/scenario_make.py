@@ -26,7 +26,7 @@ import sumolib
 
 from . import geometry
 from .errors import InputError
-from .files import atomic_text, check_output
+from .files import atomic_text, check_output_in
 from .scenario import STATE_KEYS, SETTINGS, _read_net, load
 from .sumo import COLLISION_OPTIONS, SUBLANE_RESOLUTION_M
 
@@ -188,9 +188,9 @@ def write(made: Made, network: Path, out_dir: Path, overwrite: bool = False) -> 
     out_dir = Path(out_dir)
     if not out_dir.is_dir():
         raise InputError(f"output folder {str(out_dir)!r} does not exist; create it or pass --out DIR")
-    paths = [out_dir / f"{made.name}{ext}" for ext in (".rou.xml", ".scenario.toml", ".sumocfg", ".study.toml")]
+    paths = [check_output_in(out_dir, f"{made.name}{ext}", (Path(ext).suffix,), "scenario file")
+             for ext in (".rou.xml", ".scenario.toml", ".sumocfg", ".study.toml")]
     for p in paths:
-        check_output(p, (p.suffix,), "scenario file")
         if p.exists() and not overwrite:
             raise InputError(f"{str(p)} exists; pass --overwrite to replace it, or --out DIR / --name NAME")
     texts = (made.routes_xml, made.scenario_toml, made.sumocfg_xml, made.study_toml)

@@ -8,13 +8,18 @@ names the file, the key and the fix.
 from __future__ import annotations
 
 import re
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, ValidationError
 
 from .errors import InputError, SumoIplError
 
 M = TypeVar("M", bound=BaseModel)
+
+#: A name that becomes a file name as it is (models/<name>.*, <out>/<name>.demos.parquet, a study's folder):
+#: no folder part, no ``..``, nothing the file system or a shell treats specially.
+NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")
+NAME_RULE = "letters, digits, '.', '_' or '-', at most 64, not starting with '.' or '-'"
 
 
 class Strict(BaseModel):
@@ -27,6 +32,23 @@ def _short(value: Any, limit: int = 60) -> str:
     text = repr(value)
     text = text.encode("unicode_escape", "backslashreplace").decode("ascii")  # one line, printable
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def check_name(name: str, what: str, fix: str = "rename it") -> str:
+    """``name`` if it is a :data:`NAME`; else a one-line InputError naming ``what``, the rule and ``fix``."""
+    if not isinstance(name, str) or not NAME.fullmatch(name):
+        raise InputError(f"{what} {_short(name)} is not a name ({NAME_RULE}); {fix}")
+    return name
+
+
+def _name(value: str) -> str:
+    if not NAME.fullmatch(value):
+        raise ValueError(f"{_short(value)} is not a name ({NAME_RULE})")
+    return value
+
+
+#: A schema field holding a :data:`NAME`.
+Name = Annotated[str, AfterValidator(_name)]
 
 
 def describe(exc: ValidationError) -> str:

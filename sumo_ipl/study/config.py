@@ -44,7 +44,7 @@ from ..errors import InputError
 from ..files import check_input, read_toml
 from ..planning.base import EXPLORING
 from ..scenario import SETTINGS
-from ..validate import Strict, parse
+from ..validate import Name as FileName, Strict, parse
 
 FORMAT_HELP = "see the format in sumo_ipl/study/config.py"
 MAX_RUNS = 100_000
@@ -75,7 +75,7 @@ class BetaSection(Strict):
 class StudyFile(Strict):
     """The schema of a study TOML."""
 
-    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")] | None = None
+    name: FileName | None = None
     networks: Annotated[str, Field(min_length=1)] = "../networks"
     models: Annotated[str, Field(min_length=1)] | None = None
     scenarios: Annotated[list[ScenarioEntry], Once] = Field(default=["intersection", "lane_merge", "lane_switch"], min_length=1)
@@ -199,7 +199,7 @@ def load_config(path: str | Path, *, runs: int | None = None, scenarios: list[st
             entry = sc.name
         names.append(entry)
     cfg = StudyConfig(
-        name=f.name or re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem)[:64] or "study",
+        name=f.name or re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem).lstrip(".-")[:64] or "study",
         networks_dir=(path.parent / f.networks).resolve(),
         scenarios=tuple(names), settings=tuple(f.settings), planners=tuple(f.planners),
         runs=f.runs, seed=f.seed, humans=tuple(f.humans or [f.human or "table"]),

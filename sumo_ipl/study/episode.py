@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SumoIplError
+from ..files import check_output_in
 from .tasks import Task, further_intentions
 
 _CACHE: dict = {}
@@ -95,7 +96,8 @@ def run_task(task: Task) -> tuple[dict, dict]:
             }
         if task.keep_trace_dir:
             Path(task.keep_trace_dir).mkdir(parents=True, exist_ok=True)
-            trace_mod.save(tr, Path(task.keep_trace_dir) / (task.key.replace("/", "__") + ".parquet"))
+            trace_mod.save(tr, check_output_in(task.keep_trace_dir, task.key.replace("/", "__") + ".parquet",
+                                               (".parquet",), "trace file"))
     except SumoIplError as exc:
         rec = error_record(task, str(exc))
     except Exception as exc:  # fault isolation: one broken episode must not stop the study
