@@ -302,3 +302,25 @@ def test_an_episode_is_an_error_only_if_it_kills_its_worker_twice(study_file, tm
                                 "its worker process died (exit code 3)")
     else:
         assert rec == run_task(tasks[0])[0]  # run again, as if nothing had happened
+
+
+def test_the_lock_covers_the_outputs(study_file, tmp_path, capfd, monkeypatch):
+    """From the first record to the last byte of the report, a second writer is refused."""
+    from sumo_ipl.study import outputs
+
+    out, seen = tmp_path / "out", []
+    write = outputs.write_outputs
+
+    def write_and_try_a_second_writer(records, folder):
+        argv = ["eval", str(study_file), "--out", str(out), "--no-progress", "--workers", "1"]
+        seen.append([main([*argv, "--overwrite"]), capfd.readouterr().err])
+        paths = write(records, folder)
+        seen.append([main([*argv, "--overwrite"]), capfd.readouterr().err])  # the report is written
+        return paths
+
+    monkeypatch.setattr(outputs, "write_outputs", write_and_try_a_second_writer)
+    assert main(["eval", str(study_file), "--out", str(out), "--no-progress", "--workers", "1", "--runs", "1",
+                 "--scenarios", "intersection", "--planners", "go"]) == 0
+    assert [code for code, _ in seen] == [2, 2]
+    assert all("another sumo-ipl eval is writing" in err for _, err in seen)
+    assert (out / "report.md").is_file() and len(_keys(out)) == 2

@@ -69,11 +69,12 @@ def cmd_eval(args: argparse.Namespace) -> int:
                       settings=args.settings, humans=args.humans, keep_traces=args.keep_traces or None,
                       models=args.models and str(Path(args.models).resolve()))
     out = Path(args.out) if args.out else Path(args.study).resolve().parent / cfg.name
+    paths: dict = {}
     records = run_study(cfg, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                         overwrite=args.overwrite, repair=args.repair, bar=not args.no_progress,
                         episode_timeout_s=args.episode_timeout,
-                        notify=lambda msg: print(f"sumo-ipl: {msg}", file=sys.stderr))
-    paths = write_outputs(records, out)
+                        notify=lambda msg: print(f"sumo-ipl: {msg}", file=sys.stderr),
+                        finish=lambda recs: paths.update(write_outputs(recs, out)))  # under the folder's lock
     errors = sum(r.get("outcome") == "error" for r in records)
     print(f"{len(records)} episodes in {out} ({errors} errors)")
     for name, path in paths.items():

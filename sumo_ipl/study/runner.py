@@ -24,9 +24,12 @@ from .tasks import Task, main_tasks, sweep_tasks
 def run_study(cfg: StudyConfig, out: str | Path, *, workers: int = 1, scheduler: str | None = None,
               resume: bool = False, overwrite: bool = False, repair: bool = False, bar: bool = True,
               episode_timeout_s: float = DEFAULT_EPISODE_TIMEOUT_S,
-              notify: Callable[[str], None] | None = None) -> list[dict]:
+              notify: Callable[[str], None] | None = None,
+              finish: Callable[[list[dict]], object] | None = None) -> list[dict]:
     """Run (or complete, or with ``overwrite`` run again) a study into ``out``; return all its records,
-    sorted by key. ``notify`` receives one-line notes (e.g. that fewer workers than asked are used)."""
+    sorted by key. ``notify`` receives one-line notes (e.g. that fewer workers than asked are used);
+    ``finish`` is called with the records while the folder is still locked (e.g. to write the
+    outputs, which no other writer may then interleave with)."""
     out = Path(out)
     if resume and overwrite:
         raise InputError("--resume and --overwrite contradict each other; choose one")
@@ -67,7 +70,10 @@ def run_study(cfg: StudyConfig, out: str | Path, *, workers: int = 1, scheduler:
                 client.close()
         meta["beta"] = beta
         write_meta(out, meta)
-    return sorted(records, key=lambda r: r["key"])
+        records.sort(key=lambda r: r["key"])
+        if finish is not None:
+            finish(records)
+    return records
 
 
 class _NoBar:
