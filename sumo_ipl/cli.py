@@ -251,7 +251,7 @@ def cmd_checks(args: argparse.Namespace) -> int:
 
 
 def _value_check(args: argparse.Namespace, scenarios: dict, models: Path) -> list[str]:
-    """Check (c) by episodes (``checks --value RUNS``); returns the scenarios that miss its target."""
+    """Check (c) and the gate by episodes (``checks --value RUNS``); returns the scenarios failing the gate."""
     from tqdm import tqdm
 
     from .study.value import PLANNERS, report, value_of_information
@@ -407,15 +407,18 @@ def build_parser() -> argparse.ArgumentParser:
         "Print the checks of docs/human_model.md for a models folder: (a) after a probe the conservative "
         "mean a_H is below the aggressive one's, (b) a probe tells the intentions apart more than waiting "
         "(KL per decision), (d) p_G of the probe is lower in the unsafe setting's cells than in the safe "
-        "one's. With --value RUNS also (c), by episodes: RUNS paired runs per setting of myopic, "
-        "oracle-myopic (told the true intention) and prior-myopic (belief never updated) against "
-        "--value-human, the value of perfect information (myopic - oracle-myopic, mean T(goal)) and what "
-        "updating the belief is worth (prior-myopic - myopic); its target is a VPI of at least 1.5 s in "
-        "every safe setting. Exit status 0 when all pass, 1 when one fails, 2 on bad input."))
+        "one's. With --value RUNS also, by episodes, RUNS paired runs per setting of myopic, oracle-myopic "
+        "(told the true intention), prior-myopic (belief never updated), yield and oracle-rule (claims "
+        "against a conservative human, waits for an aggressive one) against --value-human: (c) the value "
+        "of perfect information (myopic - oracle-myopic, mean T(goal)) and what updating the belief is "
+        "worth (prior-myopic - myopic), and the adequacy gate: the world's stake cost(yield) - "
+        "cost(oracle-rule) (a failure costs the time limit), the share of it oracle-myopic realises "
+        "(>= 80 %% where the stake is >= 1 s) and its collisions (no more than yield's, none when safe). "
+        "Exit status 0 when all pass, 1 when one fails, 2 on bad input."))
     ck.add_argument("--models", default="models", help="models folder (default: models)")
     ck.add_argument("--value", type=_number(int, "runs", 0, 100_000, "0..100000"), default=0,
-                    metavar="RUNS", help="also run check (c) with RUNS (>= 2) paired runs per setting (default: 0, off; "
-                    "40 take about 10 s per scenario)")
+                    metavar="RUNS", help="also run check (c) and the gate with RUNS (>= 2) paired runs per setting "
+                    "(default: 0, off; 40 take about 20 s per scenario)")
     ck.add_argument("--value-human", default="participant",
                     help="the human of check (c): participant (the live population), table, gp, ... "
                          "(default: participant)")

@@ -149,7 +149,7 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
     rec = TraceRecorder(dt, {"ego": ego, **dict(zip(roles, cars))}, intentions)
     near: list = []  # background: SUMO's snapshot of the cars near the ego, one per row
     action, a_h = RobotAction.KEEP, [math.nan] * len(views)
-    accel_cmd, lane_delta, action_name = action.accel_mps2, action.lane_delta, action.value  # of the action in force
+    accel_cmd, lane_delta, action_name = action.accel_mps2(ego), action.lane_delta, action.value  # of the action in force
     v_at_decision = (initial.v_R_mps, *(st.v_H_mps for st in states))
     collided, collided_with, outcome, decision = False, "", "timeout", -1
     keeps_gap = planner.keeps_gap
@@ -200,7 +200,7 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
             chosen = planner.plan(obs)
             plan_time = time.perf_counter() - t0
             action = chosen.action
-            accel_cmd, lane_delta, action_name = action.accel_mps2, action.lane_delta, action.value
+            accel_cmd, lane_delta, action_name = action.accel_mps2(ego), action.lane_delta, action.value
             if human.external:
                 a_h = [d.act(o) for d, o in zip(drivers, pairs)]
             if lane_delta:
@@ -215,7 +215,8 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
         room = dist[0][1] if (lane_switch and e.lane_index == ego_lane) else math.inf
         accel = accel_cmd
         if leader is not None and keeps_gap:  # the planner keeps a safe gap behind the car ahead
-            accel = min(accel, float(follow_accel_cap_mps2(leader[0], e.speed_mps, leader[1], dt)))
+            accel = min(accel, float(follow_accel_cap_mps2(leader[0], e.speed_mps, leader[1], dt, ego.decel_mps2,
+                                                              ego.emergency_decel_mps2)))
         v_r, _ = euler_step(e.speed_mps, accel, dt, v_max_r, room)
         a_r = (v_r - e.speed_mps) / dt
         sim.set_accel(ego.id, a_r, dt)

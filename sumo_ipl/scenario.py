@@ -39,6 +39,12 @@ class CarSpec:
     length_m: float
     width_m: float
     max_speed_mps: float
+    #: What SUMO lets the car do [m/s^2, > 0]: the vType's accel, decel and emergencyDecel. The ego's
+    #: actions use them (:meth:`sumo_ipl.world.RobotAction.accel_mps2`), so the planner's model moves it
+    #: as SUMO does.
+    accel_mps2: float
+    decel_mps2: float
+    emergency_decel_mps2: float
 
 
 @dataclass(frozen=True)
@@ -385,7 +391,8 @@ def _cars(network: Path, routes_path: Path, wanted: list[tuple[str, str]], where
                              "make it again in every episode; give it a <vehicle> of its own (the flow's type and "
                              "route) and keep the flow for the background")
         v = found[vid]
-        cars.append(CarSpec(vid, v.vtype, v.vclass, v.edges, v.lane_index, v.length_m, v.width_m, v.max_speed_mps))
+        cars.append(CarSpec(vid, v.vtype, v.vclass, v.edges, v.lane_index, v.length_m, v.width_m, v.max_speed_mps,
+                            v.accel_mps2, v.decel_mps2, v.emergency_decel_mps2))
     return cars, types
 
 

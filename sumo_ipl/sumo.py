@@ -72,6 +72,9 @@ class VehicleInfo:
     length_m: float
     width_m: float
     max_speed_mps: float
+    accel_mps2: float  # the vType's accel, decel and emergencyDecel [m/s^2] (all > 0)
+    decel_mps2: float
+    emergency_decel_mps2: float
 
 
 @dataclass(frozen=True)
@@ -155,7 +158,8 @@ class Sumo:
         while True:
             for vid in wanted.intersection(v.getIDList()) - found.keys():
                 found[vid] = VehicleInfo(vid, v.getTypeID(vid), v.getVehicleClass(vid), tuple(v.getRoute(vid)),
-                                         v.getLaneIndex(vid), v.getLength(vid), v.getWidth(vid), v.getMaxSpeed(vid))
+                                         v.getLaneIndex(vid), v.getLength(vid), v.getWidth(vid), v.getMaxSpeed(vid),
+                                         v.getAccel(vid), v.getDecel(vid), v.getEmergencyDecel(vid))
             if len(found) == len(wanted) or api.simulation.getTime() >= max_time_s \
                     or api.simulation.getMinExpectedNumber() == 0:
                 return found, tuple(api.vehicletype.getIDList())

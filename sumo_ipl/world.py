@@ -15,14 +15,14 @@ import numpy as np
 
 INTENTIONS = ("aggressive", "conservative")
 
-#: Robot accelerations [m/s^2]. Braking is stronger than speeding up, as in a real car; both stay
-#: clear of the policy-table's "keep" band [-0.2, 0.2] so that every action is told apart by the bins.
-ACCEL_MPS2 = 1.0
-DECEL_MPS2 = -2.0
-
-
 class RobotAction(enum.Enum):
-    """What the ego can do at one decision (switches only exist in lane-switch)."""
+    """What the ego can do at one decision (switches only exist in lane-switch).
+
+    The paper's {Accelerate, Keep, Decelerate} (section 5) with the magnitudes of the ego's own vType
+    (:meth:`accel_mps2`): accelerate at its ``accel``, decelerate at its ``decel``, so the planner's
+    model moves the car as SUMO does. Its ``emergencyDecel`` is only the floor of the gap-keeping cap
+    behind a leader (:func:`follow_accel_cap_mps2`), as in SUMO's own car following.
+    """
 
     ACCELERATE = "accelerate"
     KEEP = "keep"
@@ -30,24 +30,20 @@ class RobotAction(enum.Enum):
     SWITCH_LEFT = "switch_left"
     SWITCH_RIGHT = "switch_right"
 
-    @property
-    def accel_mps2(self) -> float:
-        """Longitudinal acceleration [m/s^2] held over the decision (a switch keeps its speed)."""
-        return _ACCEL[self]
+    def accel_mps2(self, car) -> float:
+        """Longitudinal acceleration [m/s^2] held over the decision by ``car`` (a
+        :class:`~sumo_ipl.scenario.CarSpec`: its vType's accel and decel); a switch keeps its speed."""
+        if self is RobotAction.ACCELERATE:
+            return car.accel_mps2
+        if self is RobotAction.DECELERATE:
+            return -car.decel_mps2
+        return 0.0
 
     @property
     def lane_delta(self) -> int:
         """Change of lane index (SUMO counts lanes from the right)."""
         return {RobotAction.SWITCH_LEFT: 1, RobotAction.SWITCH_RIGHT: -1}.get(self, 0)
 
-
-_ACCEL = {
-    RobotAction.ACCELERATE: ACCEL_MPS2,
-    RobotAction.KEEP: 0.0,
-    RobotAction.DECELERATE: DECEL_MPS2,
-    RobotAction.SWITCH_LEFT: 0.0,
-    RobotAction.SWITCH_RIGHT: 0.0,
-}
 
 SPEED_ACTIONS = (RobotAction.ACCELERATE, RobotAction.KEEP, RobotAction.DECELERATE)
 LANE_SWITCH_ACTIONS = SPEED_ACTIONS + (RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT)
@@ -105,12 +101,10 @@ HISTORY_LEN = 2  # k in the paper's pi_H(a_H | x_t, h_t^k, theta), eq. (2)
 #: 17 m, so 50 m leaves room for roads up to ~50 km/h.
 LEADER_LOOKAHEAD_M = 50.0
 #: Keeping a gap behind a leader (:func:`follow_accel_cap_mps2`): the bumper gap left at a stop [m]
-#: (SUMO's minGap of the route files' vTypes), how hard the leader may brake [m/s^2] (SUMO's passenger
-#: ``decel``), and the hardest the ego brakes when the leader brakes harder than that (SUMO's passenger
-#: ``emergencyDecel``).
+#: (SUMO's minGap of the route files' vTypes) and how hard the leader may brake [m/s^2] (SUMO's
+#: passenger ``decel``).
 FOLLOW_MIN_GAP_M = 2.0
 LEADER_DECEL_MPS2 = 4.5
-EMERGENCY_DECEL_MPS2 = 9.0
 
 
 def euler_step(v_mps: float, a_mps2: float, dt_s: float, v_max_mps: float,
@@ -125,18 +119,19 @@ def euler_step(v_mps: float, a_mps2: float, dt_s: float, v_max_mps: float,
     return v_new, v_new * dt_s
 
 
-def follow_accel_cap_mps2(gap_m, v_mps, v_leader_mps, dt_s: float):
+def follow_accel_cap_mps2(gap_m, v_mps, v_leader_mps, dt_s: float, decel_mps2: float,
+                          emergency_decel_mps2: float):
     """The largest acceleration [m/s^2] for the next SUMO step behind a leader: after the step the ego,
-    braking at its ``decelerate`` (2 m/s^2), can still stop ``FOLLOW_MIN_GAP_M`` behind a leader that
+    braking at its ``decel_mps2`` (its vType's decel), can still stop ``FOLLOW_MIN_GAP_M`` behind a leader that
     brakes at ``LEADER_DECEL_MPS2`` from now on (a kinematic braking-distance bound in the spirit of
     Gipps 1981; the leader's own travel over the step is left out, which errs on the safe side).
 
     With v' the speed after the step (SUMO's Euler update moves the car v' * dt), the bound is
     v' * dt + v'^2 / (2 b) <= gap - min_gap + v_L^2 / (2 B), solved for v'. Broadcasts; at least
-    ``-EMERGENCY_DECEL_MPS2``. Following a leader at constant speed v, the gap settles at
-    min_gap + v * dt + v^2 / (2 b) - v^2 / (2 B) (12.5 m at 8.33 m/s, 3.5 m at 3 m/s).
+    ``-emergency_decel_mps2``. Following a leader at constant speed v, the gap settles at
+    min_gap + v * dt + v^2 / (2 b) - v^2 / (2 B) (with b = B = 4.5 m/s^2: 2 m + v * dt).
     """
-    b = -DECEL_MPS2
+    b = decel_mps2
     room = np.maximum(gap_m - FOLLOW_MIN_GAP_M + np.square(v_leader_mps) / (2 * LEADER_DECEL_MPS2), 0.0)
     v_safe = b * (np.sqrt(dt_s * dt_s + 2 * room / b) - dt_s)
-    return np.maximum((v_safe - v_mps) / dt_s, -EMERGENCY_DECEL_MPS2)
+    return np.maximum((v_safe - v_mps) / dt_s, -emergency_decel_mps2)

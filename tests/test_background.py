@@ -15,7 +15,7 @@ from sumo_ipl import cosim, metrics, scenario
 from sumo_ipl.human import make_human
 from sumo_ipl.planning import make_planner
 from sumo_ipl.sumo import Sumo
-from sumo_ipl.world import FOLLOW_MIN_GAP_M, euler_step, follow_accel_cap_mps2
+from sumo_ipl.world import FOLLOW_MIN_GAP_M, LEADER_DECEL_MPS2, euler_step, follow_accel_cap_mps2
 
 from conftest import NETWORKS, ROOT
 
@@ -84,16 +84,17 @@ def test_the_gap_cap_never_lets_the_ego_close_in_on_a_leader_at_constant_speed(s
     dt, v_l = 0.1, float(rng.uniform(0, 8))
     v = float(rng.uniform(0, 8.33))
     gap = float(rng.uniform(FOLLOW_MIN_GAP_M, 40))
-    # start only where braking at the ego's decelerate can still stop it in time
-    gap = max(gap, FOLLOW_MIN_GAP_M + v * dt + v * v / 4)
+    accel, decel, emergency = 2.6, 4.5, 9.0  # the ego's vType
+    # start only where braking at the ego's decel can still stop it in time
+    gap = max(gap, FOLLOW_MIN_GAP_M + v * dt + v * v / (2 * decel))
     for _ in range(1500):  # 150 s: long enough to settle from any start here
-        a = min(1.0, float(follow_accel_cap_mps2(gap, v, v_l, dt)))
+        a = min(accel, float(follow_accel_cap_mps2(gap, v, v_l, dt, decel, emergency)))
         v, dx = euler_step(v, a, dt, 8.33)
         gap += v_l * dt - dx
         assert gap >= FOLLOW_MIN_GAP_M - 1e-9
     # and it follows at the gap the docstring gives
     if v_l > 0.5:
-        expect = FOLLOW_MIN_GAP_M + v_l * dt + v_l ** 2 / 4 - v_l ** 2 / 9
+        expect = FOLLOW_MIN_GAP_M + v_l * dt + v_l ** 2 / (2 * decel) - v_l ** 2 / (2 * LEADER_DECEL_MPS2)
         assert gap == pytest.approx(expect, abs=0.05)
 
 

@@ -128,15 +128,15 @@ def test_a_wait_that_stands_in_the_way_of_a_human_who_cannot_stop_is_no_safe_wai
     cm = ConflictModel.from_scenario(one)
     blocked = cm.blocking([cm], [3.2])
     assert blocked.block_lo_m[0] < 4.0 < blocked.block_hi_m[0]
-    # the ego 12 m from the first point at 6 m/s stops 3 m before it (in the second's zone); the first
-    # human (aggressive, fast) passes first, so the ego must wait
-    args = (np.array(8.0), np.array(12.0), np.array(6.0), np.array(6.0), Reward(), 0.95)
+    # the ego 12 m from the first point at 8.3 m/s, braking at its decel (4.5 m/s^2), stops 4.3 m before it
+    # (in the second's zone); the first human (aggressive, fast) passes first, so the ego must wait
+    args = (np.array(8.0), np.array(12.0), np.array(6.0), np.array(8.3), Reward(), 0.95)
     alone = float(leaf_value(cm, *args))
     assert alone > -100  # a safe wait
     assert float(leaf_value(blocked, *args, (np.array(1.0),))) == -Reward().collision  # the second comes first
     assert float(leaf_value(blocked, *args, (np.array(np.inf),))) == alone  # it can stop: a safe wait
     p = make(with_humans(one, 2), "myopic")
     far = view(one, 30.0, 20.0, 5.0, 5.0)
-    assert p._arrival_s(far, p.humans_[0].model.cm) == np.inf  # 30 m at 5 m/s: it can stop
+    assert p._arrival_s(far, p.humans_[0].model.cm, one.human.decel_mps2) == np.inf  # 30 m at 5 m/s: it can stop
     near = view(one, 4.0, 20.0, 6.0, 5.0)
-    assert 0 < p._arrival_s(near, p.humans_[0].model.cm) < 1
+    assert 0 < p._arrival_s(near, p.humans_[0].model.cm, one.human.decel_mps2) < 1

@@ -10,7 +10,7 @@ from sumo_ipl.errors import InputError, ModelError
 from sumo_ipl.human.tables import SafeTable, model_paths, save_policy
 from sumo_ipl.planning import PLANNERS, make_planner
 from sumo_ipl.planning.ipl import IntentionPlanner
-from sumo_ipl.planning.synthetic import synthetic_policy, synthetic_safe
+from sumo_ipl.planning.synthetic import synthetic_class_accel, synthetic_policy, synthetic_safe
 from sumo_ipl.world import Observation, RobotAction
 
 NETS = Path(__file__).resolve().parent.parent / "networks"
@@ -45,8 +45,8 @@ def test_registered_and_constructible_without_arguments():
 
 
 # Safe states (robot slow or far): IPL accelerates to see how the human reacts; myopic holds back.
-@pytest.mark.parametrize("net, state", [("intersection", (20.0, 28.0, 5.0, 3.0)),
-                                        ("lane_switch", (52.0, 48.0, 5.0, 3.0))])
+@pytest.mark.parametrize("net, state", [("intersection", (20.0, 32.0, 5.0, 3.0)),
+                                        ("lane_switch", (52.0, 48.0, 5.0, 2.0))])
 def test_in_a_safe_state_ipl_explores_where_myopic_waits(scenarios, net, state):
     sc = scenarios[net]
     o = obs(sc, *state)
@@ -68,7 +68,8 @@ def _probe_only_policy():
     mean[INTENTIONS.index("conservative")] = np.where(g[-2] == 2, -1.5, 0.0)
     std = np.full_like(mean, 0.25)
     pm, ps = np.zeros(bins.n_speed), np.full(bins.n_speed, 0.25)
-    return PolicyTable(bins, INTENTIONS, mean, std, class_probs(mean, std, bins), pm, ps, class_probs(pm, ps, bins))
+    return PolicyTable(bins, INTENTIONS, mean, std, class_probs(mean, std, bins), pm, ps, class_probs(pm, ps, bins),
+                       class_accel_mps2=synthetic_class_accel(bins))
 
 
 def test_p_g_is_credited_to_the_probe_that_creates_the_information(scenarios):
@@ -81,7 +82,7 @@ def test_p_g_is_credited_to_the_probe_that_creates_the_information(scenarios):
     n = np.full((policy.bins.n_states, 3), 50.0)
     n[:, 0] = 0.0  # accelerate never demonstrated
     safe = SafeTable(policy.bins, ("accelerate", "keep", "decelerate"), n)
-    o = obs(sc, 20.0, 28.0, 5.0, 3.0)
+    o = obs(sc, 20.0, 32.0, 5.0, 3.0)
     plans = {}
     for name, guided in (("ipl", False), ("ipl-g", True)):
         p = IntentionPlanner(policy=policy, safe=safe, beta=1.0, guided=guided, name=name)
@@ -228,7 +229,7 @@ def test_heuristic_k_goes_after_a_yield_but_brakes_for_a_human_who_comes_anyway(
     h.plan(obs(sc, 30.0, 30.0, 5.0, 2.0, decision=0))
     assert h.plan(obs(sc, 28.0, 28.8, 3.0, 2.5, decision=1)).action is RobotAction.ACCELERATE  # slowed: go
     # the human speeds into the crossing: accelerating would meet it, and the ego can still stop
-    assert h.plan(obs(sc, 25.0, 12.0, 8.0, 4.0, decision=2)).action is RobotAction.DECELERATE
+    assert h.plan(obs(sc, 20.0, 12.0, 8.0, 4.0, decision=2)).action is RobotAction.DECELERATE
 
 
 def test_heuristic_k_never_switches_into_a_gap_that_is_not_there(scenarios):

@@ -10,6 +10,7 @@ from sumo_ipl import scenario
 from sumo_ipl.bins import Bins
 from sumo_ipl.planning.model import (CROSSING, GAP_MARGIN_M, LANE_SWITCH, MERGE, ConflictModel, Reward,
                                      euler_steps, leaf_value, travel_time_s, value_of_arrival)
+from sumo_ipl.planning.base import Decision, Planner
 from sumo_ipl.planning.search import TableIndex
 from sumo_ipl.world import euler_step
 
@@ -114,7 +115,7 @@ def test_value_of_arrival_prefers_sooner_and_any_arrival_to_never():
 def test_leaf_goes_on_a_free_road_waits_when_blocked_and_flags_a_certain_collision(scenarios):
     cm, rw = ConflictModel.from_scenario(scenarios["intersection"]), Reward()
     free = leaf_value(cm, -20.0, 20.0, 5.0, 5.0, rw, 0.95)  # the human has passed
-    t_goal = float(travel_time_s(np.array(5.0), np.array(20.0 - cm.goal_d_r_m), 1.0, cm.ego_max_speed_mps))
+    t_goal = float(travel_time_s(np.array(5.0), np.array(20.0 - cm.goal_d_r_m), cm.ego_accel_mps2, cm.ego_max_speed_mps))
     assert free == pytest.approx(value_of_arrival(t_goal, rw, 0.95, 0.5))
     blocked = leaf_value(cm, 10.0, 20.0, 5.0, 5.0, rw, 0.95)  # both arrive together; the ego can stop
     assert -rw.collision < blocked < free
@@ -133,3 +134,67 @@ def test_lane_switch_leaf(scenarios):
     # broadcasting over robot x human states gives the element-wise answers
     grid = leaf_value(cm, np.array([[40.0, 20.0]]), np.array([[20.0], [30.0]]), 5.0, 5.0, rw, 0.95)
     assert grid.shape == (2, 2) and grid[0, 0] == now
+
+
+class _Hold(Planner):
+    """A planner that holds one speed action (the prediction test's robot)."""
+
+    name = "hold"
+
+    def __init__(self, action):
+        self.action = action
+
+    def plan(self, obs):
+        return Decision(self.action, {})
+
+
+@pytest.mark.parametrize("net", ["intersection", "lane_merge"])
+def test_one_decision_predicted_by_the_search_is_what_sumo_does(scenarios, net):
+    """Issue 17: the search's model is the simulated car. One decision period in SUMO, the robot holding
+    each speed action and the human doing what the model predicts for each class (the table's class
+    acceleration at its speed bin): both cars' distances to the point and speeds after every SUMO step
+    match the search's prediction (:func:`predict_motion`) to 1e-6 m and m/s."""
+    from sumo_ipl import cosim
+    from sumo_ipl.human.base import HumanDriver
+    from sumo_ipl.planning.search import PairModels, SearchConfig, SearchModel, predict_motion
+    from sumo_ipl.planning.synthetic import synthetic_policy
+    from sumo_ipl.scenario import InitialState
+    from sumo_ipl.world import SPEED_ACTIONS
+
+    sc = scenarios[net]
+    bins = Bins()
+    # a table whose classes mean different things at different speeds (what a learned one holds)
+    class_accel = np.array([[-0.6, 0.0, 0.7], [-1.3, 0.05, 1.4], [-0.9, -0.1, 0.8]])
+    policy = synthetic_policy(bins)
+    model = PairModels.of([SearchModel(ConflictModel.from_scenario(sc), TableIndex.from_bins(bins),
+                                       np.ascontiguousarray(policy.probs.transpose(1, 0, 2)), np.ones((bins.n_states, 3)),
+                                       policy.past_probs, class_accel, Reward(), SearchConfig(), 0.0)])
+    start = InitialState(d_R_m=30.0, v_R_mps=4.0, d_H_m=35.0, v_H_mps=3.0)
+    spd = sc.steps_per_decision
+    pred_vr, pred_dr, pred_vh, pred_dh = predict_motion(model, start.d_H_m, start.d_R_m, start.v_H_mps,
+                                                        start.v_R_mps, spd)
+    # the speed bin is the human's at the decision, as in the search: middle [1, 5) here
+    assert int(bins.speed_bin(start.v_H_mps)) == 1
+
+    class Predicted(HumanDriver):
+        name = "predicted"
+
+        def __init__(self, c):
+            self.c = c
+
+        def act(self, obs):
+            return float(class_accel[int(bins.speed_bin(obs.v_h_mps)), self.c])
+
+    for i, action in enumerate(SPEED_ACTIONS):
+        for c in range(3):
+            ep = cosim.run_episode(sc, _Hold(action), Predicted(c), initial=start, seed=1,
+                                   intention="aggressive")
+            rows = ep.trace.iloc[1:spd + 1]  # after each SUMO step of the first decision
+            assert len(rows) == spd and not rows["collision"].any()
+            np.testing.assert_allclose(rows["ego_speed_mps"], pred_vr[0, i], atol=1e-6)
+            np.testing.assert_allclose(rows["d_R_m"], pred_dr[0, i], atol=1e-6)
+            np.testing.assert_allclose(rows["human_speed_mps"], pred_vh[0, c], atol=1e-6)
+            np.testing.assert_allclose(rows["d_H_m"], pred_dh[0, c], atol=1e-6)
+    # the robot's actions are its vType's: +accel, 0, -decel over the period
+    assert pred_vr[0, :, 0] - start.v_R_mps == pytest.approx(
+        np.array([sc.ego.accel_mps2, 0.0, -sc.ego.decel_mps2]) * sc.step_length_s)

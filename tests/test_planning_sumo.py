@@ -13,7 +13,6 @@ from sumo_ipl.human import HUMANS, make_human
 from sumo_ipl.human.base import HumanDriver
 from sumo_ipl.human.tables import model_paths, save_policy, save_safe
 from sumo_ipl.planning import make_planner
-from sumo_ipl.planning.search import HUMAN_ACCEL_MPS2
 from sumo_ipl.planning.synthetic import synthetic_policy, synthetic_safe
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -48,7 +47,8 @@ class SyntheticHuman(HumanDriver):
     def act(self, obs):
         bins = self.table.bins
         cell = int(bins.cell(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, bins.padded_history(obs.history)))
-        return HUMAN_ACCEL_MPS2[int(self.rng.choice(3, p=self.table.probs[self.i, cell]))]
+        c = int(self.rng.choice(3, p=self.table.probs[self.i, cell]))
+        return float(self.table.class_accel_mps2[int(bins.speed_bin(obs.v_h_mps)), c])  # as the search moves it
 
 
 @pytest.mark.parametrize("net", NAMES)

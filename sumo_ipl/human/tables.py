@@ -13,6 +13,13 @@ the intention no longer shows, so those states have their own small table, poole
 intentions and indexed by the human's speed bin only: ``past_mean_mps2``, ``past_std_mps2`` and
 ``past_probs`` (the 3^8 layout of the approach is kept; "past" never shares the "near" cells).
 
+What a class means in m/s^2 (``class_accel_mps2``, by the human's speed bin): the mean realised a_H of
+the training demonstrations that fall in each class, both intentions pooled. The planner's search moves
+a predicted human by these (:mod:`sumo_ipl.planning.search`), so a predicted "decelerate" slows the car
+as the demonstrated humans slowed, not at a fixed rate. Pooled over the intentions, because the intention
+shows in *which* class a human chooses (``probs``); pooling keeps each predicted human's motion a function
+of its own class sequence, which the search's factored tree needs (see there).
+
 Safe-probability table (section 4.3): p_G(x, a_R) = (alpha + n) / (alpha + beta + n) with the
 Beta prior alpha = 0.05, beta = 5 in every cell and n the count of (state cell, a_R) in the expert
 demonstrations D_G.
@@ -35,7 +42,7 @@ from ..files import atomic_text, atomic_write, check_input
 from .model_meta import parse_meta
 from ..world import INTENTIONS, RobotAction
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3  # 3: class_accel_mps2
 PRIOR_ALPHA = 0.05
 PRIOR_BETA = 5.0
 
@@ -69,11 +76,14 @@ class PolicyTable:
     past_std_mps2: np.ndarray  # (n_speed,)
     past_probs: np.ndarray  # (n_speed, n_accel_bins)
     meta: dict = field(default_factory=dict)
+    #: (n_speed, n_accel_bins): the mean a_H [m/s^2] of each class by the human's speed bin (module docstring)
+    class_accel_mps2: np.ndarray = field(kw_only=True)
 
     def __post_init__(self):
         n_i, n_c, n_a, n_v = len(self.intentions), self.bins.n_cells, self.bins.n_accel, self.bins.n_speed
         for name, shape in (("mean_mps2", (n_i, n_c)), ("std_mps2", (n_i, n_c)), ("probs", (n_i, n_c, n_a)),
-                            ("past_mean_mps2", (n_v,)), ("past_std_mps2", (n_v,)), ("past_probs", (n_v, n_a))):
+                            ("past_mean_mps2", (n_v,)), ("past_std_mps2", (n_v,)), ("past_probs", (n_v, n_a)),
+                            ("class_accel_mps2", (n_v, n_a))):
             arr = getattr(self, name)
             if arr.shape != shape:
                 raise ModelError(f"policy table {name} has shape {arr.shape}, expected {shape} for its bins; retrain")
@@ -82,6 +92,8 @@ class PolicyTable:
         for std, probs in ((self.std_mps2, self.probs), (self.past_std_mps2, self.past_probs)):
             if np.any(std < 0) or np.any(probs < 0) or not np.allclose(probs.sum(-1), 1.0, atol=1e-6):
                 raise ModelError("policy table has negative std or class probabilities that do not sum to 1; retrain")
+        if np.any(self.bins.accel_bin(self.class_accel_mps2) != np.arange(n_a)):
+            raise ModelError("policy table class_accel_mps2 holds a value outside its own class; retrain")
 
     def gaussian(self, intention_index: int, d_h_m: float, d_r_m: float, v_h_mps: float, v_r_mps: float,
                  history_flat) -> tuple[float, float]:
@@ -193,20 +205,21 @@ def save_policy(table: PolicyTable, path: str | Path) -> None:
     """Write a policy table (``.npz`` + ``.json``)."""
     _save(Path(path), "policy_table", {"mean_mps2": table.mean_mps2, "std_mps2": table.std_mps2, "probs": table.probs,
                                        "past_mean_mps2": table.past_mean_mps2, "past_std_mps2": table.past_std_mps2,
-                                       "past_probs": table.past_probs},
+                                       "past_probs": table.past_probs, "class_accel_mps2": table.class_accel_mps2},
           {"bins": table.bins.to_dict(), "intentions": list(table.intentions), **table.meta})
 
 
 def load_policy(path: str | Path) -> PolicyTable:
     """Read and validate a policy table."""
     names = ("mean_mps2", "std_mps2", "probs", "past_mean_mps2", "past_std_mps2", "past_probs")
-    arrays, meta = _load(Path(path), "policy_table", names)
+    arrays, meta = _load(Path(path), "policy_table", names + ("class_accel_mps2",))
     bins = Bins.from_dict(meta.get("bins", {}))
     intentions = tuple(meta.get("intentions", ()))
     if set(intentions) != set(INTENTIONS):
         raise ModelError(f"{str(path)!r} covers intentions {intentions}, expected {INTENTIONS}; retrain")
     extra = {k: v for k, v in meta.items() if k not in ("bins", "intentions")}
-    return PolicyTable(bins, intentions, *(arrays[n].astype(float) for n in names), extra)
+    return PolicyTable(bins, intentions, *(arrays[n].astype(float) for n in names), extra,
+                       class_accel_mps2=arrays["class_accel_mps2"].astype(float))
 
 
 def save_safe(table: SafeTable, path: str | Path) -> None:

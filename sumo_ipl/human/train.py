@@ -113,15 +113,35 @@ def past_table(df: pd.DataFrame, bins: Bins) -> tuple[np.ndarray, np.ndarray]:
     return mean, np.maximum(std, PAST_STD_FLOOR_MPS2)
 
 
+def class_accel(df: pd.DataFrame, bins: Bins) -> np.ndarray:
+    """What each acceleration class means [m/s^2], by the human's speed bin: the mean a_H of the rows
+    (of the training interactions, on the approach, both intentions pooled) in that class and speed bin
+    (:mod:`sumo_ipl.human.tables`). A (speed bin, class) with fewer than 5 rows takes the class's mean over
+    all speed bins; a class with none, its bin's representative point (:func:`cells.bin_points`)."""
+    rows = df[~is_past(df["d_H_m"].to_numpy(float), df["d_R_m"].to_numpy(float))]
+    a = rows["a_H_mps2"].to_numpy(float)
+    v, c = bins.speed_bin(rows["v_H_mps"].to_numpy(float)), bins.accel_bin(a)
+    fallback = cells.bin_points(np.array([]), bins.accel_mps2, lower_open=True)
+    out = np.empty((bins.n_speed, bins.n_accel))
+    for j in range(bins.n_accel):
+        in_class = c == j
+        pooled = float(a[in_class].mean()) if in_class.sum() >= 5 else float(fallback[j])
+        for i in range(bins.n_speed):
+            pick = in_class & (v == i)
+            out[i, j] = float(a[pick].mean()) if pick.sum() >= 5 else pooled
+    return out
+
+
 def policy_table(models: dict[str, HumanGP], bins: Bins, points: dict, meta: dict,
-                 past: tuple[np.ndarray, np.ndarray]) -> PolicyTable:
+                 past: tuple[np.ndarray, np.ndarray], class_accel_mps2: np.ndarray) -> PolicyTable:
     """Tabulate the GPs at every cell's query point: mean, std and class probabilities (section 4.2);
-    ``past`` is the (mean, std) per speed bin once a car is past the point."""
+    ``past`` is the (mean, std) per speed bin once a car is past the point, ``class_accel_mps2`` what
+    each class means (:func:`class_accel`)."""
     grid = cells.query_grid(bins, points)
     mean, std = zip(*(models[i].predict(grid) for i in INTENTIONS))
     mean, std = np.stack(mean), np.stack(std)
     return PolicyTable(bins, INTENTIONS, mean, std, class_probs(mean, std, bins), past[0], past[1],
-                       class_probs(past[0], past[1], bins), meta)
+                       class_probs(past[0], past[1], bins), meta, class_accel_mps2=class_accel_mps2)
 
 
 def safe_table(df: pd.DataFrame, bins: Bins, actions: tuple[RobotAction, ...], meta: dict) -> SafeTable:
@@ -184,8 +204,8 @@ def train(data: dict[str, pd.DataFrame], actions: dict[str, tuple[RobotAction, .
         save_gp(models, models_dir / f"{sc}.gp.npz",
                 {**common, "bins": config.bins.to_dict(), "cell_points": points,
                  "a_H_range_mps2": policy_meta["a_H_range_mps2"]})
-        save_policy(policy_table(models, config.bins, points, policy_meta, past_table(rows, config.bins)),
-                    policy_path)
+        save_policy(policy_table(models, config.bins, points, policy_meta, past_table(rows, config.bins),
+                                 class_accel(rows, config.bins)), policy_path)
         save_safe(safe_table(df, config.bins, actions[sc], {**common, "n_pairs": int(len(df))}), safe_path)
     return pd.DataFrame([{k: r[k] for k in ("scenario", "intention", "k", "train_mse", "test_mse", "n_fit", "n_test")}
                          for r in results]).sort_values(["scenario", "intention", "k"]).reset_index(drop=True)

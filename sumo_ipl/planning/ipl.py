@@ -37,7 +37,7 @@ from ..errors import InputError, ModelError, SimulationError
 from ..human.tables import (PolicyTable, SafeTable, is_past, load_policy, load_safe,
                             model_paths)
 from ..scenario import Scenario
-from ..world import DECEL_MPS2, SPEED_ACTIONS, Observation, RobotAction, human_column
+from ..world import SPEED_ACTIONS, Observation, RobotAction, human_column
 from .base import Decision, Planner, register_planner
 from .belief import IntentionBelief, observed_likelihood
 from .model import ConflictModel, Reward, switch_time_left_s
@@ -150,9 +150,14 @@ class IntentionPlanner(Planner):
             guide = np.stack([safe.p_safe[:, safe.action_index(a)] for a in acts], axis=1)
         index = TableIndex.from_bins(policy.bins)
         probs = np.ascontiguousarray(policy.probs.transpose(1, 0, 2))  # (cell, intention, class)
+        band = policy.bins.accel_mps2
+        if not (sc.ego.accel_mps2 > band[-1] and -sc.ego.decel_mps2 < band[0]):
+            raise ModelError(f"the ego's vType {sc.ego.vtype!r} (accel {sc.ego.accel_mps2}, decel {sc.ego.decel_mps2} "
+                             f"m/s^2) cannot be told from 'keep' by the model's acceleration bins {list(band)}; give "
+                             "it an accel and decel beyond them")
         model = SearchModel(ConflictModel.from_scenario(sc), index, probs,
-                            guide[:, [acts.index(a) for a in SPEED_ACTIONS]], policy.past_probs, self.reward,
-                            self.config, self.beta)
+                            guide[:, [acts.index(a) for a in SPEED_ACTIONS]], policy.past_probs,
+                            policy.class_accel_mps2, self.reward, self.config, self.beta)
         return _Human(sc, policy, index, model, guide, self._belief(policy), probs)
 
     def _belief(self, policy: PolicyTable, intention: str | None = None) -> IntentionBelief:
@@ -277,7 +282,7 @@ class IntentionPlanner(Planner):
         hs = [self.humans_[i] for i in idx]
         blocks = None
         if hs[0].model.cm.block_lo_m:  # when every other human comes to its zone (constant speed)
-            come = [self._arrival_s(o, h.model.cm) for o, h in zip(obs.pairs, self.humans_)]
+            come = [self._arrival_s(o, h.model.cm, h.scenario.human.decel_mps2) for o, h in zip(obs.pairs, self.humans_)]
             blocks = [[c for j, c in enumerate(come) if j != i] for i in idx]
         return search(self._batch(idx), np.array([h.belief.probs for h in hs]),
                       [o.d_h_m for o in views], [o.d_r_m for o in views], [o.v_h_mps for o in views],
@@ -286,12 +291,12 @@ class IntentionPlanner(Planner):
                       switch_time_left_s(obs.ego_lateral_m), obs.leader_gap_m, obs.leader_speed_mps, blocks)
 
     @staticmethod
-    def _arrival_s(o: Observation, cm: ConflictModel) -> float:
+    def _arrival_s(o: Observation, cm: ConflictModel, decel_mps2: float) -> float:
         """When the human of view ``o`` enters its crossing zone at its current speed [s]; inf when it is
-        past it, or can still stop before it braking at the robot's own rate (a driver stops for a car
-        standing in its way: only one that no longer can is put at risk by it)."""
+        past it, or can still stop before it braking at ``decel_mps2`` (its vType's decel: a driver stops
+        for a car standing in its way, only one that no longer can is put at risk by it)."""
         gap = o.d_h_m - cm.human_front_m
-        if o.d_h_m + cm.human_back_m <= 0 or o.v_h_mps * o.v_h_mps / (2 * -DECEL_MPS2) < gap:
+        if o.d_h_m + cm.human_back_m <= 0 or o.v_h_mps * o.v_h_mps / (2 * decel_mps2) < gap:
             return np.inf
         return 0.0 if gap <= 0 else gap / o.v_h_mps
 

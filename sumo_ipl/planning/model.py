@@ -39,9 +39,9 @@ Robot reward r_R (per decision, discounted by ``gamma`` per decision):
   count the same thing twice and pay the ego for driving into the conflict zone.
 
 Leaf estimate (the value of a state at the search horizon, r_R only, no bonus): the human is assumed to
-keep its speed; the ego either goes (accelerates to its goal at ``ACCEL_MPS2``, allowed when it does not
+keep its speed; the ego either goes (accelerates to its goal at its vType's accel, allowed when it does not
 overlap the human in the conflict zone) or waits (enters the zone when the human has left it; possible
-when it can still stop before the zone). The better one's time to goal T is turned into value with
+when it can still stop before the zone braking at its vType's decel). The better one's time to goal T is turned into value with
 :func:`value_of_arrival`; when neither is possible the leaf is a collision. Lane switch: switch now if the
 gap allows, else the sooner of getting a car length ahead of the human (accelerating, before the lane
 ends) or letting it pass (braking); either way the switch itself then takes ``SWITCH_TIME_S``.
@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scenario import Scenario
-from ..world import ACCEL_MPS2, DECEL_MPS2, follow_accel_cap_mps2
+from ..world import follow_accel_cap_mps2
 
 TIME_COST_PER_S = 1.0
 GOAL_REWARD = 20.0
@@ -104,6 +104,11 @@ class ConflictModel:
     goal_d_r_m: float  # crossing/merge: at the goal once d_R <= goal_d_r_m
     ego_max_speed_mps: float
     human_max_speed_mps: float
+    #: The ego's vType: its accelerate and decelerate actions [m/s^2, > 0] and its emergencyDecel (the
+    #: floor of a gap-keeping cap, :func:`~sumo_ipl.world.follow_accel_cap_mps2`).
+    ego_accel_mps2: float
+    ego_decel_mps2: float
+    ego_emergency_decel_mps2: float
     dt_s: float
     steps_per_decision: int
     #: Several humans: the other humans' crossing zones along the ego's path, in this pair's d_R
@@ -135,7 +140,8 @@ class ConflictModel:
             gap_ahead_m=e.length_m + gap_margin_m, gap_behind_m=h.length_m + gap_margin_m, gap_margin_m=gap_margin_m,
             goal_d_r_m=-(e.length_m + sc.goal_clearance_m),
             ego_max_speed_mps=e.max_speed_mps, human_max_speed_mps=h.max_speed_mps,
-            dt_s=sc.step_length_s, steps_per_decision=sc.steps_per_decision,
+            ego_accel_mps2=e.accel_mps2, ego_decel_mps2=e.decel_mps2,
+            ego_emergency_decel_mps2=e.emergency_decel_mps2, dt_s=sc.step_length_s, steps_per_decision=sc.steps_per_decision,
         )
 
     @classmethod
@@ -201,7 +207,8 @@ class ConflictModel:
 
 #: The fields of :class:`ConflictModel` that differ between pairs (the cars' footprints and limits).
 _PER_PAIR = ("ego_front_m", "ego_back_m", "human_front_m", "human_back_m", "gap_ahead_m", "gap_behind_m",
-             "gap_margin_m", "goal_d_r_m", "ego_max_speed_mps", "human_max_speed_mps")
+             "gap_margin_m", "goal_d_r_m", "ego_max_speed_mps", "human_max_speed_mps", "ego_accel_mps2",
+             "ego_decel_mps2", "ego_emergency_decel_mps2")
 
 
 def switch_has_room(d_r, v_r, duration_s: float):
@@ -216,13 +223,13 @@ def switch_time_left_s(lateral_m: float) -> float:
 
 def euler_steps(v_mps: np.ndarray, a_mps2, n_steps: int, dt_s: float, v_max_mps,
                 room_m: np.ndarray | None = None,
-                leader: tuple[np.ndarray, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+                leader: tuple[np.ndarray, float, float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``n_steps`` SUMO steps of :func:`sumo_ipl.world.euler_step`, element-wise (broadcasting).
 
     Returns (speeds, cumulative distances) after each step, shape ``broadcast shape + (n_steps,)``.
     ``room_m`` is the distance left to a lane end at the start (the car stops there; ``inf``: no end),
     as the co-simulation passes it every step. ``leader`` = (bumper gap [m] at the start, the leader's
-    speed [m/s], which it keeps): every step's acceleration is capped by
+    speed [m/s], which it keeps, the car's decel and emergencyDecel): every step's acceleration is capped by
     :func:`sumo_ipl.world.follow_accel_cap_mps2`, as the co-simulation caps a gap-keeping planner's.
     """
     v, a = np.asarray(v_mps, dtype=float), np.asarray(a_mps2, dtype=float)
@@ -237,7 +244,8 @@ def euler_steps(v_mps: np.ndarray, a_mps2, n_steps: int, dt_s: float, v_max_mps,
         v_k, x_k = speeds[..., k], dist[..., k]
         if leader is not None:  # this step's cap, from this step's gap and speed
             gap = leader[0] + leader[1] * (k * dt_s) - x
-            np.add(v, np.minimum(a, follow_accel_cap_mps2(gap, v, leader[1], dt_s)) * dt_s, out=v_k)
+            np.add(v, np.minimum(a, follow_accel_cap_mps2(gap, v, leader[1], dt_s, leader[2], leader[3])) * dt_s,
+                   out=v_k)
         else:
             np.add(v, adt, out=v_k)
         np.minimum(np.maximum(v_k, 0.0, out=v_k), v_max_mps, out=v_k)
@@ -285,29 +293,29 @@ def leaf_value(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gamma: flo
     """
     if cm.kind == LANE_SWITCH:
         return _leaf_lane_switch(cm, d_h, d_r, v_h, v_r, reward, gamma)
-    vmax = cm.ego_max_speed_mps
+    vmax, acc, dec = cm.ego_max_speed_mps, cm.ego_accel_mps2, cm.ego_decel_mps2
     d_h, d_r, v_h, v_r = (np.asarray(x, dtype=float) for x in (d_h, d_r, v_h, v_r))
     t_h_in = _const_speed_time(d_h - cm.human_front_m, v_h)
     t_h_out = _const_speed_time(d_h + cm.human_back_m, v_h)
-    t_in = travel_time_s(v_r, d_r - cm.ego_front_m, ACCEL_MPS2, vmax)
-    t_goal = travel_time_s(v_r, d_r - cm.goal_d_r_m, ACCEL_MPS2, vmax)
-    t_out = np.minimum(travel_time_s(v_r, d_r + cm.ego_back_m, ACCEL_MPS2, vmax), t_goal)
+    t_in = travel_time_s(v_r, d_r - cm.ego_front_m, acc, vmax)
+    t_goal = travel_time_s(v_r, d_r - cm.goal_d_r_m, acc, vmax)
+    t_out = np.minimum(travel_time_s(v_r, d_r + cm.ego_back_m, acc, vmax), t_goal)
     go_ok = ~((t_in < t_h_out) & (t_h_in < t_out))
-    wait_ok = v_r * v_r / (2 * -DECEL_MPS2) < d_r - cm.ego_front_m  # can still stop before the zone
+    wait_ok = v_r * v_r / (2 * dec) < d_r - cm.ego_front_m  # can still stop before the zone
     if cm.block_lo_m:  # several humans: a wait that stands in another human's crossing (block_arrival_s)
-        stop = d_r - v_r * v_r / (2 * -DECEL_MPS2)
+        stop = d_r - v_r * v_r / (2 * dec)
         for lo, hi, come in zip(cm.block_lo_m, cm.block_hi_m, block_arrival_s):
-            out = t_h_out + travel_time_s(np.zeros(()), np.maximum(stop - lo, 0.0), ACCEL_MPS2, vmax)
+            out = t_h_out + travel_time_s(np.zeros(()), np.maximum(stop - lo, 0.0), acc, vmax)
             wait_ok = wait_ok & ~((stop > lo) & (stop < hi) & (come < out))
     v_go = value_of_arrival(t_goal, reward, gamma, cm.period_s)
     # waiting arrives at max(t_goal, t_h_out + time from the zone entry at rest); value falls with time
-    t_from_entry = travel_time_s(np.zeros(()), cm.ego_front_m - cm.goal_d_r_m, ACCEL_MPS2, vmax)
+    t_from_entry = travel_time_s(np.zeros(()), cm.ego_front_m - cm.goal_d_r_m, acc, vmax)
     v_wait = np.minimum(v_go, value_of_arrival(t_h_out + t_from_entry, reward, gamma, cm.period_s))
     return np.where(go_ok, v_go, np.where(wait_ok, v_wait, -reward.collision))
 
 
 def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gamma: float) -> np.ndarray:
-    vmax, a = cm.ego_max_speed_mps, ACCEL_MPS2
+    vmax, a = cm.ego_max_speed_mps, cm.ego_accel_mps2
     rel = d_h - d_r  # > 0: the human is behind the ego
     # get ahead: gain need_m on the human (human at constant speed) before the lane ends
     need = np.maximum(cm.gap_ahead_m - rel, 0.0)
@@ -324,7 +332,7 @@ def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gam
     t_ahead = np.where(x_ahead <= d_r, t_ahead, np.inf)
     # fall behind: brake to a stop (at the lane end at the latest) and let the human pass
     need2 = np.maximum(rel + cm.gap_behind_m, 0.0)
-    b = -DECEL_MPS2
+    b = cm.ego_decel_mps2
     t_stop = v_r / b
     dvh = v_h - v_r
     t3 = (np.sqrt(np.maximum(dvh * dvh + 2 * b * need2, 0.0)) - dvh) / b

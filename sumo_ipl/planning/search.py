@@ -19,7 +19,16 @@ The tree is expanded level by level as whole numpy arrays (measured cheaper than
 robot's 3 speed actions x the human's 3 acceleration classes for every node of the level before, each
 held for ``m`` decisions (``level_decisions``; m = 1 is one decision). Robot and human motion are
 integrated separately (each depends only on its own action) with the SUMO update rule, then combined for
-the collision check at every SUMO step. Terminal children (goal, collision) are dropped from the next
+the collision check at every SUMO step.
+
+The model's physics is the simulated cars'. The robot's accelerate / keep / decelerate are its vType's
++accel / 0 / -decel (:meth:`sumo_ipl.world.RobotAction.accel_mps2`, held through the same Euler update
+the co-simulation hands to SUMO). A predicted human class moves the human by what that class meant in the
+demonstrations at the human's current speed bin (the policy table's ``class_accel_mps2``), so its
+predicted braking is as hard as the demonstrated humans' braking, not a fixed rate; it depends on the
+human's own state only, which keeps the tree factored (robot states x human states). A test runs one
+decision in SUMO with the human doing what the model predicts and compares both cars' positions and
+speeds with the prediction (``tests/test_planning_model.py``). Terminal children (goal, collision) are dropped from the next
 level. Several (ego, human) pairs of one conflict kind are searched in one call (:class:`PairModels`):
 every array carries a leading pair axis, the robot's too (each pair's colliding point lies at its own
 d_R along the ego's path), and each pair's belief, conflict constants and tables are its own, so every
@@ -39,18 +48,9 @@ import numpy as np
 
 from ..errors import ModelError
 from ..human.tables import is_past
-from ..world import ACCEL_MPS2, DECEL_MPS2
 from .belief import BELIEF_FLOOR, LIKELIHOOD_FLOOR, reward_bonus, reward_bonus_2
 from .model import (CROSSING, LANE_SWITCH, SWITCH_TIME_S, ConflictModel, Reward, euler_steps, leaf_value,
                     switch_has_room, value_of_arrival)
-
-#: Robot speed actions inside the tree, in the order of ``sumo_ipl.world.SPEED_ACTIONS``.
-ROBOT_ACCEL_MPS2 = np.array([ACCEL_MPS2, 0.0, DECEL_MPS2])
-#: The human's representative acceleration per class (decelerate, keep, accelerate) [m/s^2]: the same
-#: magnitudes as the robot's, and outside the table's "keep" band so a predicted class is re-observed
-#: as itself.
-HUMAN_ACCEL_MPS2 = (DECEL_MPS2, 0.0, ACCEL_MPS2)
-
 
 @dataclass(frozen=True)
 class SearchConfig:
@@ -58,7 +58,6 @@ class SearchConfig:
 
     level_decisions: tuple[int, ...] = (1, 1, 1, 1)
     gamma: float = 0.95
-    human_accel_mps2: tuple[float, float, float] = HUMAN_ACCEL_MPS2
     likelihood_floor: float = LIKELIHOOD_FLOOR
     belief_floor: float = BELIEF_FLOOR
 
@@ -145,9 +144,17 @@ class SearchModel:
     probs: np.ndarray  # (n_cells, n_intentions, 3)
     guide_speed: np.ndarray  # (n_states, 3): p_G of the speed actions (ones for IPL)
     past_probs: np.ndarray  # (n_speed, 3): a car past the point, by the human's speed bin (both intentions)
+    class_accel: np.ndarray  # (n_speed, 3): a predicted class's acceleration [m/s^2], by the human's speed bin
     reward: Reward
     config: SearchConfig
     beta: float
+
+
+def robot_accel_mps2(cm: ConflictModel) -> np.ndarray:
+    """The robot's speed actions inside the tree (order of ``sumo_ipl.world.SPEED_ACTIONS``) [m/s^2]:
+    its vType's +accel, 0, -decel; shape (P, 3) for a stacked model, (3,) for one pair."""
+    a = np.asarray(cm.ego_accel_mps2, dtype=float)
+    return np.stack([a, np.zeros_like(a), -np.asarray(cm.ego_decel_mps2, dtype=float)], axis=-1)
 
 
 def batchable(a: SearchModel, b: SearchModel) -> bool:
@@ -175,6 +182,7 @@ class PairModels:
     probs: np.ndarray  # (n_intentions, n_tables * n_cells, 3): intention first, each plane contiguous
     guide_speed: np.ndarray  # (n_tables * n_states, 3)
     past_probs: np.ndarray  # (n_tables * n_speed, 3)
+    class_accel: np.ndarray  # (n_tables * n_speed, 3)
     state_offset: np.ndarray  # (P, 1) int
     speed_offset: np.ndarray  # (P, 1) int
     reward: Reward
@@ -201,7 +209,8 @@ class PairModels:
         for m in models:
             t = next((j for j, o in enumerate(tables) if o.probs is m.probs or (
                 np.array_equal(o.probs, m.probs) and np.array_equal(o.guide_speed, m.guide_speed)
-                and np.array_equal(o.past_probs, m.past_probs))), None)
+                and np.array_equal(o.past_probs, m.past_probs) and np.array_equal(o.class_accel, m.class_accel))),
+                None)
             if t is None:
                 t = len(tables)
                 tables.append(m)
@@ -212,23 +221,29 @@ class PairModels:
         out = cls(ConflictModel.stack(cms, 1), ConflictModel.stack(cms, 3),
                   first.index, np.ascontiguousarray(np.concatenate([m.probs for m in tables]).transpose(1, 0, 2)),
                   np.concatenate([m.guide_speed for m in tables]), np.concatenate([m.past_probs for m in tables]),
-                  which * n_states, which * n_speed, first.reward, first.config, first.beta)
+                  np.concatenate([m.class_accel for m in tables]), which * n_states, which * n_speed, first.reward, first.config, first.beta)
         for k in range(len(first.config.level_decisions)):  # a full tree: 3^k robot and human states per pair
             out.motion_rows(3 ** k, 3 ** k)
         return out
 
-    def motion_rows(self, n_r: int, n_h: int) -> tuple[np.ndarray, np.ndarray]:
-        """The accelerations (rows, 3) and top speeds (rows, 1) of the motion of a level with ``n_r``
-        robot and ``n_h`` human states per pair: rows are the pairs' robot states, then their human states."""
+    def motion_rows(self, n_r: int, n_h: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The constant rows of the motion of a level with ``n_r`` robot and ``n_h`` human states per pair:
+        the robot's accelerations (P * n_r, 3), its decel and emergencyDecel (P * n_r, 2) and the top speeds
+        (rows, 1), rows being the pairs' robot states, then their human states."""
         key = (n_r, n_h)
         if key not in self._rows:
-            p = self.n_pairs
-            a = np.concatenate([np.broadcast_to(ROBOT_ACCEL_MPS2, (p * n_r, 3)),
-                                np.broadcast_to(np.asarray(self.config.human_accel_mps2, dtype=float), (p * n_h, 3))])
+            a = np.repeat(robot_accel_mps2(self.cm), n_r, axis=0)
+            brakes = np.repeat(np.stack([self.cm.ego_decel_mps2, self.cm.ego_emergency_decel_mps2], axis=-1),
+                               n_r, axis=0)
             v_max = np.concatenate([np.repeat(self.cm.ego_max_speed_mps, n_r),
                                     np.repeat(self.cm.human_max_speed_mps, n_h)])[:, None]
-            self._rows[key] = (a, v_max)
+            self._rows[key] = (a, brakes, v_max)
         return self._rows[key]
+
+    def human_accel(self, vh: np.ndarray) -> np.ndarray:
+        """The predicted human's acceleration per class (P * n_h, 3) [m/s^2] at speeds ``vh`` (P, n_h): what
+        each class means at the speed bin of each human state, in each pair's own table."""
+        return self.class_accel[(np.searchsorted(self.index.speed_edges, vh, "right") + self.speed_offset).reshape(-1)]
 
 
 @dataclass(frozen=True)
@@ -255,14 +270,16 @@ def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None):
     each pair's point (P, 1) [m] at the level's start, its speed): the robot keeps a gap behind it
     (integrated apart: the human has no leader here)."""
     (p, n_r), n_h = dr.shape, dh.shape[1]
-    a, v_max = model.motion_rows(n_r, n_h)
+    a_r, brakes, v_max = model.motion_rows(n_r, n_h)
+    a_h = model.human_accel(vh)
     if leader is not None:
         n, room = p * n_r, dr.reshape(-1, 1) if model.cm.kind == LANE_SWITCH else None
-        v_r, x_r = euler_steps(vr.reshape(-1, 1), a[:n], steps, model.cm.dt_s, v_max[:n], room,
-                               ((dr - leader[0]).reshape(-1, 1), leader[1]))
-        v_h, x_h = euler_steps(vh.reshape(-1, 1), a[n:], steps, model.cm.dt_s, v_max[n:])
+        v_r, x_r = euler_steps(vr.reshape(-1, 1), a_r, steps, model.cm.dt_s, v_max[:n], room,
+                               ((dr - leader[0]).reshape(-1, 1), leader[1], brakes[:, :1], brakes[:, 1:]))
+        v_h, x_h = euler_steps(vh.reshape(-1, 1), a_h, steps, model.cm.dt_s, v_max[n:])
         return (v_r.reshape(p, n_r, 3, steps), (dr.reshape(-1)[:, None, None] - x_r).reshape(p, n_r, 3, steps),
                 v_h.reshape(p, n_h, 3, steps), (dh.reshape(-1)[:, None, None] - x_h).reshape(p, n_h, 3, steps))
+    a = np.concatenate([a_r, a_h])
     v = np.concatenate([vr.reshape(-1), vh.reshape(-1)])[:, None]
     d = np.concatenate([dr.reshape(-1), dh.reshape(-1)])
     room = None
@@ -273,6 +290,15 @@ def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None):
     n = p * n_r
     return (v_t[:n].reshape(p, n_r, 3, steps), d_t[:n].reshape(p, n_r, 3, steps),
             v_t[n:].reshape(p, n_h, 3, steps), d_t[n:].reshape(p, n_h, 3, steps))
+
+
+def predict_motion(model: PairModels, d_h, d_r, v_h, v_r, n_steps: int):
+    """The motion the search predicts from one state per pair over ``n_steps`` SUMO steps (no leader): the
+    robot's speeds and distances to the point (P, 3 actions, n_steps) and the human's (P, 3 classes,
+    n_steps), after each step -- the first level of :func:`search`."""
+    col = [np.asarray(x, dtype=float).reshape(-1, 1) for x in (d_h, d_r, v_h, v_r)]
+    v_r_t, d_r_t, v_h_t, d_h_t = _motion(col[3], col[1], col[2], col[0], n_steps, model)
+    return v_r_t[:, 0], d_r_t[:, 0], v_h_t[:, 0], d_h_t[:, 0]
 
 
 def _cells(model: PairModels, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None):

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..world import DECEL_MPS2, Observation, RobotAction, euler_step
+from ..errors import SimulationError
+from ..world import Observation, RobotAction, euler_step
 from .base import Decision, Planner, register_planner
 from .model import ConflictModel, switch_has_room, switch_time_left_s
 
@@ -41,6 +42,29 @@ class YieldPlanner(_RulePlanner):
 
     def plan(self, obs: Observation) -> Decision:
         return Decision(self._go(obs) if all(o.human_passed for o in obs.pairs) else self._wait(obs))
+
+
+class OracleRulePlanner(_RulePlanner):
+    """The world's stake, by rule: told every human's true intention (:meth:`reveal`, as ``oracle-myopic``
+    is), it claims the conflict (``go``) when every human it has not yet let pass is conservative, and
+    waits (``yield``) while an aggressive one has not passed. cost(yield) - cost(oracle-rule) is what
+    knowing the intention can be worth in a scenario (docs/human_model.md, "The adequacy gate")."""
+
+    name = "oracle-rule"
+
+    def reset(self, scenario, rng) -> None:
+        super().reset(scenario, rng)
+        self.intentions = None
+
+    def reveal(self, *intentions: str) -> None:
+        self.intentions = intentions
+
+    def plan(self, obs: Observation) -> Decision:
+        if self.intentions is None or len(self.intentions) != len(obs.pairs):
+            raise SimulationError("oracle-rule was not told every human's intention; run it through "
+                                  "cosim.run_episode, which reveals them after reset")
+        wait = any(i == "aggressive" and not o.human_passed for i, o in zip(self.intentions, obs.pairs))
+        return Decision(self._wait(obs) if wait else self._go(obs))
 
 
 class HeuristicPlanner(_RulePlanner):
@@ -109,7 +133,7 @@ class HeuristicPlanner(_RulePlanner):
 
     def _can_stop(self, obs: Observation) -> bool:
         """Can the ego, braking, still stop before the conflict zone of every human it has not passed?"""
-        stop_m = obs.v_r_mps * obs.v_r_mps / (2 * -DECEL_MPS2)
+        stop_m = obs.v_r_mps * obs.v_r_mps / (2 * self.scenario.ego.decel_mps2)
         return all(stop_m < o.d_r_m - cm.ego_front_m for o, cm, v in zip(obs.pairs, self.cms, self.scenario.pairs)
                    if not v.at_goal(o.d_r_m, o.ego_lane_index))
 
@@ -123,7 +147,7 @@ class HeuristicPlanner(_RulePlanner):
     def _meets(self, obs: Observation, cm: ConflictModel) -> bool:
         d_r, d_h, v_r, v_h = obs.d_r_m, obs.d_h_m, obs.v_r_mps, obs.v_h_mps
         a_h = obs.history[-1][1] if obs.history else 0.0  # the human keeps its last acceleration
-        a_r = RobotAction.ACCELERATE.accel_mps2
+        a_r = RobotAction.ACCELERATE.accel_mps2(self.scenario.ego)
         d_rs, d_hs = [], []
         for _ in range(round(self.LOOKAHEAD_S / cm.dt_s)):  # the motion step by step, then one collision test
             v_r, dx = euler_step(v_r, a_r, cm.dt_s, cm.ego_max_speed_mps)
@@ -145,4 +169,5 @@ class HeuristicPlanner(_RulePlanner):
 
 register_planner("go", GoPlanner)
 register_planner("yield", YieldPlanner)
+register_planner("oracle-rule", OracleRulePlanner)
 register_planner("heuristic", HeuristicPlanner)

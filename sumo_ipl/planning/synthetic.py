@@ -31,7 +31,14 @@ def synthetic_policy(bins: Bins = Bins(), brake_mps2: float = BRAKE_MPS2, spread
     std = np.full_like(mean, spread_mps2)
     past_mean, past_std = np.zeros(bins.n_speed), np.full(bins.n_speed, spread_mps2)  # past the point: keep
     return PolicyTable(bins, INTENTIONS, mean, std, class_probs(mean, std, bins), past_mean, past_std,
-                       class_probs(past_mean, past_std, bins), {"synthetic": True})
+                       class_probs(past_mean, past_std, bins), {"synthetic": True},
+                       class_accel_mps2=synthetic_class_accel(bins, brake_mps2))
+
+
+def synthetic_class_accel(bins: Bins = Bins(), brake_mps2: float = BRAKE_MPS2) -> np.ndarray:
+    """What each class means for the synthetic humans, at every speed: they brake at ``brake_mps2``;
+    "accelerate" (which they never choose) is taken as +1 m/s^2."""
+    return np.tile([brake_mps2, 0.0, 1.0], (bins.n_speed, 1))
 
 
 def synthetic_safe(bins: Bins = Bins(), lane_switch: bool = False, n_demo: float = 50.0) -> SafeTable:

@@ -1,19 +1,30 @@
-"""Check (c) of docs/human_model.md, by episodes: what knowing the intention is worth in a scenario.
+"""Check (c) of docs/human_model.md and the adequacy gate, by episodes: what knowing the intention is
+worth in a scenario, and whether the planner's model can take it.
 
-Before a study asks whether exploring pays, a world must let knowing the intention pay at all. For
-every setting, ``runs`` paired runs (run r: seed ``seed + r``, the human aggressive on even runs and
-conservative on odd ones, so both are met equally often) of three planners with the same look-ahead:
+Before a study asks whether exploring pays, a world must let knowing the intention pay at all, and the
+planner's model must be able to use what it knows. For every setting, ``runs`` paired runs (run r: seed
+``seed + r``, the human aggressive on even runs and conservative on odd ones, so both are met equally
+often) of five planners:
 
 - ``myopic``: the mean MDP of its current belief (eq. 4 with beta = 0);
 - ``oracle-myopic``: the belief fixed to the true intention (the upper bound of what exploring can gain);
-- ``prior-myopic``: the belief never leaves the prior (what updating the belief adds).
+- ``prior-myopic``: the belief never leaves the prior (what updating the belief adds);
+- ``yield``: wait until every human has passed (knows nothing, risks nothing);
+- ``oracle-rule``: claim against a conservative human, wait for an aggressive one (sees the intention).
 
-It reports, each difference over the runs where both of its planners reached the goal (as the study's
-report pairs them): the value of perfect information VPI = T(myopic) - T(oracle-myopic) with its 95 %
-t-interval, what updating is worth T(prior-myopic) - T(myopic), oracle-myopic's mean T(goal) against
-each intention (the stake: what the intention changes for a robot that knows it), and the share of
-runs over at the first decision.
-The target (issue 9): VPI of at least :data:`VPI_TARGET_S` in every safe setting.
+Check (c) (issue 9): the value of perfect information VPI = T(myopic) - T(oracle-myopic), with its 95 %
+t-interval, and what updating is worth T(prior-myopic) - T(myopic), each over the runs where both of its
+planners reached the goal (as the study's report pairs them); oracle-myopic's mean T(goal) against each
+intention; the share of runs over at the first decision. Target: VPI >= :data:`VPI_TARGET_S` in safe
+settings (printed, not gated).
+
+The gate (issue 17), written down before any study: cost = T(goal), a run that does not reach the goal
+counted as the scenario's time limit; the world's **stake** = cost(yield) - cost(oracle-rule) (means over
+all runs). Where the stake is at least :data:`STAKE_MIN_S`, oracle-myopic must realise at least
+:data:`SHARE_MIN` of it, (cost(yield) - cost(oracle-myopic)) / stake; in every cell it may collide no more
+often than ``yield`` (never, in the safe settings). A cell with a smaller stake passes the gate but is "not
+testable": there is nothing there for knowing the intention to win, so no finding about exploration can
+show.
 """
 
 from __future__ import annotations
@@ -31,8 +42,11 @@ from ..scenario import Scenario
 from ..sumo import Sumo
 from .paired import mean_ci
 
-PLANNERS = ("myopic", "oracle-myopic", "prior-myopic")
+PLANNERS = ("myopic", "oracle-myopic", "prior-myopic", "yield", "oracle-rule")
+RULES = ("yield", "oracle-rule")  # no models
 VPI_TARGET_S = 1.5
+STAKE_MIN_S = 1.0
+SHARE_MIN = 0.8
 
 
 @dataclass(frozen=True)
@@ -54,11 +68,41 @@ class ValueResult:
     oracle_aggressive_s: float
     oracle_conservative_s: float
     first_decision_share: float  # runs of any planner that ended at the first decision
+    cost_s: dict  # per planner: mean cost over all runs (T(goal), a failure counted as the time limit)
+    collisions: dict  # per planner: runs that ended in a collision
+
+    @property
+    def vpi_ok(self) -> bool:
+        """Check (c): only a safe setting has a target, VPI at least VPI_TARGET_S."""
+        return self.setting != "safe" or self.vpi_s >= VPI_TARGET_S
+
+    @property
+    def stake_s(self) -> float:
+        return self.cost_s["yield"] - self.cost_s["oracle-rule"]
+
+    @property
+    def share(self) -> float:
+        """What of the stake oracle-myopic realises (nan without a stake)."""
+        stake = self.stake_s
+        return (self.cost_s["yield"] - self.cost_s["oracle-myopic"]) / stake if stake > 0 else math.nan
+
+    @property
+    def testable(self) -> bool:
+        return self.stake_s >= STAKE_MIN_S
+
+    @property
+    def gate(self) -> str:
+        """``pass``, ``FAIL`` (with the reason) or ``not testable`` (the module docstring)."""
+        allowed = 0 if self.setting == "safe" else self.collisions["yield"]
+        if self.collisions["oracle-myopic"] > allowed:
+            return f"FAIL: oracle-myopic collides {self.collisions['oracle-myopic']} times, yield {self.collisions['yield']}"
+        if not self.testable:
+            return f"not testable: stake {self.stake_s:.2f} s < {STAKE_MIN_S:g} s"
+        return "pass" if self.share >= SHARE_MIN else f"FAIL: oracle-myopic realises {self.share:.0%} < {SHARE_MIN:.0%}"
 
     @property
     def ok(self) -> bool:
-        """Only a safe setting has a target: there knowing must be worth at least VPI_TARGET_S."""
-        return self.setting != "safe" or self.vpi_s >= VPI_TARGET_S
+        return not self.gate.startswith("FAIL")
 
 
 def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "participant", runs: int = 40,
@@ -69,14 +113,18 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
     out = []
     for setting in settings:
         t = {p: np.full(runs, np.nan) for p in PLANNERS}
+        cost = {p: np.full(runs, sc.time_limit_s) for p in PLANNERS}
+        collisions = dict.fromkeys(PLANNERS, 0)
         first = 0
         intentions = [("aggressive", "conservative")[r % 2] for r in range(runs)]
         for name in PLANNERS:
             for r in range(runs):
-                ep = cosim.run_episode(sc, make_planner(name, models_dir=models_dir), make_human(human),
+                kw = {} if name in RULES else {"models_dir": models_dir}
+                ep = cosim.run_episode(sc, make_planner(name, **kw), make_human(human),
                                        setting=setting, intention=intentions[r], seed=seed + r, sim=sim)
                 if ep.outcome == "goal":
-                    t[name][r] = ep.metrics.t_goal_s
+                    t[name][r] = cost[name][r] = ep.metrics.t_goal_s
+                collisions[name] += int(ep.outcome == "collision")
                 first += int(ep.trace["decision"].iloc[-1] == 0)
                 if progress is not None:
                     progress.update(1)
@@ -88,7 +136,8 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
         out.append(ValueResult(
             sc.name, setting, human, runs, int(vpi_pairs.sum()),
             _mean(t["myopic"][vpi_pairs]), _mean(t["oracle-myopic"][vpi_pairs]), _mean(t["prior-myopic"][upd_pairs]),
-            vpi, vpi_half, upd, upd_half, *(_mean(v) for v in by), first / (runs * len(PLANNERS))))
+            vpi, vpi_half, upd, upd_half, *(_mean(v) for v in by), first / (runs * len(PLANNERS)),
+            {p: float(cost[p].mean()) for p in PLANNERS}, collisions))
     return out
 
 
@@ -97,17 +146,28 @@ def _mean(v: np.ndarray) -> float:
 
 
 def report(results: list[ValueResult]) -> str:
-    """The figures as a plain-text table, with the safe settings' verdicts."""
+    """Check (c) and the gate as two plain-text tables."""
     w = max([len("scenario"), *(len(r.scenario) for r in results)])
     lines = [f"{'scenario':{w}s} {'setting':7s} {'human':11s} | pairs | T myopic / oracle / prior [s] | "
              f"VPI [s] (95 % CI)      | updating worth [s] | oracle aggr / cons [s] | first decision | "
              f"VPI >= {VPI_TARGET_S} s"]
     for r in results:
-        verdict = ("pass" if r.ok else "FAIL") if r.setting == "safe" else "-"
+        verdict = ("pass" if r.vpi_ok else "miss") if r.setting == "safe" else "-"
         lines.append(
             f"{r.scenario:{w}s} {r.setting:7s} {r.human:11s} | {r.pairs:5d} | "
             f"{r.myopic_s:6.2f} / {r.oracle_s:6.2f} / {r.prior_s:6.2f}  | "
             f"{r.vpi_s:+5.2f} ({r.vpi_s - r.vpi_half_s:+5.2f} to {r.vpi_s + r.vpi_half_s:+5.2f}) | "
             f"{r.updating_s:+5.2f} +- {r.updating_half_s:4.2f}      | {r.oracle_aggressive_s:6.2f} / "
             f"{r.oracle_conservative_s:6.2f}        | {r.first_decision_share:14.2f} | {verdict}")
+    lines += ["", f"The gate (cost = T(goal), a failure = the time limit; stake = cost(yield) - cost(oracle-rule); "
+              f"oracle-myopic must realise >= {SHARE_MIN:.0%} of a stake >= {STAKE_MIN_S:g} s and collide no more "
+              "than yield, never when safe)",
+              f"{'scenario':{w}s} {'setting':7s} {'human':11s} | cost yield / oracle-rule / oracle-myopic / myopic [s] | "
+              "stake [s] | share | collisions o-myopic / yield | gate"]
+    for r in results:
+        c = r.cost_s
+        share = "    -" if math.isnan(r.share) else f"{r.share:5.0%}"
+        lines.append(f"{r.scenario:{w}s} {r.setting:7s} {r.human:11s} | {c['yield']:10.2f} / {c['oracle-rule']:11.2f} / "
+                     f"{c['oracle-myopic']:13.2f} / {c['myopic']:6.2f}     | {r.stake_s:9.2f} | {share} | "
+                     f"{r.collisions['oracle-myopic']:10d} / {r.collisions['yield']:5d}       | {r.gate}")
     return "\n".join(lines)
