@@ -42,6 +42,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         sc = scenario.load(None, args.routes, args.network, models_dir=args.models, humans=args.humans)
     else:
         sc = scenario.load(args.network, args.routes, args.scenario, models_dir=args.models, humans=args.humans)
+    _check_humans(args.humans, sc)
     params = {} if args.beta is None else {"beta": args.beta}
     planner, human = make_planner(args.planner, **params), make_human(args.human)
     viz = cli_viz.prepare_run(args, sc)  # checks --rerun/--gui before SUMO starts
@@ -74,6 +75,19 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"  trace      {path} ({len(ep.trace)} rows, one per SUMO step)")
     cli_viz.after_run(args, ep, sc, viz)
     return 0
+
+
+def _check_humans(text: str | None, sc) -> None:
+    """``--humans ID,ID`` names each further human once, and neither the ego nor the first human."""
+    if not text or text == "auto":
+        return
+    ids = [h for h in text.split(",") if h]
+    twice = next((h for h in ids if ids.count(h) > 1), None)
+    if twice is not None:
+        raise InputError(f"--humans names {twice!r} twice; name each further human once")
+    for role, car in (("the ego", sc.ego), ("the first human", sc.human)):
+        if car.id in ids:
+            raise InputError(f"--humans names {car.id!r}, which is {role}; give only the further humans' ids")
 
 
 def _sumo_args(text: str | None) -> tuple[str, ...]:
@@ -208,9 +222,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     actions = {n: LANE_SWITCH_ACTIONS if sc.lane_switch else SPEED_ACTIONS for n, sc in scenarios.items()}
     config = TrainConfig(tuple(args.ks), args.n_fit, 0.2, args.seed, Bins())
     models_dir, eval_dir = Path(args.models), Path(args.eval)
-    eval_dir.mkdir(parents=True, exist_ok=True)
-    with tqdm(desc="train GPs", unit="fit", file=sys.stderr) as bar:
+    with tqdm(desc="train GPs", unit="fit", file=sys.stderr, delay=1) as bar:  # (a refusal: one line)
         mse = train(data, actions, models_dir, config, workers=args.workers, progress=bar, data_meta=metas)
+    eval_dir.mkdir(parents=True, exist_ok=True)  # (only now: data that train refuses leaves no folder)
 
     csv = eval_dir / "fig3_mse.csv"
     atomic_write(csv, lambda tmp: mse.to_csv(tmp, index=False, float_format="%.6f"))

@@ -11,6 +11,10 @@ class InputError(SumoIplError):
     """A file, id or option given by the user is missing, malformed or out of range."""
 
 
+class OutputError(SumoIplError):
+    """A file could not be written: its disk is full, or its folder was made read-only meanwhile."""
+
+
 class SimulationError(SumoIplError):
     """SUMO refused or failed an operation (start, insertion, stepping)."""
 

@@ -13,6 +13,7 @@ an error leaves no half-written file; :func:`export` is what ``sumo-ipl export``
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Iterable, Mapping
@@ -29,6 +30,9 @@ from .sumo import COLLISION_OPTIONS, SUBLANE_RESOLUTION_M
 CARS = ("ego", "human")
 #: ``--format`` -> the file ending it writes.
 FORMATS = {"fcd": ".fcd.xml", "replay": ".replay.sumocfg", "parquet": ".parquet", "csv": ".csv"}
+#: How far a car's front bumper may lie from the centre line of the lane the trace names [m] (a lane's
+#: width: a sublane switch moves it half a lane over before its lane changes).
+OFF_LANE_M = 3.2
 FCD_COLUMNS = ("time_s", *(f"{c}_{q}" for c in CARS for q in ("x_m", "y_m", "angle_deg", "speed_mps", "lane")))
 
 
@@ -76,7 +80,9 @@ def to_fcd(trace: pd.DataFrame, path: str | Path, *, scenario: Scenario | None =
     require_columns(trace, FCD_COLUMNS)
     ids = dict(vehicle_ids or ({"ego": scenario.ego.id, "human": scenario.human.id} if scenario else {c: c for c in CARS}))
     types = dict(vtypes or _vtypes(trace, scenario))
-    pos = {car: _lane_positions(trace, car, scenario) for car in CARS}
+    measured = _on_network(trace, scenario) if scenario is not None else {}
+    pos = {car: trace[f"{car}_lane_pos_m"].astype(float).tolist() if f"{car}_lane_pos_m" in trace
+           else measured.get(car) for car in CARS}
     f = f"{{:.{precision}f}}"
     fmt_time = "{:.2f}" if precision <= 2 else f  # SUMO writes times with 2 decimals at least
 
@@ -121,7 +127,7 @@ def to_replay(trace: pd.DataFrame, path: str | Path, scenario: Scenario | None) 
     dt = scenario.step_length_s
     written: list[Path] = []
     try:
-        written.append(to_fcd(trace, fcd, scenario=scenario))
+        written.append(to_fcd(_out_of_the_junction(trace, scenario, dt), fcd, scenario=scenario))
         written.append(_atomic_write(types, _vtypes_file(scenario)))
         rel = lambda p: os.path.relpath(Path(p).resolve(), config.resolve().parent)  # noqa: E731  (SUMO reads paths relative to the config)
         options = [("net-file", rel(scenario.network_path)), ("additional-files", types.name),
@@ -141,6 +147,47 @@ def to_replay(trace: pd.DataFrame, path: str | Path, scenario: Scenario | None) 
         for p in written:
             p.unlink(missing_ok=True)
         raise
+
+
+def _out_of_the_junction(trace: pd.DataFrame, scenario: Scenario, dt: float) -> pd.DataFrame:
+    """The trace for the replay's FCD file: ``trace`` itself, plus one row a step after its end when a car
+    ends inside a junction (on an internal lane), which puts that car at the start of the lane the junction
+    leads to (the other car repeats its last row).
+
+    Why: the fcd-replay device gives each vehicle a route of the normal edges its FCD lanes lie on
+    (internal ones left out) and moves it every step with ``moveToXY(..., keepRoute=7)``, which keeps
+    the vehicle on that route. A car whose trace ends inside the junction (the human entering it as
+    the ego reaches its goal) would have a route that stops at its approach edge; the internal lane
+    leads off that route, so SUMO leaves the car at the end of the approach lane (lane and pos stuck
+    there, x/y still the trace's) instead of on the internal lane; right of way plays no part (speed
+    mode 0). The extra row adds the edge after the junction to the route. It lies at the replay's
+    ``end``, so it is never replayed: the replay shows the trace's steps only.
+    """
+    require_columns(trace, FCD_COLUMNS)
+    import sumolib
+
+    net = sumolib.net.readNet(str(scenario.network_path), withInternal=True)
+    last = trace.iloc[-1].copy()
+    extended = False
+    for car in CARS:
+        try:
+            lane = net.getLane(str(last[f"{car}_lane"]))
+        except KeyError:
+            continue  # to_fcd says which lane the network lacks
+        while lane.getEdge().getFunction() == "internal" and lane.getOutgoing():
+            lane = lane.getOutgoing()[0].getToLane()
+        if lane.getID() == last[f"{car}_lane"]:
+            continue
+        (x0, y0), (x1, y1) = lane.getShape()[:2]
+        last[[f"{car}_lane", f"{car}_x_m", f"{car}_y_m"]] = [lane.getID(), x0, y0]
+        last[f"{car}_angle_deg"] = math.degrees(math.atan2(x1 - x0, y1 - y0)) % 360.0  # 0 = north, clockwise
+        if f"{car}_lane_pos_m" in trace:
+            last[f"{car}_lane_pos_m"] = 0.0
+        extended = True
+    if not extended:
+        return trace
+    last["time_s"] = round(float(last["time_s"]) + dt, 6)
+    return pd.concat([trace, last.to_frame().T.astype(trace.dtypes.to_dict())], ignore_index=True)
 
 
 def _vtypes_file(scenario: Scenario) -> list[str]:
@@ -175,22 +222,28 @@ def _vtypes(trace: pd.DataFrame, scenario: Scenario | None) -> dict[str, str]:
     return {"ego": scenario.ego.vtype, "human": human}
 
 
-def _lane_positions(trace: pd.DataFrame, car: str, scenario: Scenario | None) -> list[float] | None:
-    if f"{car}_lane_pos_m" in trace:
-        return trace[f"{car}_lane_pos_m"].astype(float).tolist()
-    if scenario is None:
-        return None
+def _on_network(trace: pd.DataFrame, scenario: Scenario) -> dict[str, list[float]]:
+    """Each car's front bumper along its lane, measured on the scenario's network; a lane the network
+    lacks, or a car more than :data:`OFF_LANE_M` from its lane, means the trace ran on another network
+    (InputError), whether or not the trace has its own lane positions."""
     import sumolib
 
     net = sumolib.net.readNet(str(scenario.network_path), withInternal=True)
-    out = []
-    for lane_id, x, y in zip(trace[f"{car}_lane"], trace[f"{car}_x_m"], trace[f"{car}_y_m"]):
-        try:
-            lane = net.getLane(str(lane_id))
-        except KeyError:
-            raise InputError(f"lane {lane_id!r} of the trace is not in network {scenario.network_path.name}; "
-                             "give the network the trace was run on") from None
-        out.append(min(max(lane.getClosestLanePosAndDist((x, y))[0], 0.0), lane.getLength()))
+    where = f"network {scenario.network_path.name}"
+    out = {}
+    for car in CARS:
+        out[car] = []
+        for t, lane_id, x, y in zip(trace["time_s"], trace[f"{car}_lane"], trace[f"{car}_x_m"], trace[f"{car}_y_m"]):
+            try:
+                lane = net.getLane(str(lane_id))
+            except KeyError:
+                raise InputError(f"lane {lane_id!r} of the trace is not in {where}; give the network the trace "
+                                 "was run on (--network)") from None
+            s, off = lane.getClosestLanePosAndDist((x, y))
+            if not off <= OFF_LANE_M:
+                raise InputError(f"the trace's {car} is {off:.1f} m off lane {lane_id!r} of {where} at t = {t:g} s; "
+                                 "give the network the trace was run on (--network)")
+            out[car].append(min(max(s, 0.0), lane.getLength()))
     return out
 
 

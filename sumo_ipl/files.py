@@ -18,7 +18,7 @@ import tomllib
 from pathlib import Path
 from typing import Callable, Iterator
 
-from .errors import InputError
+from .errors import InputError, OutputError
 
 _TMP_RANDOM = 8  # characters tempfile.mkstemp adds to a name
 
@@ -99,7 +99,8 @@ def check_output(path: str | Path, suffixes: tuple[str, ...], what: str) -> Path
 def check_output_in(folder: str | Path, name: str, suffixes: tuple[str, ...], what: str) -> Path:
     """``folder / name`` if it is a file name in ``folder`` (no folder part, not absolute, not a
     symbolic link, which a write would replace or follow out of it) and :func:`check_output` accepts
-    it; else a one-line InputError."""
+    it (or, when ``folder`` does not exist yet, :func:`check_output_dir` accepts the folder); else a
+    one-line InputError."""
     folder, path = Path(folder), Path(folder) / name
     if Path(name).name != name or name in ("", ".", "..") or os.path.isabs(name) or "\0" in name:
         raise InputError(f"the {what} name {name!r} is not a plain file name: it would be written outside "
@@ -107,6 +108,9 @@ def check_output_in(folder: str | Path, name: str, suffixes: tuple[str, ...], wh
     if path.is_symlink():
         raise InputError(f"the {what} {str(path)!r} is a symbolic link (to {os.readlink(path)!r}); remove it "
                          "or choose another folder")
+    if not folder.exists():
+        check_output_dir(folder, f"folder of the {what}")
+        return path
     return check_output(path, suffixes, what)
 
 
@@ -158,14 +162,25 @@ def read_toml(path: Path, what: str) -> dict:
         raise InputError(f"{what} {str(path)!r} is not valid TOML ({reason}); fix its syntax (UTF-8 text)") from None
 
 
+def write_failed(path: str | Path, exc: OSError, then: str = "run it again") -> OutputError:
+    """The one-line error of a write that failed (a full disk, a folder made read-only, ...)."""
+    why = exc.strerror or str(exc) or type(exc).__name__
+    return OutputError(f"cannot write {str(path)!r} ({why}); free space on its disk or fix its folder's "
+                       f"permissions, then {then}")
+
+
 @contextlib.contextmanager
 def atomic_file(path: str | Path) -> Iterator[Path]:
     """A temporary path next to ``path`` to write to; it becomes ``path`` only if the block succeeds.
 
-    The file gets the permissions a plain ``open`` would give (``mkstemp`` makes it owner-only).
+    The file gets the permissions a plain ``open`` would give (``mkstemp`` makes it owner-only). A
+    write that fails on the file system (``OSError``: disk full, permission lost) is an OutputError.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=_tmp_prefix(path), suffix=path.suffix, dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=_tmp_prefix(path), suffix=path.suffix, dir=path.parent)
+    except OSError as exc:
+        raise write_failed(path, exc) from None
     os.close(fd)
     try:
         yield Path(tmp)
@@ -173,6 +188,9 @@ def atomic_file(path: str | Path) -> Iterator[Path]:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise write_failed(path, exc) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

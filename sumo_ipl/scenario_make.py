@@ -21,6 +21,8 @@ import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from xml.etree.ElementTree import ParseError
+from xml.sax import SAXException
 
 import sumolib
 
@@ -80,7 +82,12 @@ def route_edges(net: sumolib.net.Net, text: str, role: str, routes: Path | None 
     route in ``routes``; consecutive edges must be connected in the network (per sumolib)."""
     ids = tuple(text.replace(",", " ").split())
     if len(ids) == 1 and routes is not None and not net.hasEdge(ids[0]):
-        named = {r.id: r.edges.split() for r in sumolib.xml.parse(str(routes), "route") if r.hasAttribute("id")}
+        try:
+            named = {r.id: r.edges.split() for r in sumolib.xml.parse(str(routes), "route") if r.hasAttribute("id")}
+        except (UnicodeDecodeError, ParseError, SAXException, ValueError) as exc:
+            reason = " ".join(str(exc).split()) or type(exc).__name__
+            raise InputError(f"route file {str(routes)!r} cannot be read as XML ({reason}); give a SUMO route "
+                             "file (UTF-8 XML)") from None
         if ids[0] not in named:
             raise InputError(f"--{role} {text!r} is neither an edge of the network nor a route of "
                              f"{str(routes)!r}; give edge ids or a route id")
@@ -118,6 +125,16 @@ def fitted_ranges(v_lim: dict[str, float], room: dict[str, tuple[float, float]],
                   overrides: dict[str, dict[str, tuple[float, float]]]) -> dict[str, dict[str, tuple[float, float]]]:
     """The rule's ranges (module docstring) for first-lane speed limits ``v_lim`` and distance rooms
     ``room`` [m] per car ("R", "H"), with ``overrides`` per setting taking precedence."""
+    for setting, given in overrides.items():
+        for key, (lo, hi) in given.items():
+            car = key[2]
+            who = "ego" if car == "R" else "human"
+            bound = room[car] if key.startswith("d_") else (0.0, math.floor(v_lim[car] * 100) / 100)
+            if lo < bound[0] - 1e-9 or hi > bound[1] + 1e-9:
+                why = ("the room its first edge leaves" if key.startswith("d_")
+                       else "its top speed, the speed limit of its first lane")
+                raise InputError(f"--{setting} {key}={lo:g}:{hi:g} is outside {bound[0]:.2f}..{bound[1]:.2f} "
+                                 f"({why} for the {who}); give a range within it")
     out = {}
     for setting in SETTINGS:
         ranges = {}
@@ -188,7 +205,7 @@ def write(made: Made, network: Path, out_dir: Path, overwrite: bool = False) -> 
     out_dir = Path(out_dir)
     if not out_dir.is_dir():
         raise InputError(f"output folder {str(out_dir)!r} does not exist; create it or pass --out DIR")
-    paths = [check_output_in(out_dir, f"{made.name}{ext}", (Path(ext).suffix,), "scenario file")
+    paths = [check_output_in(out_dir, f"{made.name}{ext}", (ext[ext.rfind("."):],), "scenario file")
              for ext in (".rou.xml", ".scenario.toml", ".sumocfg", ".study.toml")]
     for p in paths:
         if p.exists() and not overwrite:

@@ -22,7 +22,7 @@ import libsumo
 import numpy as np
 from libsumo import constants as tc
 
-from .errors import SimulationError, VehicleLeft
+from .errors import InputError, SimulationError, VehicleLeft
 
 #: Speed mode 32: every safety check off except "disregard right of way inside the junction",
 #: i.e. the car does exactly what it is told (README, "Co-simulation").
@@ -58,6 +58,26 @@ class CarState(NamedTuple):
     lane_id: str
     lane_index: int
     lane_pos_m: float  # front bumper along the lane
+
+
+_WAITS = "makes SUMO wait for TraCI clients (sumo-ipl drives SUMO in-process)"
+_EXITS = "makes SUMO write a file and exit instead of simulating"
+_INPUT = "replaces the scenario's network, routes or configuration (give them as NETWORK, --routes, --scenario)"
+_OURS = "is set by sumo-ipl from the scenario file and --seed"
+#: ``--sumo-args`` options refused, with why: they make SUMO wait, exit, write elsewhere or replace
+#: what the scenario sets.
+REFUSED_OPTIONS = {
+    "--remote-port": _WAITS, "--num-clients": _WAITS,
+    "-C": _EXITS, "--save-configuration": _EXITS, "--save-configuration.relative": _EXITS,
+    "--save-template": _EXITS, "--save-schema": _EXITS, "--save-commented": _EXITS,
+    "--help": "makes SUMO print its help and exit", "-?": "makes SUMO print its help and exit",
+    "--version": "makes SUMO print its version and exit", "-V": "makes SUMO print its version and exit",
+    "--output-prefix": "makes SUMO write its outputs elsewhere than their names say (give each output its path)",
+    "-c": _INPUT, "--configuration-file": _INPUT, "-n": _INPUT, "--net-file": _INPUT,
+    "-r": _INPUT, "--route-files": _INPUT,
+    "--step-length": _OURS, "--seed": _OURS, "--random": _OURS, "-b": _OURS, "--begin": _OURS,
+    "-e": _OURS, "--end": _OURS,
+}
 
 
 @dataclass(frozen=True)
@@ -170,14 +190,18 @@ class Sumo:
                                       "`sumo -n NET -r ROUTES`") from None
 
     def check_options(self, net_file: str, route_file: str, extra_args: Sequence[str]) -> None:
-        """Let a separate ``sumo`` process parse ``extra_args`` (``--save-configuration`` to a temporary
-        file: nothing is simulated and no output is opened), so that an option SUMO does not take ends
-        in one line before the simulation starts."""
+        """Refuse the options of :data:`REFUSED_OPTIONS`, then let a separate ``sumo`` process parse
+        ``extra_args`` (``--save-configuration`` to a temporary file: nothing is simulated and no output
+        is opened), so that an option SUMO does not take ends in one line before the simulation starts."""
         import subprocess
         import tempfile
 
         if not extra_args:
             return
+        for arg in extra_args:
+            why = REFUSED_OPTIONS.get(arg.split("=", 1)[0]) if arg.startswith("-") else None
+            if why:
+                raise InputError(f"--sumo-args: {arg.split('=', 1)[0]} {why}; leave it out")
         with tempfile.TemporaryDirectory(prefix="sumo-ipl-options-") as tmp:
             cmd = [self._sumo_binary(), "-n", net_file, "-r", route_file, *extra_args,
                    "--save-configuration", str(Path(tmp) / "check.sumocfg")]

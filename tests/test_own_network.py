@@ -109,7 +109,7 @@ BAD = [
     (["--ego", "A1B1 nowhere", "--human", "B0B1 B1B2"], "edge(s) ['nowhere'] are not in the network"),
     (["--ego", "A1B1 B1C1", "--human", "B0B1 B1B2", "--safe", "d_R=40"], "is not KEY=LOW:HIGH"),
     (["--ego", "A1B1 B1C1", "--human", "B0B1 B1B2", "--safe", "d_R=30:20"], "0 <= LOW <= HIGH"),
-    (["--ego", "A1B1 B1C1", "--human", "B0B1 B1B2", "--safe", "d_R_m=300:400"], "does not fit on its first edge"),
+    (["--ego", "A1B1 B1C1", "--human", "B0B1 B1B2", "--safe", "d_R_m=300:400"], "the room its first edge leaves"),
     (["--ego", "A1B1 B1C1", "--human", "B0B1 B1B2", "--ego-lane", "3"], "has lanes 0..0"),
     (["--ego", "A1B1 B1C1", "--human", "B0B1 B1B2", "--name", "a/b"], "--name"),
     (["--ego", "A1B1 B1C1", "--human", "B0B1 B1B2", "--out", "{tmp}/missing"], "does not exist"),

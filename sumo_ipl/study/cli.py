@@ -59,7 +59,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from .outputs import write_outputs
     from .runner import run_study
 
-    if args.scheduler:
+    if args.scheduler is not None:  # (also "", which names no scheduler)
         check_dask_address(args.scheduler)
     from ..scenario import is_scenario_file
 

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SumoIplError
-from ..files import check_output_in
+from ..errors import InputError, OutputError, SumoIplError
+from ..files import check_output_in, write_failed
 from .tasks import Task, further_intentions
 
 _CACHE: dict = {}
@@ -33,7 +33,10 @@ def serve(conn) -> None:
             task = conn.recv()
         except (EOFError, OSError):
             return
-        result = run_task(task)
+        try:
+            result = run_task(task)
+        except OutputError as exc:
+            result = exc  # the main process raises it
         try:
             conn.send(result)
         except (EOFError, OSError):
@@ -95,9 +98,15 @@ def run_task(task: Task) -> tuple[dict, dict]:
                 "d_goal_m": [0.0 if g else round(max(float(d), 0.0), 4) for d, g in zip(dec.d_R_m, dec.at_goal)],
             }
         if task.keep_trace_dir:
-            Path(task.keep_trace_dir).mkdir(parents=True, exist_ok=True)
-            trace_mod.save(tr, check_output_in(task.keep_trace_dir, task.key.replace("/", "__") + ".parquet",
-                                               (".parquet",), "trace file"))
+            try:
+                Path(task.keep_trace_dir).mkdir(parents=True, exist_ok=True)
+                trace_mod.save(tr, check_output_in(task.keep_trace_dir, task.key.replace("/", "__") + ".parquet",
+                                                   (".parquet",), "trace file"))
+            except (InputError, OSError) as exc:  # e.g. the folder was made read-only: not the episode's fault
+                why = exc if isinstance(exc, InputError) else write_failed(task.keep_trace_dir, exc)
+                raise OutputError(f"{str(why).split('; ')[0]}; fix it, then resume the study with --resume") from None
+    except OutputError:
+        raise  # not the episode's fault: a kept trace cannot be written, the study stops (one line)
     except SumoIplError as exc:
         rec = error_record(task, str(exc))
     except Exception as exc:  # fault isolation: one broken episode must not stop the study

@@ -109,6 +109,8 @@ def _processes(tasks: list[Task], workers: int, timeout_s: float, notify: Notify
                     elif msg == READY:
                         w.ready, unready_deaths = True, 0
                         continue
+                    elif isinstance(msg, Exception):  # an OutputError: the study cannot go on
+                        raise msg
                     else:
                         w.job = None
                         yield msg

@@ -28,6 +28,10 @@ def writer(out: Path) -> Iterator[None]:
     """Hold ``out``'s lock for the block. A folder this call created and that holds no records
     when the block ends (a start that failed) is removed again, so it cannot block the retry."""
     check_output_dir(out, "study folder")
+    for name in (LOCK, META, RESULTS, TIMINGS, QUARANTINE):
+        if (out / name).exists() and not (out / name).is_file():
+            raise InputError(f"{str(out / name)!r} is a folder, not the study's file; move it away or choose "
+                             "another --out")
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     lock = FileLock(out / LOCK)
@@ -41,8 +45,9 @@ def writer(out: Path) -> Iterator[None]:
     finally:
         empty = not (out / RESULTS).is_file() or (out / RESULTS).stat().st_size == 0
         if empty:
-            for name in (META, RESULTS, TIMINGS):
-                (out / name).unlink(missing_ok=True)
+            with contextlib.suppress(OSError):  # (the folder may have been made read-only)
+                for name in (META, RESULTS, TIMINGS):
+                    (out / name).unlink(missing_ok=True)
         lock.release()
         if created and empty:
             shutil.rmtree(out, ignore_errors=True)

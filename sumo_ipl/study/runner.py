@@ -8,11 +8,13 @@ across its episodes.
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
-from ..errors import InputError
+from ..errors import InputError, OutputError
+from ..files import write_failed
 from .choose import choose_betas
 from .config import StudyConfig
 from .execute import DEFAULT_EPISODE_TIMEOUT_S, connect_dask, execute
@@ -37,7 +39,7 @@ def run_study(cfg: StudyConfig, out: str | Path, *, workers: int = 1, scheduler:
     with writer(out):
         records = open_study(out, fingerprint, resume, overwrite, repair)
         done = {r["key"] for r in records}
-        client = connect_dask(scheduler) if scheduler else None
+        client = connect_dask(scheduler) if scheduler is not None else None
         try:
             meta = {"fingerprint": fingerprint, "config": cfg.to_json(relative_to=out.resolve())}
             write_meta(out, meta)
@@ -49,14 +51,12 @@ def run_study(cfg: StudyConfig, out: str | Path, *, workers: int = 1, scheduler:
                 n = min(workers, len(todo))
                 if n < workers and client is None and notify:
                     notify(f"{desc}: {len(todo)} episodes, so {n} worker(s) instead of {workers}")
-                with (out / RESULTS).open("a", encoding="utf-8") as fh, \
-                        (out / TIMINGS).open("a", encoding="utf-8") as th, _progress(len(todo), desc, bar) as pbar:
+                with _appender(out / RESULTS) as fh, _appender(out / TIMINGS) as th, \
+                        _progress(len(todo), desc, bar) as pbar:
                     for rec, timing in execute(todo, n, client, episode_timeout_s, notify):
-                        fh.write(json.dumps(rec) + "\n")
-                        fh.flush()
+                        fh(json.dumps(rec) + "\n")
                         if timing is not None:
-                            th.write(json.dumps({"key": rec["key"], **timing}) + "\n")
-                            th.flush()
+                            th(json.dumps({"key": rec["key"], **timing}) + "\n")
                         records.append(rec)
                         done.add(rec["key"])
                         pbar.update(1)
@@ -74,6 +74,31 @@ def run_study(cfg: StudyConfig, out: str | Path, *, workers: int = 1, scheduler:
         if finish is not None:
             finish(records)
     return records
+
+
+@contextlib.contextmanager
+def _appender(path: Path) -> Iterator[Callable[[str], None]]:
+    """A function appending a line to ``path`` straight to the file (unbuffered: on the disk once it
+    returns). A write that fails (disk full, folder or file made read-only) stops the study with one
+    line; a line cut short by it is dropped on --resume."""
+    def fail(exc: OSError) -> OutputError:
+        return write_failed(path, exc, "resume the study with --resume")
+
+    try:
+        fh = path.open("ab", buffering=0)
+    except OSError as exc:
+        raise fail(exc) from None
+
+    def append(line: str) -> None:
+        data = memoryview(line.encode("utf-8"))
+        try:
+            while data:
+                data = data[fh.write(data):]
+        except OSError as exc:
+            raise fail(exc) from None
+
+    with fh:
+        yield append
 
 
 class _NoBar:
