@@ -44,29 +44,6 @@ class YieldPlanner(_RulePlanner):
         return Decision(self._go(obs) if all(o.human_passed for o in obs.pairs) else self._wait(obs))
 
 
-class OracleRulePlanner(_RulePlanner):
-    """The world's stake, by rule: told every human's true intention (:meth:`reveal`, as ``oracle-myopic``
-    is), it claims the conflict (``go``) when every human it has not yet let pass is conservative, and
-    waits (``yield``) while an aggressive one has not passed. cost(yield) - cost(oracle-rule) is what
-    knowing the intention can be worth in a scenario (docs/human_model.md, "The adequacy gate")."""
-
-    name = "oracle-rule"
-
-    def reset(self, scenario, rng) -> None:
-        super().reset(scenario, rng)
-        self.intentions = None
-
-    def reveal(self, *intentions: str) -> None:
-        self.intentions = intentions
-
-    def plan(self, obs: Observation) -> Decision:
-        if self.intentions is None or len(self.intentions) != len(obs.pairs):
-            raise SimulationError("oracle-rule was not told every human's intention; run it through "
-                                  "cosim.run_episode, which reveals them after reset")
-        wait = any(i == "aggressive" and not o.human_passed for i, o in zip(self.intentions, obs.pairs))
-        return Decision(self._wait(obs) if wait else self._go(obs))
-
-
 class HeuristicPlanner(_RulePlanner):
     """Heuristic-k (section 5): explore for the first k decisions (accelerate; in lane-switch, start to
     move over), then decide once from what it saw: go if the human slowed down, otherwise wait until
@@ -165,6 +142,40 @@ class HeuristicPlanner(_RulePlanner):
         if self.scenario.lane_switch or self._can_stop(obs):
             return RobotAction.DECELERATE
         return RobotAction.ACCELERATE
+
+
+class OracleRulePlanner(HeuristicPlanner):
+    """The world's stake, by rule: heuristic-k's rules with the answer told instead of probed for. Told every
+    human's true intention (:meth:`reveal`, as ``oracle-myopic`` is), it claims the conflict while every
+    human it has not yet let pass is conservative -- heuristic-k's safe go (it never drives into a conflict
+    that is not free), and in lane-switch, while the gap is not there yet, its probe (moving over a little)
+    so that the human sees the claim -- and waits (brakes) while an aggressive one has not passed.
+    cost(yield) - cost(oracle-rule) is what knowing the intention is worth to a rule (docs/human_model.md,
+    "The adequacy gate").
+    """
+
+    name = "oracle-rule"
+
+    def __init__(self):
+        super().__init__(k=0)
+
+    def reset(self, scenario, rng) -> None:
+        super().reset(scenario, rng)
+        self.intentions = None
+
+    def reveal(self, *intentions: str) -> None:
+        self.intentions = intentions
+
+    def plan(self, obs: Observation) -> Decision:
+        if self.intentions is None or len(self.intentions) != len(obs.pairs):
+            raise SimulationError("oracle-rule was not told every human's intention; run it through "
+                                  "cosim.run_episode, which reveals them after reset")
+        if any(i == "aggressive" and not o.human_passed for i, o in zip(self.intentions, obs.pairs)):
+            return Decision(self._wait(obs))
+        action = self._safe_go(obs)
+        if self.scenario.lane_switch and action is RobotAction.KEEP and not all(o.human_passed for o in obs.pairs):
+            action = self._explore(obs)  # no gap yet: claim it
+        return Decision(action)
 
 
 register_planner("go", GoPlanner)
