@@ -159,7 +159,8 @@ class Sumo:
                 self._api.start([self._sumo_binary(), *args])
                 Sumo._running[self._key] = True
             self.load_time_s += time.perf_counter() - t0
-        except (self._api.TraCIException, self._api.FatalTraCIError) as exc:
+        except (self._api.TraCIException, self._api.FatalTraCIError, RuntimeError) as exc:
+            # (RuntimeError: libsumo's "unknown exception", e.g. a file that is not XML at all)
             Sumo._running[self._key] = False
             said = " ".join(str(exc).split())  # SUMO's message may span lines
             raise SimulationError(f"SUMO could not load {net_file} with {route_file}: {said}; "

@@ -1,6 +1,6 @@
 """Property-based fuzzing (hypothesis) of what users write and what we read back: study files,
-scenario files and episode records. Whatever is wrong, the command ends with exit status 2, one
-line, no traceback, and nothing written."""
+scenario files, episode records, ``run``'s arguments and damaged route files. Whatever is wrong, the
+command ends with exit status 2, one line, no traceback, and nothing written."""
 
 from __future__ import annotations
 
@@ -195,3 +195,80 @@ def test_fuzzed_episode_records(finished, tmp_path_factory, data):
     _one_line_exit_2(code, err)
     assert f"line {where + 1} " in err
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+
+
+# -- the command line's arguments ----------------------------------------------------------------------
+
+words = st.one_of(st.text(max_size=12), st.sampled_from(["", "-", "--", "..", "../..", "/", "auto", "inf", "nan",
+                                                         "-1", "1e309", "0", "ego", "human", "human2", "a,,b"]))
+RUN_OPTIONS = {  # option -> its values: plausible ones, and anything at all
+    "--setting": st.sampled_from(["safe", "unsafe"]) | words,
+    "--intention": st.sampled_from(["aggressive", "conservative", "random"]) | words,
+    "--planner": st.sampled_from(["go", "yield", "heuristic-1", "heuristic-99"]) | words,
+    "--human": st.sampled_from(["constant", "sumo"]) | words,
+    "--beta": st.floats(allow_nan=True).map(repr) | words,
+    "--seed": st.integers(-2, 2**32).map(str) | words,
+    "--humans": st.sampled_from(["auto", "human2", "ego", "human2,human2", "nobody"]) | words,
+    "--sumo-args": st.sampled_from(["--remote-port 1", "--seed 1", "--no-such-option", "'", "x", "--step-length",
+                                    "--output-prefix p", "--tripinfo-output.write-unfinished"]) | words,
+    "--trace": st.sampled_from(["t.csv", "t.parquet", "t.txt", "", ".", "../t.csv", "no/such/t.csv"]) | words,
+}
+
+
+@FUZZ
+@given(st.data())
+def test_fuzzed_run_arguments(tmp_path_factory, data):
+    """``run`` with any options and values: it runs (exit 0) or refuses in one line (exit 2), and a
+    refusal writes nothing."""
+    tmp = tmp_path_factory.mktemp("args")
+    chosen = data.draw(st.lists(st.sampled_from(sorted(RUN_OPTIONS)), max_size=4, unique=True))
+    argv = ["run", str(ROOT / "routes" / "intersection_traffic.scenario.toml"), "--planner", "go", "--human",
+            "constant"]
+    for opt in chosen:
+        value = data.draw(RUN_OPTIONS[opt])
+        argv.append(f"{opt}={tmp / value if opt == '--trace' and value else value}")
+    code, err = _run(argv)
+    event(f"exit {code}")
+    if code != 0:
+        _one_line_exit_2(code, err)
+        assert not any(tmp.iterdir())
+
+
+# -- route and network files ---------------------------------------------------------------------------
+
+@st.composite
+def damaged(draw, text: bytes) -> bytes:
+    """``text`` cut short, with bytes changed, or with a line repeated or dropped."""
+    kind = draw(st.sampled_from(["cut", "bytes", "line"]))
+    if kind == "cut":
+        return text[:draw(st.integers(0, len(text) - 1))]
+    if kind == "bytes":
+        out = bytearray(text)
+        for _ in range(draw(st.integers(1, 4))):
+            out[draw(st.integers(0, len(out) - 1))] = draw(st.integers(0, 255))
+        return bytes(out)
+    lines = text.split(b"\n")
+    at = draw(st.integers(0, len(lines) - 1))
+    return b"\n".join(lines[:at] + ([lines[at]] * 2 if draw(st.booleans()) else []) + lines[at + 1:])
+
+
+ROUTES = (ROOT / "routes" / "intersection.rou.xml").read_bytes()
+
+
+@FUZZ
+@given(st.data())
+def test_fuzzed_route_files(tmp_path_factory, data):
+    """A damaged route file given to ``run --routes`` and to ``scenario --routes``: it runs, or one line."""
+    tmp = tmp_path_factory.mktemp("routes")
+    routes = tmp / "r.rou.xml"
+    routes.write_bytes(data.draw(damaged(ROUTES)))
+    for argv in (["run", str(NETWORKS / "intersection.net.xml"), "--routes", str(routes), "--planner", "go",
+                  "--human", "constant", "--scenario", str(ROOT / "routes" / "intersection.scenario.toml")],
+                 ["scenario", str(NETWORKS / "intersection.net.xml"), "--ego", "ego_route", "--human", "S2C C2N",
+                  "--routes", str(routes), "--out", str(tmp), "--name", "fz"]):
+        code, err = _run(argv)
+        event(f"{argv[0]} exit {code}")
+        if code != 0:
+            _one_line_exit_2(code, err)
+    if not (tmp / "fz.scenario.toml").exists():
+        assert sorted(p.name for p in tmp.iterdir()) == ["r.rou.xml"]
