@@ -152,15 +152,22 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
     accel_cmd, lane_delta, action_name = action.accel_mps2(ego), action.lane_delta, action.value  # of the action in force
     v_at_decision = (initial.v_R_mps, *(st.v_H_mps for st in states))
     collided, collided_with, outcome, decision = False, "", "timeout", -1
+    contacts: dict[int, list[str]] = {}  # row -> the collisions without the ego in the step before it
+    gone = [False] * len(cars)  # a human that left the network after passing its conflict
+    left_at = [math.inf] * len(cars)  # ... from this row on
+    hs: list = []
+    dist: list = []
     keeps_gap = planner.keeps_gap
+    # a policy-driven human keeps a safe gap behind the car ahead (another human or background traffic;
+    # the ego is the intention model's business), as the ego does: possible only with other cars around
+    humans_follow = human.external and (len(cars) > 1 or background)
     # what the loop reads every step, looked up once
     lane_switch, target_lane, ego_lane, v_max_r = (scenario.lane_switch, scenario.target_lane_index,
                                                    ego.depart_lane, ego.max_speed_mps)
     for step in range(max_steps + 1):
         e = sim.read(ego.id)
-        try:
-            hs = [sim.read(car.id) for car in cars]
-        except VehicleLeft:  # a human drove off the end of its route: the episode ends without a goal
+        hs = _read_humans(sim, cars, hs, gone, views, dist if step else None, rec.rows, left_at)
+        if hs is None:  # a human drove off the end of its route before its conflict: no goal
             outcome = "human_left"
             rec.no_action()
             break
@@ -183,6 +190,8 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
             outcome = "collision" if collided else "goal" if at_goal else "timeout"
             rec.act("", math.nan)
             break
+        human_leads = [_leader(sim, car.id, ego.id) if humans_follow and not away else None
+                       for car, away in zip(cars, gone)]
         if deciding:
             if decision >= 0:  # the realised mean accelerations of the period just ended
                 period = spd * dt
@@ -193,8 +202,9 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
             v_at_decision = (e.speed_mps, *(h.speed_mps for h in hs))
             lead = {} if leader is None else {"leader_gap_m": leader[0], "leader_speed_mps": leader[1]}
             pairs = [Observation(step * dt, d_h, d_r, h.speed_mps, e.speed_mps, tuple(hist), e.lane_index,
-                                 h.lane_index, v.human_passed(d_h, d_r), at_goal, decision, lateral, **lead)
-                     for v, h, (d_h, d_r), hist in zip(views, hs, dist, histories)]
+                                 h.lane_index, v.human_passed(d_h, d_r), at_goal, decision, lateral, **lead,
+                                 **({} if hl is None else {"human_leader_gap_m": hl[0], "human_leader_speed_mps": hl[1]}))
+                     for v, h, (d_h, d_r), hist, hl in zip(views, hs, dist, histories, human_leads)]
             obs = dataclasses.replace(pairs[0], others=tuple(pairs[1:])) if len(pairs) > 1 else pairs[0]
             t0 = time.perf_counter()
             chosen = planner.plan(obs)
@@ -222,27 +232,66 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
         sim.set_accel(ego.id, a_r, dt)
         a_h_eff = None  # (SUMO drives the humans: NaN)
         if human.external:
-            a_h_eff = [(euler_step(h.speed_mps, a, dt, car.max_speed_mps)[0] - h.speed_mps) / dt
-                       for car, h, a in zip(cars, hs, a_h)]
-            for car, a in zip(cars, a_h_eff):
-                sim.set_accel(car.id, a, dt)
+            a_h_eff = []
+            for car, h, a, away, hl in zip(cars, hs, a_h, gone, human_leads):
+                if away:
+                    a_h_eff.append(math.nan)
+                    continue
+                if hl is not None:
+                    a = min(a, float(follow_accel_cap_mps2(hl[0], h.speed_mps, hl[1], dt, car.decel_mps2,
+                                                           car.emergency_decel_mps2)))
+                a_h_eff.append((euler_step(h.speed_mps, a, dt, car.max_speed_mps)[0] - h.speed_mps) / dt)
+                sim.set_accel(car.id, a_h_eff[-1], dt)
         rec.act(action_name, a_r, a_h_eff)
         for c in sim.step():  # any contact of the ego ends the episode, with whomever it was
-            if ego.id in (c.collider, c.victim) and not collided:
-                collided, collided_with = True, c.victim if c.collider == ego.id else c.collider
+            if ego.id in (c.collider, c.victim):
+                if not collided:
+                    collided, collided_with = True, c.victim if c.collider == ego.id else c.collider
+            else:  # any other contact is recorded (SUMO keeps the cars: collision.action warn)
+                contacts.setdefault(rec.rows, []).append(f"{c.collider}>{c.victim}")
     # the derived columns from the recorded arrays, then one DataFrame (cheaper than adding columns to it)
     cols = rec.columns()
     for i, v in enumerate(views):  # TMTC to each human along the paths: tmtc_s, tmtc_s_human2, ...
-        cols[human_column("tmtc_s", i)] = metrics.tmtc_of_columns(cols, v.tracks, human=roles[i])
+        tmtc = metrics.tmtc_of_columns(cols, v.tracks, human=roles[i])
+        present = np.arange(rec.rows) < left_at[i]
+        cols[f"{roles[i]}_left"] = ~present  # it has left the network (after its conflict): no longer there
+        cols[human_column("tmtc_s", i)] = np.where(present, tmtc, np.inf)
     cols["nearest_id"], cols["nearest_tmtc_s"] = metrics.nearest_of_columns(
         cols, near_columns(near[:rec.rows], (ego.id, *humans)), rec.rows)
     cols["collision_with"] = np.where(np.asarray(cols["collision"], dtype=bool), collided_with, "")
+    cols["collisions_other"] = [";".join(contacts.get(r, ())) for r in range(rec.rows)]
     if ssm_dir:
         with ssm_dir:
             ttc = sim.ssm_ttc(ssm_file, ego.id, cars[0].id)
         cols["ssm_ttc_s"] = [ttc.get(round(t, 6), math.nan) for t in cols["time_s"]]
     trace = pd.DataFrame(cols, copy=False)  # (the arrays are this frame's own)
     return Episode(trace, outcome, intentions[0], initial, seed, setting, planner.name, human.name, intentions)
+
+
+def _leader(sim: Sumo, vehicle_id: str, ego_id: str) -> tuple[float, float] | None:
+    """(bumper gap [m], speed [m/s]) of the car ahead of a human on its route within LEADER_LOOKAHEAD_M,
+    unless that is the ego (whose interaction with the human is the intention model's); else None."""
+    found = sim.leader(vehicle_id, LEADER_LOOKAHEAD_M)
+    if found is None or found[0] == ego_id:
+        return None
+    return found[1], sim.speed_mps(found[0])
+
+
+def _read_humans(sim: Sumo, cars, last: list, gone: list[bool], views, dist, row: int, left_at: list[float]):
+    """Every human's state now; a human that has left the network after passing its conflict stays where it
+    left, at rest (``gone``, and ``left_at`` its first such row), one that left before it: None."""
+    out = []
+    for i, car in enumerate(cars):
+        if not gone[i]:
+            try:
+                out.append(sim.read(car.id))
+                continue
+            except VehicleLeft:
+                if dist is None or not views[i].human_passed(*dist[i]):
+                    return None
+                gone[i], left_at[i] = True, row
+        out.append(last[i]._replace(speed_mps=0.0, accel_mps2=0.0))
+    return out
 
 
 def _check_switch(scenario: Scenario, planner: Planner, lane_index: int) -> None:

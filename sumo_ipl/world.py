@@ -76,6 +76,10 @@ class Observation:
     #: [m] and speed [m/s]; inf and 0 when there is none within ``LEADER_LOOKAHEAD_M``.
     leader_gap_m: float = math.inf
     leader_speed_mps: float = 0.0
+    #: The car ahead of this view's *human* on its route (another human or background traffic, never the
+    #: ego), as for the ego: a human held back by it is not showing its intention.
+    human_leader_gap_m: float = math.inf
+    human_leader_speed_mps: float = 0.0
 
     @property
     def pairs(self) -> tuple["Observation", ...]:

@@ -149,18 +149,26 @@ def test_episode_metrics_use_the_traces_tmtc_column_and_equal_a_fresh_computatio
     assert ep.metrics == metrics.summarize(ep.trace.drop(columns=["tmtc_s"]), tracks=sc.tracks)
 
 
-def test_a_human_who_leaves_the_network_ends_the_episode(scenarios):
-    """A planner that always brakes and a human who keeps going: the human drives off the network."""
+def test_an_episode_goes_on_after_the_human_has_passed_the_conflict_and_left(scenarios):
+    """Issue 17: a planner that waits until the human has driven off the network (it passes the crossing
+    at 8 m/s and leaves 100 m later), then goes: the episode does not end as human_left but at the goal;
+    from the row it left, the human stands where it left, flagged, with no TMTC to the ego."""
     from sumo_ipl.planning.base import Decision, Planner
     from sumo_ipl.world import RobotAction
 
-    class Brake(Planner):
-        name = "brake"
+    class WaitLong(Planner):
+        name = "wait-long"
 
         def plan(self, obs):
-            return Decision(RobotAction.DECELERATE)
+            return Decision(RobotAction.DECELERATE if obs.time_s < 16.0 else RobotAction.ACCELERATE)
 
-    ep = cosim.run_episode(scenarios["intersection"], Brake(), make_human("constant"),
+    ep = cosim.run_episode(scenarios["intersection"], WaitLong(), make_human("constant"),
                            initial=InitialState(30.0, 3.0, 20.0, 8.0), seed=1)
-    assert ep.outcome == "human_left"
-    assert not ep.metrics.collision and np.isnan(ep.metrics.t_goal_s)
+    assert ep.outcome == "goal" and not ep.metrics.collision
+    tr = ep.trace
+    left = tr["human_left"].to_numpy()
+    assert left.any() and not left[0] and (np.diff(left.astype(int)) >= 0).all()  # once left, gone for good
+    first = int(np.argmax(left))
+    assert tr["d_H_m"].iloc[first - 1] < -scenarios["intersection"].human.length_m  # it had passed
+    assert (tr.loc[left, "human_speed_mps"] == 0).all() and np.isinf(tr.loc[left, "tmtc_s"]).all()
+    assert tr.loc[left, "human_lane"].nunique() == 1 and (tr.loc[left, "human_x_m"].nunique() == 1)

@@ -107,3 +107,46 @@ def test_humans_named_or_found(tmp_path):
         scenario.load(net, routes, TRAFFIC, humans="nobody")
     with pytest.raises(InputError, match="path_crossing"):
         scenario.load(NETWORKS / "lane_switch.net.xml", humans="auto")
+
+
+# -- streams (issue 17): humans that follow each other -------------------------------------------------
+PLATOON = ROOT / "routes" / "intersection_platoon.scenario.toml"
+DENSE = ROOT / "routes" / "lane_merge_dense.scenario.toml"
+
+
+@pytest.fixture(scope="module")
+def platoon():
+    return scenario.load(NETWORKS / "intersection.net.xml", scenario_file=PLATOON)
+
+
+@pytest.mark.parametrize("stream", ["platoon", "dense"])
+@pytest.mark.parametrize("human", ["table", "participant", "constant"])
+def test_a_human_never_drives_into_its_leader(stream, human, sim):
+    """In a stream, each policy-driven human keeps a safe gap behind the one ahead (SUMO's leader, the
+    ego's own gap rule): whatever its policy asks, no human ever touches another, in either setting, and
+    the bumper gaps stay positive. The constant human never brakes by itself: only its leader's gap does."""
+    sc = scenario.load(NETWORKS / ("intersection.net.xml" if stream == "platoon" else "lane_merge.net.xml"),
+                       scenario_file=PLATOON if stream == "platoon" else DENSE)
+    length = sc.human.length_m
+    for setting in ("safe", "unsafe"):
+        for seed in range(3):
+            ep = cosim.run_episode(sc, make_planner("yield"), make_human(human), setting=setting, seed=seed, sim=sim)
+            tr = ep.trace
+            assert (tr["collisions_other"] == "").all(), tr["collisions_other"].unique()
+            roles = ["human", "human2", "human3", "human4"]
+            d = [tr["d_H_m" if r == "human" else f"d_H_m_{r}"] for r in roles]
+            present = ~tr[[f"{r}_left" for r in roles]].any(axis=1)  # (a car that left keeps its last place)
+            for ahead, behind in zip(d, d[1:]):
+                assert ((behind - ahead - length)[present] > 0.5).all()  # bumper gap [m]
+
+
+def test_a_collision_between_two_humans_is_recorded_with_both_ids(platoon, sim):
+    """Two humans inserted overlapping (the second's front 2 m into the first's rear): SUMO reports the
+    contact, the trace records it with both ids on the row after the step, and the episode goes on (the
+    ego was not involved)."""
+    start = scenario.InitialState(30.0, 2.0, 20.0, 5.0, others=((23.0, 5.0), (44.0, 5.0), (56.0, 5.0)))
+    ep = cosim.run_episode(platoon, make_planner("yield"), make_human("constant"), initial=start, seed=1, sim=sim)
+    hits = ep.trace.loc[ep.trace["collisions_other"] != "", "collisions_other"]
+    assert len(hits) >= 1 and hits.index[0] == 1
+    assert set(hits.iloc[0].split(">")) == {"human", "human2"}
+    assert not ep.trace["collision"].any() and ep.outcome != "collision" and len(ep.trace) > 2

@@ -37,7 +37,7 @@ from ..errors import InputError, ModelError, SimulationError
 from ..human.tables import (PolicyTable, SafeTable, is_past, load_policy, load_safe,
                             model_paths)
 from ..scenario import Scenario
-from ..world import SPEED_ACTIONS, Observation, RobotAction, human_column
+from ..world import SPEED_ACTIONS, Observation, RobotAction, follow_accel_cap_mps2, human_column
 from .base import Decision, Planner, register_planner
 from .belief import IntentionBelief, observed_likelihood
 from .model import ConflictModel, Reward, switch_time_left_s
@@ -65,6 +65,7 @@ class _Human:
     batch: int = 0  # the first human whose pair this one's is searched with (same conflict kind and bins)
     prev_cell: int | None = None
     prev_v_h: float = 0.0
+    prev_held: bool = False  # held back by the car ahead of it over the period that starts at prev_cell
 
 
 class IntentionPlanner(Planner):
@@ -221,8 +222,9 @@ class IntentionPlanner(Planner):
         entry of its view), with the likelihood of the cell it acted in; returns the first one's belief."""
         for h, o in zip(self.humans_, self._views(obs)):
             bins = h.policy.bins
-            # no update from a period the human acted in past the point: the intention no longer shows there
-            if h.prev_cell is not None and o.history and self.learns:
+            # no update from a period the human acted in past the point, or held back by the car ahead of it
+            # (it could not have accelerated: following shows no intention): the intention did not show there
+            if h.prev_cell is not None and not h.prev_held and o.history and self.learns:
                 seen = int(bins.accel_bin(o.history[-1][1]))
                 h.belief.update(observed_likelihood(h.probs[h.prev_cell], seen, h.prev_v_h,
                                                     h.scenario.human.max_speed_mps,
@@ -231,6 +233,10 @@ class IntentionPlanner(Planner):
             h.prev_cell = None if past else h.index.cell(o.d_h_m, o.d_r_m, o.v_h_mps, o.v_r_mps,
                                                          bins.padded_history(o.history))
             h.prev_v_h = o.v_h_mps
+            car = h.scenario.human
+            h.prev_held = bool(np.isfinite(o.human_leader_gap_m) and follow_accel_cap_mps2(
+                o.human_leader_gap_m, o.v_h_mps, o.human_leader_speed_mps, h.scenario.step_length_s,
+                car.decel_mps2, car.emergency_decel_mps2) <= bins.accel_mps2[-1])
         return self.belief_.probs
 
     def _constraining(self, obs: Observation) -> list[int]:
