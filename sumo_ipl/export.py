@@ -127,7 +127,9 @@ def to_replay(trace: pd.DataFrame, path: str | Path, scenario: Scenario | None) 
     dt = scenario.step_length_s
     written: list[Path] = []
     try:
-        written.append(to_fcd(_out_of_the_junction(trace, scenario, dt), fcd, scenario=scenario))
+        # 4 digits, not 2: a car 1 mm past a junction's edge, rounded onto it, lies as near the internal lane
+        # as the next one, and SUMO's moveToXY takes the one it meets first on the route
+        written.append(to_fcd(_out_of_the_junction(trace, scenario, dt), fcd, scenario=scenario, precision=4))
         written.append(_atomic_write(types, _vtypes_file(scenario)))
         rel = lambda p: os.path.relpath(Path(p).resolve(), config.resolve().parent)  # noqa: E731  (SUMO reads paths relative to the config)
         options = [("net-file", rel(scenario.network_path)), ("additional-files", types.name),
