@@ -53,8 +53,13 @@ def _eval(study: Path, out: Path, workers: int) -> subprocess.Popen:
 
 
 def _workers(pid: int) -> list[psutil.Process]:
+    def is_worker(c: psutil.Process) -> bool:
+        try:
+            return c.status() != psutil.STATUS_ZOMBIE and "spawn_main" in " ".join(c.cmdline())
+        except psutil.Error:  # it ended meanwhile
+            return False
     try:
-        return [c for c in psutil.Process(pid).children() if "spawn_main" in " ".join(c.cmdline())]
+        return [c for c in psutil.Process(pid).children() if is_worker(c)]
     except psutil.Error:
         return []
 

@@ -249,7 +249,8 @@ def test_a_folder_made_read_only_mid_study_stops_it_with_one_line_and_resume_com
         folder.chmod(0o555)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 2, err
-    assert err.count("\n") == 1 and "cannot write" in err and "Traceback" not in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err and "--resume" in err, err
+    assert "cannot write" in err or "is not writable" in err, err  # (mkstemp failed, or the check before it)
     partial = read_records(out)
     assert len(partial) < N_EPISODES and not [r for r in partial if r["outcome"] == "error"]
     for folder in (out, out / "traces"):

@@ -69,9 +69,15 @@ def _keys(out):
 
 
 def _workers(pid):
+    """The study's live worker processes (a killed one not yet reaped is left out)."""
+    def is_worker(c):
+        try:
+            return c.status() != psutil.STATUS_ZOMBIE and "spawn_main" in " ".join(c.cmdline())
+        except psutil.Error:  # it ended meanwhile
+            return False
     try:
-        return [c for c in psutil.Process(pid).children() if "spawn_main" in " ".join(c.cmdline())]
-    except psutil.Error:  # the study (or a worker) ended meanwhile
+        return [c for c in psutil.Process(pid).children() if is_worker(c)]
+    except psutil.Error:  # the study ended meanwhile
         return []
 
 
@@ -102,19 +108,21 @@ k = [2]
 
 
 def test_chaos_a_worker_killed_every_few_seconds_costs_nothing(tmp_path):
-    """300 episodes on 2 workers, a worker SIGKILLed every 2.5 s (every third time both): every episode
-    recorded once, no errors, and the summary and report byte-identical to an undisturbed run."""
+    """300 episodes on 2 workers, a worker SIGKILLed every 1.5 s (the third time both, then a pause
+    for their successors to start): every episode recorded once, no errors, and the summary and
+    report byte-identical to an undisturbed run."""
     study = tmp_path / "chaos.toml"
     study.write_text(CHAOS)
     base = tmp_path / "base"
     write_outputs(run_study(load_config(study), base, workers=1, bar=False), base)
     out = tmp_path / "out"
     proc = _eval(study, out, "--workers", "2")
-    rng, kills, hit = random.Random(0), 0, 0
+    rng, kills, rounds = random.Random(0), 0, 0
     while proc.poll() is None:
-        time.sleep(2.5)
+        time.sleep(4.0 if rounds == 3 else 1.5)  # (after both: time for the retries on their successors)
+        rounds += 1
         workers = _workers(proc.pid)
-        for w in workers if kills % 3 == 2 else rng.sample(workers, min(1, len(workers))):
+        for w in workers if rounds == 3 else rng.sample(workers, min(1, len(workers))):
             try:
                 w.kill()
             except psutil.Error:
@@ -125,7 +133,7 @@ def test_chaos_a_worker_killed_every_few_seconds_costs_nothing(tmp_path):
     recs = read_records(out)
     keys = [r["key"] for r in recs]
     assert len(keys) == len(set(keys)) == 300
-    assert not [r for r in recs if r["outcome"] == "error"]
+    assert not [r["error"] for r in recs if r["outcome"] == "error"], err
     retried = err.count("running it again")
     assert kills >= 3 and retried >= 2, (kills, err)  # the kills did land on running episodes
     for name in ("summary.csv", "summary.md", "report.md"):
