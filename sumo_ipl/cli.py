@@ -382,7 +382,9 @@ def build_parser() -> argparse.ArgumentParser:
     col.add_argument("--scenarios", nargs="+", default=list(all_scenarios), metavar="SCENARIO",
                      help="scenarios to record: names in --networks, networks or scenario files (NAME.scenario.toml) "
                           "(default: the three shipped)")
-    col.add_argument("--participants", type=_count, default=10, help="synthetic participants (default: 10, as the paper)")
+    col.add_argument("--participants", type=_count, default=40,
+                     help="synthetic participants (default: 40; the paper had 10 people, but each policy-table "
+                          "cell's class frequencies need more interactions than 10 people give)")
     col.add_argument("--runs", type=_count, default=8, help="runs per participant and intention (default: 8, as the paper)")
     col.add_argument("--seed", type=_seed, default=0, help="seed of participants, initial states and SUMO (default: 0)")
     col.add_argument("--networks", default="networks", help="folder of the scenarios' .net.xml (default: networks)")

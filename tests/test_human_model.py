@@ -184,49 +184,48 @@ def test_training_on_a_user_csv_in_the_schema(tiny, tmp_path, capsys):
     assert (tmp_path / "fig3_mse.csv").is_file() and (tmp_path / "fig3_mse.png").is_file()
 
 
-def test_table_human_draws_from_the_tables_gaussian_or_the_noise_only():
-    import numpy as np
-    from sumo_ipl import scenario as scenario_mod
+def test_table_human_does_what_the_planner_predicts_with_the_tables_class_probabilities():
+    """The table human draws a class with the table's probabilities for its intention and cell and applies
+    what the class means at its speed bin (the planner's own model, issue 17); aleatoric: N(mean, noise)."""
     from sumo_ipl.human.learned import TableHuman, noise_std
     from sumo_ipl.world import Observation
 
-    root = __import__("pathlib").Path(__file__).resolve().parent.parent
-    sc = scenario_mod.load(root / "networks" / "intersection.net.xml")
+    sc = scenario.load(NET)
     obs = Observation(0.5, 12.0, 12.0, 3.0, 3.0, (), 0, 0, False, False, 1)
-    draws = {}
-    for noise in ("predictive", "aleatoric"):
-        h = TableHuman(noise=noise)
-        h.reset(sc, "conservative", np.random.default_rng(0))
-        mean, std = h.gaussian(obs)
-        draws[noise] = (np.array([h.act(obs) for _ in range(4000)]), mean, std, noise_std(h.meta, "conservative"))
-    a, mean, std, _ = draws["predictive"]
-    lo, hi = draws["predictive"][0].min(), draws["predictive"][0].max()
-    inside = a[(a > lo) & (a < hi)]  # draws are clipped to the demonstrated range
-    assert abs(np.median(a) - np.clip(mean, lo, hi)) < 0.25 * std + 0.05
-    b, mean_b, _, s = draws["aleatoric"]
-    assert np.std(b) == __import__("pytest").approx(s, rel=0.1)
-    assert np.std(b) < np.std(inside) or std <= s
+    h = TableHuman(correlation=0.0)
+    h.reset(sc, "conservative", np.random.default_rng(0))
+    t, bins = h.table, h.table.bins
+    p = t.probs[h.i, int(bins.cell(12.0, 12.0, 3.0, 3.0, bins.padded_history(())))]
+    a = np.array([h.act(obs) for _ in range(6000)])
+    values = t.class_accel_mps2[int(bins.speed_bin(3.0))]
+    assert set(np.unique(a)) <= set(values)
+    freq = np.array([(a == v).mean() for v in values])
+    assert np.abs(freq - p).max() < 0.03, (freq, p)
+    h = TableHuman(noise="aleatoric")
+    h.reset(sc, "conservative", np.random.default_rng(0))
+    b = np.array([h.act(obs) for _ in range(4000)])
+    assert np.std(b) == pytest.approx(noise_std(h.meta, "conservative"), rel=0.1)
 
 
-def test_table_human_noise_is_correlated_in_time_but_has_the_tables_spread():
-    """AR(1) draws: lag-1 autocorrelation = the correlation setting, marginal std = the table's."""
-    import numpy as np
-    from sumo_ipl import scenario as scenario_mod
+def test_table_human_streaks_last_with_the_correlation_but_keep_the_tables_probabilities():
+    """AR(1) under the class draw: with correlation 0.8 successive decisions repeat their class more often
+    than with 0, and each decision still has the table's class distribution."""
     from sumo_ipl.human.learned import TableHuman
     from sumo_ipl.world import Observation
 
-    root = __import__("pathlib").Path(__file__).resolve().parent.parent
-    sc = scenario_mod.load(root / "networks" / "intersection.net.xml")
+    sc = scenario.load(NET)
     obs = Observation(0.5, 40.0, 25.0, 5.0, 3.0, (), 0, 0, False, False, 1)
+    same = {}
     for rho in (0.0, 0.8):
         h = TableHuman(correlation=rho)
         h.reset(sc, "aggressive", np.random.default_rng(1))
-        mean, std = h.gaussian(obs)
+        t, bins = h.table, h.table.bins
+        p = t.probs[h.i, int(bins.cell(40.0, 25.0, 5.0, 3.0, bins.padded_history(())))]
         a = np.array([h.act(obs) for _ in range(6000)])
-        lo, hi = h.meta["a_H_range_mps2"]["aggressive"]
-        assert lo < mean - 2 * std and mean + 2 * std < hi  # (so that clipping does not bias the check)
-        assert np.corrcoef(a[:-1], a[1:])[0, 1] == __import__("pytest").approx(rho, abs=0.05)
-        assert np.std(a) == __import__("pytest").approx(std, rel=0.08)
+        values = t.class_accel_mps2[int(bins.speed_bin(5.0))]
+        assert np.abs(np.array([(a == v).mean() for v in values]) - p).max() < 0.04
+        same[rho] = float(np.mean(a[1:] == a[:-1]))
+    assert same[0.8] > same[0.0] + 0.1, same
 
 
 def test_check_c_pairs_the_three_controls_on_the_same_runs(capsys):
@@ -297,3 +296,39 @@ def test_check_c_reads_the_learned_human_from_the_models_folder_given(tmp_path, 
     assert cli.main([*argv, "--value", "1"]) == 2
     err = capsys.readouterr().err
     assert "at least 2 runs" in err and err.count("\n") == 1
+
+
+def test_cell_class_probabilities_are_the_dirichlet_posterior_with_the_gp_as_prior(tiny):
+    """Each cell's class probabilities: (n_c + a p_GP,c) / (n + a), with p_GP the GP's Gaussian over the
+    classes at the cell's point, a = TrainConfig.prior_counts and n the cell's training rows' classes."""
+    from sumo_ipl.human.prediction import held_out
+    from sumo_ipl.human.tables import class_probs
+    from sumo_ipl.human.train import class_counts
+
+    out, df, _ = tiny
+    config = TrainConfig(ks=(0, 2), n_fit=60, seed=1)
+    table = load_policy(out / "intersection.policy.npz")
+    models, _ = load_gp(out / "intersection.gp.npz")
+    grid = query_grid(table.bins, table.meta["cell_points"])
+    n = class_counts({i: tr for i, (tr, _) in held_out(schema.validate(df), config).items()}, table.bins)
+    assert n.sum() > 0
+    for i, intention in enumerate(table.intentions):
+        prior = class_probs(*models[intention].predict(grid), table.bins)
+        expect = (n[i] + config.prior_counts * prior) / (n[i].sum(-1, keepdims=True) + config.prior_counts)
+        assert np.allclose(table.probs[i], expect, atol=1e-12)
+    assert table.meta["train"]["prior_counts"] == config.prior_counts
+
+
+@pytest.mark.parametrize("name", ["intersection", "lane_merge", "lane_switch"])
+def test_held_out_log_loss_of_the_shipped_table_lies_between_its_references(name):
+    """docs/human_model.md, "Prediction": on the held-out interactions the participants' own distribution
+    (the floor) predicts their action classes best, and the shipped table, told the intention, beats
+    both a model that ignores the state (the class frequencies) and the same table with the intention
+    unknown (what knowing the intention is worth to the model)."""
+    from sumo_ipl.human.prediction import log_loss
+
+    r = log_loss(pd.read_parquet(ROOT / "data" / f"{name}.demos.parquet"), ROOT / "models", name)
+    r = r[r["subset"] == "all"]
+    assert (r["n"] > 100).all()
+    assert (r["floor"] < r["table"]).all() and (r["table"] < r["marginal"]).all()
+    assert r["table"].mean() < r["blind"].mean()

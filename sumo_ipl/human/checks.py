@@ -4,7 +4,8 @@ Written down before training, computed from the models alone (``sumo-ipl checks`
 
 (a) **sign**: in the policy table's cells on the approach (both cars before the point, the robot's
     last action "accelerate", i.e. right after a probe) that the demonstrations support, the
-    conservative mean a_H is below the aggressive one's: in at least ``SIGN_SHARE`` of the cells, and
+    conservative mean a_H (:attr:`~sumo_ipl.human.tables.PolicyTable.expected_mps2`, the mean of the
+    table's class probabilities) is below the aggressive one's: in at least ``SIGN_SHARE`` of the cells, and
     on average over the data rows in them.
 (b) **information**: the per-decision KL divergence between the two intentions' predicted action
     classes after a probe (last a_R "accelerate") exceeds that after waiting (last a_R
@@ -89,7 +90,8 @@ def check_scenario(scenario: Scenario, models_dir: Path) -> CheckResult:
     approach = (grid[0] > 0) & (grid[1] > 0) & (support >= MIN_SUPPORT)
     probe, wait = approach & (last_r == 2), approach & (last_r == 0)
     i_a, i_c = table.intention_index("aggressive"), table.intention_index("conservative")
-    diff = table.mean_mps2[i_c] - table.mean_mps2[i_a]
+    expected = table.expected_mps2  # the mean a_H of the table's class probabilities (not the GP prior's)
+    diff = expected[i_c] - expected[i_a]
     w = support.astype(float)
     div = kl(table.probs[i_c], table.probs[i_a])
 

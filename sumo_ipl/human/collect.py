@@ -1,7 +1,8 @@
 """Synthetic demonstrations: participants (gap-acceptance drivers) meet the careful expert in SUMO; D_H and D_G.
 
-For every scenario, ``participants`` x ``runs`` x 2 intentions episodes (the paper's design: 10 x 8
-x 2 = 160 interactions per task, section 4.1). Runs alternate between the scenario's "safe" and
+For every scenario, ``participants`` x ``runs`` x 2 intentions episodes (the paper's design was 10 x 8
+x 2 = 160 interactions per task, section 4.1; ours defaults to 40 participants, 640 interactions, because the
+policy table's class probabilities count each cell's demonstrations). Runs alternate between the scenario's "safe" and
 "unsafe" initial-state ranges. Each decision row of an episode's trace becomes one demonstration
 row (:mod:`sumo_ipl.human.schema`): x_t, and a_R_t, a_H_t = the realised mean accelerations over
 the decision period that starts at t -- exactly the pair the co-simulation puts into the history
@@ -49,7 +50,7 @@ def episode_rows(ep: cosim.Episode, scenario: Scenario) -> pd.DataFrame:
     })
 
 
-def collect_scenario(scenario: Scenario, n_participants: int = 10, runs: int = 8, seed: int = 0,
+def collect_scenario(scenario: Scenario, n_participants: int = 40, runs: int = 8, seed: int = 0,
                      progress=None) -> tuple[pd.DataFrame, dict]:
     """Run the demonstrations of one scenario; return the rows and their provenance metadata."""
     # the shipped scenarios keep their stream index; any other scenario's comes from its name
@@ -66,6 +67,10 @@ def collect_scenario(scenario: Scenario, n_participants: int = 10, runs: int = 8
                 ep = cosim.run_episode(scenario, ExpertPlanner(), human, setting=setting, intention=intention,
                                        seed=ep_seed, sim=sim)
                 rows = episode_rows(ep, scenario)
+                # what the person meant to do at each decision, and its execution noise: the participant's own
+                # distribution of a_H (the floor of every model's log-loss, sumo_ipl.human.prediction)
+                rows["a_H_intended_mps2"] = np.asarray(human.intended_mps2[:len(rows)], dtype=float)
+                rows["a_H_noise_mps2"] = p.accel_noise_mps2
                 rows.insert(0, "scenario", scenario.name)
                 rows.insert(1, "episode", episode)
                 rows.insert(2, "participant", p.id)

@@ -1,10 +1,11 @@
 """The learned human drivers: ``table`` (the policy table, the default) and ``gp`` (the GP itself).
 
 At each decision the driver finds its input from the current Observation -- x = (d_H, d_R, v_H,
-v_R) and the last k realised (a_R, a_H) pairs, zero-padded (section 4.2) -- and applies an
-acceleration drawn with the episode's own random stream from N(mean, s^2) for its intention, the
-mean being the table's at the cell (``table``) or the GP's prediction at the exact input (``gp``,
-slower; for checking the table).
+v_R) and the last k realised (a_R, a_H) pairs, zero-padded (section 4.2). ``table`` draws an action
+class with the table's probabilities and applies what that class means (:class:`TableHuman`: the
+planner's own model); ``gp`` applies an acceleration drawn with the episode's own random stream from
+N(mean, s^2) for its intention, the GP's prediction at the exact input (slower; the held-out check of
+the table).
 
 The spread s is, by default, the table's (the GP's predictive) std: the driver is exactly the
 stochastic policy the planner models, decision by decision. The draws are temporally correlated, as a
@@ -22,6 +23,7 @@ and cached per process.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -141,9 +143,33 @@ class _LearnedHuman(HumanDriver):
 
 
 class TableHuman(_LearnedHuman):
-    """Drives by the policy table: a_H ~ N(mean[theta, cell], s^2)."""
+    """Drives by the policy table as the planner models it: at each decision a class with the table's
+    probabilities for its intention and cell (the past table once a car is past the point), and the
+    acceleration that class means at its speed bin (``class_accel_mps2``), so that it does exactly what the
+    planner's search predicts (issue 17). The class is drawn by inverse CDF from the AR(1) draw z_t,
+    u = Phi(z_t): each decision has the table's class distribution, and a cautious or bold streak lasts
+    a few seconds. ``noise="aleatoric"`` instead draws a_H ~ N(mean[theta, cell], s^2) with the GP's noise std
+    (a smoother driver, which the planner's class probabilities no longer describe).
+    """
 
     name = "table"
+
+    def act(self, obs: Observation) -> float:
+        if self.noise == "aleatoric":
+            return super().act(obs)
+        if obs.decision > 0:  # AR(1): z_t = rho z_{t-1} + sqrt(1 - rho^2) e_t
+            rho = self.correlation
+            self.z = rho * self.z + np.sqrt(1.0 - rho * rho) * float(self.rng.normal())
+        t, bins = self.table, self.table.bins
+        v = int(bins.speed_bin(obs.v_h_mps))
+        if is_past(obs.d_h_m, obs.d_r_m):
+            p = t.past_probs[v]
+        else:
+            p = t.probs[self.i, int(bins.cell(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps,
+                                              bins.padded_history(obs.history)))]
+        u = 0.5 * math.erfc(-self.z / math.sqrt(2.0))  # Phi(z)
+        c = min(int(np.searchsorted(np.cumsum(p), u, side="right")), len(p) - 1)
+        return float(t.class_accel_mps2[v, c])
 
     def _load(self, scenario, intention) -> dict:
         self.table = policy_for(scenario, self.models_dir)

@@ -41,6 +41,7 @@ class TrainMeta(Strict):
     n_fit: Annotated[int, Field(ge=1)]
     seed: Annotated[int, Field(ge=0)]
     test_fraction: Annotated[float, Field(ge=0, lt=1)]
+    prior_counts: Annotated[float, Field(ge=0, allow_inf_nan=False)]  # the GP's weight in each cell's class probabilities
 
 
 class _Meta(Strict):

@@ -196,6 +196,7 @@ class ParticipantDriver:
         return self.p.max_accel_mps2
 
     def _noisy(self, a: float) -> float:
+        self.intended_mps2 = float(a)  # what the person means to do, before its execution noise
         return float(a + self.rng.normal(0.0, self.p.accel_noise_mps2))
 
 
@@ -216,9 +217,16 @@ class ParticipantHuman(HumanDriver):
         super().reset(scenario, intention, rng)
         person = self.person or draw_one("drawn", rng, scenario.human.max_speed_mps)
         self.driver = ParticipantDriver(person, intention, scenario, rng)
+        self.reset_log()
 
     def act(self, obs: Observation) -> float:
-        return self.driver.act(obs)
+        a = self.driver.act(obs)
+        self.intended_mps2.append(self.driver.intended_mps2)
+        return a
+
+    def reset_log(self) -> None:
+        """Forget the intended accelerations logged so far (:attr:`intended_mps2`, one per decision)."""
+        self.intended_mps2: list[float] = []
 
 
 register_human("participant", ParticipantHuman)

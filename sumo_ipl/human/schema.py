@@ -18,7 +18,10 @@ anyone with real recorded data (a driving simulator, say) writes these columns a
 | ``a_R_mps2``, ``a_H_mps2`` | float | m/s^2 | each car's mean acceleration over the decision period that starts at t |
 | ``action_R`` | str | - | the robot's discrete action at t (``accelerate``, ``keep``, ``decelerate``, ``switch_left``, ``switch_right``) |
 
-Optional columns are kept but not used (e.g. ``setting``). The history h_t^k of a row is the
+Optional columns are kept but not used for training (e.g. ``setting``). Our synthetic participants
+also write ``a_H_intended_mps2`` (what the person meant to do at t, before its execution noise) and
+``a_H_noise_mps2`` (the std of that noise): the participant's own distribution of a_H, the floor of a
+model's log-loss (:mod:`sumo_ipl.human.prediction`); recorded data need not have them. The history h_t^k of a row is the
 (a_R, a_H) of the k rows before it in its episode, which is why decisions must be consecutive.
 """
 

@@ -95,6 +95,14 @@ class PolicyTable:
         if np.any(self.bins.accel_bin(self.class_accel_mps2) != np.arange(n_a)):
             raise ModelError("policy table class_accel_mps2 holds a value outside its own class; retrain")
 
+    @property
+    def expected_mps2(self) -> np.ndarray:
+        """(n_intentions, n_cells): the mean a_H [m/s^2] the table's class probabilities imply, each class
+        meaning ``class_accel_mps2`` at the cell's human speed bin (what the planner and the table human use;
+        ``mean_mps2`` is the GP's, the prior of the probabilities)."""
+        v_bin = np.unravel_index(np.arange(self.bins.n_cells), self.bins.cell_shape)[2]
+        return np.sum(self.probs * self.class_accel_mps2[v_bin][None], axis=-1)
+
     def gaussian(self, intention_index: int, d_h_m: float, d_r_m: float, v_h_mps: float, v_r_mps: float,
                  history_flat) -> tuple[float, float]:
         """(mean, std) [m/s^2] of a_H: the approach cell, or the past table once a car is past the point."""

@@ -41,9 +41,13 @@ class TrainConfig:
     test_fraction: float = 0.2
     seed: int = 0
     bins: Bins = field(default_factory=Bins)
+    #: The weight [demonstrations] of the GP's class probabilities as the Dirichlet prior of each cell's
+    #: class probabilities (:func:`policy_table`): a prior worth three demonstrations.
+    prior_counts: float = 3.0
 
     def to_dict(self) -> dict:
-        return {"ks": list(self.ks), "n_fit": self.n_fit, "test_fraction": self.test_fraction, "seed": self.seed}
+        return {"ks": list(self.ks), "n_fit": self.n_fit, "test_fraction": self.test_fraction, "seed": self.seed,
+                "prior_counts": self.prior_counts}
 
 
 def data_hash(df: pd.DataFrame) -> str:
@@ -132,15 +136,37 @@ def class_accel(df: pd.DataFrame, bins: Bins) -> np.ndarray:
     return out
 
 
+def class_counts(rows: dict[str, pd.DataFrame], bins: Bins) -> np.ndarray:
+    """n(theta, cell, class): how often each intention's training rows on the approach chose each class
+    in each policy-table cell, (n_intentions, n_cells, n_accel)."""
+    out = np.zeros((len(INTENTIONS), bins.n_cells, bins.n_accel))
+    for i, intention in enumerate(INTENTIONS):
+        d = schema.with_history(rows[intention], bins.history_len)
+        d = d[~is_past(d["d_H_m"].to_numpy(float), d["d_R_m"].to_numpy(float))]
+        cell = bins.cell(*(d[c].to_numpy(float) for c in schema.STATE_COLUMNS),
+                         d[schema.history_columns(bins.history_len)].to_numpy(float))
+        np.add.at(out[i], (cell, bins.accel_bin(d["a_H_mps2"].to_numpy(float))), 1.0)
+    return out
+
+
 def policy_table(models: dict[str, HumanGP], bins: Bins, points: dict, meta: dict,
-                 past: tuple[np.ndarray, np.ndarray], class_accel_mps2: np.ndarray) -> PolicyTable:
-    """Tabulate the GPs at every cell's query point: mean, std and class probabilities (section 4.2);
-    ``past`` is the (mean, std) per speed bin once a car is past the point, ``class_accel_mps2`` what
-    each class means (:func:`class_accel`)."""
+                 past: tuple[np.ndarray, np.ndarray], class_accel_mps2: np.ndarray, counts: np.ndarray,
+                 prior_counts: float) -> PolicyTable:
+    """Tabulate the GPs at every cell's query point: mean and std of a_H (section 4.2); ``past`` is the
+    (mean, std) per speed bin once a car is past the point, ``class_accel_mps2`` what each class means
+    (:func:`class_accel`).
+
+    The class probabilities are each cell's Dirichlet posterior: the GP's Gaussian over the classes as
+    the prior, worth ``prior_counts`` demonstrations, updated by the cell's observed classes ``counts``
+    (:func:`class_counts`): (n_c + a p_GP,c) / (n + a). The GP alone is unimodal, but a participant's
+    answer to a claim is either to yield or to hold; where the cell has demonstrations, their
+    frequencies say so, and where it has none the GP's smooth prediction stands (held-out log-loss
+    before and after: docs/human_model.md, "Prediction")."""
     grid = cells.query_grid(bins, points)
     mean, std = zip(*(models[i].predict(grid) for i in INTENTIONS))
     mean, std = np.stack(mean), np.stack(std)
-    return PolicyTable(bins, INTENTIONS, mean, std, class_probs(mean, std, bins), past[0], past[1],
+    probs = (counts + prior_counts * class_probs(mean, std, bins)) / (counts.sum(-1, keepdims=True) + prior_counts)
+    return PolicyTable(bins, INTENTIONS, mean, std, probs, past[0], past[1],
                        class_probs(past[0], past[1], bins), meta, class_accel_mps2=class_accel_mps2)
 
 
@@ -164,7 +190,7 @@ def train(data: dict[str, pd.DataFrame], actions: dict[str, tuple[RobotAction, .
     """Train every scenario of ``data`` (validated demonstrations), write models/, return the Fig. 3 rows."""
     k_model = config.bins.history_len
     ks = tuple(sorted(set(config.ks) | {k_model}))
-    config = TrainConfig(ks, config.n_fit, config.test_fraction, config.seed, config.bins)
+    config = TrainConfig(ks, config.n_fit, config.test_fraction, config.seed, config.bins, config.prior_counts)
     tasks, train_rows = [], {}
     for sc, df in data.items():
         t, rows = fit_tasks(df, sc, config)
@@ -205,7 +231,8 @@ def train(data: dict[str, pd.DataFrame], actions: dict[str, tuple[RobotAction, .
                 {**common, "bins": config.bins.to_dict(), "cell_points": points,
                  "a_H_range_mps2": policy_meta["a_H_range_mps2"]})
         save_policy(policy_table(models, config.bins, points, policy_meta, past_table(rows, config.bins),
-                                 class_accel(rows, config.bins)), policy_path)
+                                 class_accel(rows, config.bins), class_counts(train_rows[sc], config.bins),
+                                 config.prior_counts), policy_path)
         save_safe(safe_table(df, config.bins, actions[sc], {**common, "n_pairs": int(len(df))}), safe_path)
     return pd.DataFrame([{k: r[k] for k in ("scenario", "intention", "k", "train_mse", "test_mse", "n_fit", "n_test")}
                          for r in results]).sort_values(["scenario", "intention", "k"]).reset_index(drop=True)
