@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- lane_merge_dense: the lane_merge scenario's cars, and three more humans on the human's route behind the
-     first (merging into a dense lane of four participants); sumo-ipl re-inserts every car at each episode's sampled state
+<!-- lane_merge_dense: the lane_merge scenario's cars, and four more humans on the human's route behind the
+     first (merging into a dense lane of five participants); sumo-ipl re-inserts every car at each episode's sampled state
      (routes/lane_merge_dense.scenario.toml). -->
 <routes xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/routes_file.xsd">
     <!-- The robot car: fully controlled by the planner (speed mode 32, lane-change mode 0). -->
@@ -27,4 +27,5 @@
     <vehicle id="human2" type="human" route="human_route" depart="0" departLane="0" departPos="38" departSpeed="5"/>
     <vehicle id="human3" type="human" route="human_route" depart="0" departLane="0" departPos="26" departSpeed="5"/>
     <vehicle id="human4" type="human" route="human_route" depart="0" departLane="0" departPos="14" departSpeed="5"/>
+    <vehicle id="human5" type="human" route="human_route" depart="0" departLane="0" departPos="2" departSpeed="5"/>
 </routes>

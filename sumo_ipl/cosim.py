@@ -105,6 +105,9 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
         return INTENTIONS[int(init_rng.integers(len(INTENTIONS)))] if wanted[i] == "random" else wanted[i]
 
     first = draw(0)  # (the first human's intention, then the state, then the others': one human as ever)
+    if initial is not None and len(initial.others) != len(views) - 1:
+        raise InputError(f"the initial state gives {len(initial.others)} further human(s), scenario {scenario.name} "
+                         f"has {len(views) - 1}; give one (d_H, v_H) per further human in InitialState.others")
     initial = initial or scenario.sample(setting, init_rng)
     intentions = (first, *(draw(i) for i in range(1, len(views))))
     states = [scenario.pair_state(initial, i) for i in range(len(views))]

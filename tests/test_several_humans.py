@@ -133,7 +133,7 @@ def test_a_human_never_drives_into_its_leader(stream, human, sim):
             ep = cosim.run_episode(sc, make_planner("yield"), make_human(human), setting=setting, seed=seed, sim=sim)
             tr = ep.trace
             assert (tr["collisions_other"] == "").all(), tr["collisions_other"].unique()
-            roles = ["human", "human2", "human3", "human4"]
+            roles = ["human", "human2", "human3", "human4", "human5"]
             d = [tr["d_H_m" if r == "human" else f"d_H_m_{r}"] for r in roles]
             present = ~tr[[f"{r}_left" for r in roles]].any(axis=1)  # (a car that left keeps its last place)
             for ahead, behind in zip(d, d[1:]):
@@ -144,7 +144,7 @@ def test_a_collision_between_two_humans_is_recorded_with_both_ids(platoon, sim):
     """Two humans inserted overlapping (the second's front 2 m into the first's rear): SUMO reports the
     contact, the trace records it with both ids on the row after the step, and the episode goes on (the
     ego was not involved)."""
-    start = scenario.InitialState(30.0, 2.0, 20.0, 5.0, others=((23.0, 5.0), (44.0, 5.0), (56.0, 5.0)))
+    start = scenario.InitialState(30.0, 2.0, 20.0, 5.0, others=((23.0, 5.0), (44.0, 5.0), (56.0, 5.0), (68.0, 5.0)))
     ep = cosim.run_episode(platoon, make_planner("yield"), make_human("constant"), initial=start, seed=1, sim=sim)
     hits = ep.trace.loc[ep.trace["collisions_other"] != "", "collisions_other"]
     assert len(hits) >= 1 and hits.index[0] == 1

@@ -155,6 +155,8 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
                      f"heuristic-2 {nm:.3f} (IPL-G {best_ipl_g:.3f}, daily traffic {DAILY_TRAFFIC_NEAR_MISS})"))
     finding("Unsafe to explore: heuristic-2 has many near-misses (above daily traffic, or twice IPL-G's)", rows)
 
+    if {"yield", "oracle-rule", "oracle-myopic"} <= have:
+        lines += adequacy_gate(df, cells, humans)
     if {"myopic", "oracle-myopic"} <= have:
         lines += value_of_information(df, cells, humans)
     learners = [p for p in ("myopic", "ipl", "ipl-g") if p in have]
@@ -178,6 +180,42 @@ def _ci_text(d) -> str:
     """'mean (low to high)' of paired differences, '–' with fewer than 2."""
     m, half = mean_ci(d)
     return "–" if len(d) < 2 else f"{m:.2f} ({m - half:.2f} to {m + half:.2f})"
+
+
+def adequacy_gate(df: pd.DataFrame, cells: list[tuple[str, str]], humans: list[str]) -> list[str]:
+    """The gate of docs/human_model.md per cell (:func:`sumo_ipl.study.value.gate`): the world's stake
+    cost(yield) - cost(oracle-rule), the share of it oracle-myopic realises, its collisions against
+    yield's; cost = T(goal), a run that does not reach the goal counted as its time limit."""
+    from .value import SHARE_MIN, STAKE_MIN_S, gate
+
+    lines = ["## The adequacy gate: the world's stake and the oracle's share", "",
+             "Written down before the study (docs/human_model.md, \"The adequacy gate\"). cost = T(goal), a run "
+             "that does not reach the goal counted as the time limit; stake = cost(yield) − cost(oracle-rule) "
+             "(oracle-rule claims against a conservative human and waits for an aggressive one); where the stake "
+             f"is at least {STAKE_MIN_S:g} s oracle-myopic must realise {SHARE_MIN:.0%} of it, "
+             "(cost(yield) − cost(oracle-myopic)) / stake, and it may collide no more often than yield (never "
+             "when safe). A cell that is not testable or fails has its findings about exploration read as "
+             "\"not testable here\".", "",
+             "| task | setting | cost yield / oracle-rule / oracle-myopic / myopic [s] | stake [s] | share | "
+             "collisions oracle-myopic / yield | gate |", "|---|---|---|---|---|---|---|"]
+    for cell in cells:
+        for st in ("safe", "unsafe"):
+            cost, col = {}, {}
+            for p in ("yield", "oracle-rule", "oracle-myopic", "myopic"):
+                rows = _in(df[(df.reported == p) & (df.outcome != "error")], cell, st)
+                if rows.empty:
+                    break
+                t = np.where(rows.outcome == "goal", rows.t_goal_s.astype(float), rows.time_limit_s.astype(float))
+                cost[p], col[p] = float(np.mean(t)), int((rows.outcome == "collision").sum())
+            if len(cost) < 4:
+                continue
+            stake = cost["yield"] - cost["oracle-rule"]
+            share = (cost["yield"] - cost["oracle-myopic"]) / stake if stake > 0 else math.nan
+            lines.append(f"| {_task(cell, humans)} | {st} | {cost['yield']:.2f} / {cost['oracle-rule']:.2f} / "
+                         f"{cost['oracle-myopic']:.2f} / {cost['myopic']:.2f} | {stake:.2f} | "
+                         f"{'–' if math.isnan(share) else f'{share:.0%}'} | {col['oracle-myopic']} / {col['yield']} | "
+                         f"{gate(st, cost, col)} |")
+    return lines + [""]
 
 
 def value_of_information(df: pd.DataFrame, cells: list[tuple[str, str]], humans: list[str]) -> list[str]:

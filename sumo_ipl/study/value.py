@@ -49,6 +49,19 @@ STAKE_MIN_S = 1.0
 SHARE_MIN = 0.8
 
 
+def gate(setting: str, cost_s: dict, collisions: dict) -> str:
+    """The gate's verdict for one cell from each planner's mean cost [s] and collisions (``yield``,
+    ``oracle-rule``, ``oracle-myopic``): ``pass``, ``FAIL: ...`` or ``not testable: ...``."""
+    allowed = 0 if setting == "safe" else collisions["yield"]
+    if collisions["oracle-myopic"] > allowed:
+        return f"FAIL: oracle-myopic collides {collisions['oracle-myopic']} times, yield {collisions['yield']}"
+    stake = cost_s["yield"] - cost_s["oracle-rule"]
+    if stake < STAKE_MIN_S:
+        return f"not testable: stake {stake:.2f} s < {STAKE_MIN_S:g} s"
+    share = (cost_s["yield"] - cost_s["oracle-myopic"]) / stake
+    return "pass" if share >= SHARE_MIN else f"FAIL: oracle-myopic realises {share:.0%} < {SHARE_MIN:.0%}"
+
+
 @dataclass(frozen=True)
 class ValueResult:
     """One scenario and setting."""
@@ -93,12 +106,7 @@ class ValueResult:
     @property
     def gate(self) -> str:
         """``pass``, ``FAIL`` (with the reason) or ``not testable`` (the module docstring)."""
-        allowed = 0 if self.setting == "safe" else self.collisions["yield"]
-        if self.collisions["oracle-myopic"] > allowed:
-            return f"FAIL: oracle-myopic collides {self.collisions['oracle-myopic']} times, yield {self.collisions['yield']}"
-        if not self.testable:
-            return f"not testable: stake {self.stake_s:.2f} s < {STAKE_MIN_S:g} s"
-        return "pass" if self.share >= SHARE_MIN else f"FAIL: oracle-myopic realises {self.share:.0%} < {SHARE_MIN:.0%}"
+        return gate(self.setting, self.cost_s, self.collisions)
 
     @property
     def ok(self) -> bool:
