@@ -7,8 +7,7 @@ planner's own model); ``gp`` applies an acceleration drawn with the episode's ow
 N(mean, s^2) for its intention, the GP's prediction at the exact input (slower; the held-out check of
 the table).
 
-The spread s is, by default, the table's (the GP's predictive) std: the driver is exactly the
-stochastic policy the planner models, decision by decision. The draws are temporally correlated, as a
+For ``gp`` the spread s is, by default, the GP's predictive std. The draws are temporally correlated, as a
 person's deviations from the average driver are (a style that lasts seconds, not a new one every half
 second): a_H = mean + s * z_t with the AR(1) process z_t = rho * z_{t-1} + sqrt(1 - rho^2) * e_t,
 e_t ~ N(0, 1), z_0 ~ N(0, 1), rho = ``correlation`` (0.8 per decision: a correlation time of about
