@@ -300,3 +300,27 @@ def test_the_search_models_the_human_past_the_point_with_the_past_table(scenario
     p.observe(o)
     _, ex = p.q_values(o)
     assert all(v == 0.0 for v in ex["bonus_value"].values())
+
+
+def test_only_the_oracles_see_the_intention(scenarios):
+    """Issue 17: cosim reveals the true intentions to every planner after reset; only oracle-rule and
+    oracle-myopic may act on them. Every other registered planner decides the same sequence of states
+    identically whatever it is told; oracle-rule claims against a conservative human and waits for an
+    aggressive one."""
+    sc = scenarios["intersection"]
+    states = [obs(sc, 30.0 - 2 * t, 28.0 - 1.5 * t, 5.0, 2.0 + 0.3 * t, history=((1.0, -0.5),) if t else (), decision=t)
+              for t in range(6)]
+
+    def decisions(name, intention):
+        p = make_planner(name)
+        p.reset(sc, np.random.default_rng(0))
+        p.reveal(intention)
+        return [p.plan(o).action for o in states]
+
+    for name in sorted(PLANNERS):
+        told = {i: decisions(name, i) for i in ("aggressive", "conservative")}
+        if name in ("oracle-rule", "oracle-myopic"):
+            continue
+        assert told["aggressive"] == told["conservative"], name
+    rule = {i: decisions("oracle-rule", i) for i in ("aggressive", "conservative")}
+    assert rule["aggressive"][0] is RobotAction.DECELERATE and rule["conservative"][0] is RobotAction.ACCELERATE
