@@ -317,10 +317,7 @@ def test_only_the_oracles_see_the_intention(scenarios):
         p.reveal(intention)
         return [p.plan(o).action for o in states]
 
-    for name in sorted(PLANNERS):
-        told = {i: decisions(name, i) for i in ("aggressive", "conservative")}
-        if name in ("oracle-rule", "oracle-myopic"):
-            continue
-        assert told["aggressive"] == told["conservative"], name
+    for name in sorted(set(PLANNERS) - {"oracle-rule", "oracle-myopic"}):
+        assert decisions(name, "aggressive") == decisions(name, "conservative"), name
     rule = {i: decisions("oracle-rule", i) for i in ("aggressive", "conservative")}
     assert rule["aggressive"][0] is RobotAction.DECELERATE and rule["conservative"][0] is RobotAction.ACCELERATE
