@@ -97,6 +97,10 @@ class VehicleInfo:
     emergency_decel_mps2: float
 
 
+#: The (network, route file) pairs a ``sumo`` subprocess has loaded without error (:meth:`Sumo.check_files`).
+_CHECKED: set[tuple] = set()
+
+
 @dataclass(frozen=True)
 class Collision:
     """A contact SUMO detected in the last step."""
@@ -173,6 +177,7 @@ class Sumo:
         vType id it defines. SUMO runs the file's own demand in 1 s steps until each car has departed
         (its lane is then the one SUMO chose), nothing else is left to come, or ``max_time_s``; a car
         not found is missing from the result."""
+        self.check_files(net_file, route_file)
         self._load(self._args(net_file, route_file, 1.0, 0, ()), net_file, route_file)
         api, found, wanted = self._api, {}, set(ids)
         v = api.vehicle
@@ -189,6 +194,35 @@ class Sumo:
             except api.TraCIException as exc:
                 raise SimulationError(f"SUMO failed to run {route_file}: {exc}; check it with "
                                       "`sumo -n NET -r ROUTES`") from None
+
+    def check_files(self, net_file: str, route_file: str) -> None:
+        """Let a separate ``sumo`` process load the network and the route file first (``--end 0``: nothing
+        is simulated). A damaged network that sumolib reads can crash libsumo inside this process (a
+        segmentation fault, seen when fuzzing); in a subprocess it is one line. Checked once per process for
+        the same files (path, size and modification time)."""
+        import subprocess
+
+        try:
+            key = tuple((str(Path(f).resolve()), Path(f).stat().st_size, Path(f).stat().st_mtime_ns)
+                        for f in (net_file, route_file))
+        except OSError as exc:
+            raise InputError(f"cannot read {exc.filename!r} ({exc.strerror}); check the path") from None
+        if key in _CHECKED:
+            return
+        cmd = [self._sumo_binary(), "-n", net_file, "-r", route_file, "--end", "0", "--no-step-log",
+               "--no-warnings", "--duration-log.disable"]
+        try:
+            run = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        except subprocess.TimeoutExpired:
+            raise InputError(f"SUMO took over 120 s to load {net_file} with {route_file}; check both files with "
+                             "`sumo -n NET -r ROUTES`") from None
+        if run.returncode != 0:
+            errors = [ln.strip() for ln in run.stderr.splitlines() if ln.strip().startswith("Error")]
+            said = errors[0] if errors else (f"it crashed (signal {-run.returncode})" if run.returncode < 0
+                                             else f"exit status {run.returncode}")
+            raise InputError(f"SUMO could not load {net_file} with {route_file}: {' '.join(said.split())}; "
+                             "check both files with `sumo -n NET -r ROUTES`")
+        _CHECKED.add(key)
 
     def check_options(self, net_file: str, route_file: str, extra_args: Sequence[str]) -> None:
         """Refuse the options of :data:`REFUSED_OPTIONS`, then let a separate ``sumo`` process parse

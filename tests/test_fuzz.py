@@ -272,3 +272,24 @@ def test_fuzzed_route_files(tmp_path_factory, data):
             _one_line_exit_2(code, err)
     if not (tmp / "fz.scenario.toml").exists():
         assert sorted(p.name for p in tmp.iterdir()) == ["r.rou.xml"]
+
+
+NETWORK = (NETWORKS / "intersection.net.xml").read_bytes()
+
+
+@FUZZ
+@given(st.data())
+def test_fuzzed_network_files(tmp_path_factory, data):
+    """A damaged network given to ``run`` (with the shipped routes and scenario file): it runs, or one line,
+    exit 2 -- never a crash of libsumo inside the process (a ``sumo`` subprocess loads it first,
+    ``Sumo.check_files``) and nothing written."""
+    tmp = tmp_path_factory.mktemp("network")
+    net = tmp / "n.net.xml"
+    net.write_bytes(data.draw(damaged(NETWORK)))
+    code, err = _run(["run", str(net), "--routes", str(ROOT / "routes" / "intersection.rou.xml"), "--scenario",
+                      str(ROOT / "routes" / "intersection.scenario.toml"), "--planner", "go", "--human", "constant",
+                      "--trace", str(tmp / "t.parquet")])
+    event(f"run exit {code}")
+    if code != 0:
+        _one_line_exit_2(code, err)
+        assert sorted(p.name for p in tmp.iterdir()) == ["n.net.xml"]

@@ -4,7 +4,7 @@ worth in a scenario, and whether the planner's model can take it.
 Before a study asks whether exploring pays, a world must let knowing the intention pay at all, and the
 planner's model must be able to use what it knows. For every setting, ``runs`` paired runs (run r: seed
 ``seed + r``, the human aggressive on even runs and conservative on odd ones, so both are met equally
-often) of five planners:
+often; every further human of a stream with its own intention, drawn with p = 0.5) of five planners:
 
 - ``myopic``: the mean MDP of its current belief (eq. 4 with beta = 0);
 - ``oracle-myopic``: the belief fixed to the true intention (the upper bound of what exploring can gain);
@@ -40,6 +40,7 @@ from ..human import make_human
 from ..planning import make_planner
 from ..scenario import Scenario
 from ..sumo import Sumo
+from ..world import INTENTIONS
 from .paired import mean_ci
 
 PLANNERS = ("myopic", "oracle-myopic", "prior-myopic", "yield", "oracle-rule")
@@ -124,12 +125,16 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
         cost = {p: np.full(runs, sc.time_limit_s) for p in PLANNERS}
         collisions = dict.fromkeys(PLANNERS, 0)
         first = 0
+        # the first human alternates; every further human's intention is its own, drawn with p = 0.5 from the
+        # run's seed (as in a study), so a stream is never all of one intention by construction
         intentions = [("aggressive", "conservative")[r % 2] for r in range(runs)]
+        others = [tuple(INTENTIONS[int(i)] for i in np.random.default_rng([seed + r, 17]).integers(2, size=len(sc.others)))
+                  for r in range(runs)]
         for name in PLANNERS:
             for r in range(runs):
                 kw = {} if name in RULES else {"models_dir": models_dir}
                 ep = cosim.run_episode(sc, make_planner(name, **kw), make_human(human),
-                                       setting=setting, intention=intentions[r], seed=seed + r, sim=sim)
+                                       setting=setting, intention=(intentions[r], *others[r]), seed=seed + r, sim=sim)
                 if ep.outcome == "goal":
                     t[name][r] = cost[name][r] = ep.metrics.t_goal_s
                 collisions[name] += int(ep.outcome == "collision")
