@@ -32,27 +32,10 @@ from ..errors import ModelError
 from ..scenario import Scenario
 from ..world import HISTORY_LEN, Observation
 from .base import HumanDriver, register_human
-from .tables import PolicyTable, is_past, load_policy, model_paths
+from .tables import PolicyTable, cached, is_past, load_policy, model_paths
 
 if TYPE_CHECKING:
     from .gp import HumanGP
-
-_CACHE: dict[tuple, object] = {}
-
-
-def _cached(path: Path, loader):
-    try:  # a changed array file or metadata sidecar is read again (and validated again)
-        key = (str(path.resolve()), loader.__name__,
-               *((st.st_mtime_ns, st.st_size) for st in (path.stat(), path.with_suffix(".json").stat())))
-    except OSError:
-        key = None
-    if key is None or key not in _CACHE:
-        value = loader(path)
-        if key is not None:
-            _CACHE[key] = value
-        return value
-    return _CACHE[key]
-
 
 def _check_scenario(meta: dict, path: Path, scenario: Scenario) -> None:
     trained_for = meta.get("scenario")
@@ -64,7 +47,7 @@ def _check_scenario(meta: dict, path: Path, scenario: Scenario) -> None:
 def policy_for(scenario: Scenario, models_dir: Path | None = None) -> PolicyTable:
     """The validated policy table of ``scenario`` (from ``models_dir``, default: the scenario's)."""
     path = model_paths(models_dir or scenario.models_dir, scenario.model_name)[0]
-    table = _cached(path, load_policy)
+    table = cached(path, load_policy)
     _check_scenario(table.meta, path, scenario)
     if table.bins.history_len > HISTORY_LEN:
         raise ModelError(f"{str(path)!r} uses history length {table.bins.history_len}, the co-simulation keeps "
@@ -77,7 +60,7 @@ def gp_for(scenario: Scenario, models_dir: Path | None = None) -> "tuple[dict[st
     from .gp import load_gp  # scikit-learn is only imported when the GP is really used
 
     path = (models_dir or scenario.models_dir) / f"{scenario.model_name}.gp.npz"
-    models, meta = _cached(path, load_gp)
+    models, meta = cached(path, load_gp)
     _check_scenario(meta, path, scenario)
     if int(meta["k"]) > HISTORY_LEN:
         raise ModelError(f"{str(path)!r} uses history length {meta['k']} > {HISTORY_LEN}; retrain")

@@ -255,6 +255,25 @@ def load_safe(path: str | Path) -> SafeTable:
         raise ModelError(f"{str(path)!r} names an unknown robot action ({exc}); retrain") from None
 
 
+_CACHE: dict[tuple, object] = {}
+
+
+def cached(path: Path, loader):
+    """``loader(path)``, kept per process: a model file is read and validated once, and again only when
+    its array file or metadata sidecar changed (modification time or size)."""
+    try:
+        key = (str(Path(path).resolve()), loader.__name__,
+               *((st.st_mtime_ns, st.st_size) for st in (Path(path).stat(), Path(path).with_suffix(".json").stat())))
+    except OSError:  # missing: the loader says so, in one line
+        key = None
+    if key is None or key not in _CACHE:
+        value = loader(path)
+        if key is not None:
+            _CACHE[key] = value
+        return value
+    return _CACHE[key]
+
+
 def model_paths(models_dir: str | Path, scenario_name: str) -> tuple[Path, Path]:
     """Where the policy and safe tables of a scenario live: ``models/<scenario>.{policy,safe}.npz``."""
     d = Path(models_dir)

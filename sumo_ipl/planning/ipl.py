@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, ModelError, SimulationError
-from ..human.tables import (PolicyTable, SafeTable, is_past, load_policy, load_safe,
+from ..human.tables import (PolicyTable, SafeTable, cached, is_past, load_policy, load_safe,
                             model_paths)
 from ..scenario import Scenario
 from ..world import SPEED_ACTIONS, Observation, RobotAction, follow_accel_cap_mps2, human_column
@@ -185,25 +185,8 @@ class IntentionPlanner(Planner):
         need_safe = self.guided and self.beta > 0
         models = Path(self.models_dir) if self.models_dir is not None else sc.models_dir
         policy_path, safe_path = model_paths(models, sc.model_name)
-        cache = getattr(self, "_cache", {})
-        key = (str(policy_path), str(safe_path), need_safe)
-
-        def stamp(p: Path):
-            return p.stat().st_mtime_ns if p.is_file() else None
-
-        policy = self.policy
-        safe = self.safe if need_safe else None
-        if policy is None or (need_safe and safe is None):
-            stamps = (stamp(policy_path), stamp(safe_path))
-            if key in cache and cache[key][0] == stamps:
-                loaded_policy, loaded_safe = cache[key][1]
-            else:
-                loaded_policy = load_policy(policy_path) if policy is None else None
-                loaded_safe = load_safe(safe_path) if need_safe and safe is None else None
-                cache[key] = (stamps, (loaded_policy, loaded_safe))
-                self._cache = cache
-            policy = policy or loaded_policy
-            safe = safe if safe is not None or not need_safe else loaded_safe
+        policy = self.policy or cached(policy_path, load_policy)  # read and validated once per process
+        safe = (self.safe or cached(safe_path, load_safe)) if need_safe else None
         return policy, safe
 
     # -- decisions ----------------------------------------------------------------------------
