@@ -102,8 +102,9 @@ def run_task(task: Task) -> tuple[dict, dict]:
                 Path(task.keep_trace_dir).mkdir(parents=True, exist_ok=True)
                 trace_mod.save(tr, check_output_in(task.keep_trace_dir, task.key.replace("/", "__") + ".parquet",
                                                    (".parquet",), "trace file"))
-            except (InputError, OSError) as exc:  # e.g. the folder was made read-only: not the episode's fault
-                why = exc if isinstance(exc, InputError) else write_failed(task.keep_trace_dir, exc)
+            except (InputError, OutputError, OSError) as exc:  # e.g. the folder was made read-only: not the episode's
+                # fault (trace.save's atomic write says "run it again": the study is resumed instead)
+                why = write_failed(task.keep_trace_dir, exc) if isinstance(exc, OSError) else exc
                 raise OutputError(f"{str(why).split('; ')[0]}; fix it, then resume the study with --resume") from None
     except OutputError:
         raise  # not the episode's fault: a kept trace cannot be written, the study stops (one line)
