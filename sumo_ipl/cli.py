@@ -260,6 +260,8 @@ def cmd_checks(args: argparse.Namespace) -> int:
     failed = [r.scenario for r in results if not r.ok]
     if args.value:
         failed += _value_check(args, scenarios, models)
+    else:
+        print("(c) and the adequacy gate need episodes: add --value 40 (about 1 min for the three scenarios)")
     print("all checks pass" if not failed else f"checks FAIL for {', '.join(dict.fromkeys(failed))}")
     return 0 if not failed else 1
 
