@@ -83,6 +83,9 @@ def to_fcd(trace: pd.DataFrame, path: str | Path, *, scenario: Scenario | None =
     measured = _on_network(trace, scenario) if scenario is not None else {}
     pos = {car: trace[f"{car}_lane_pos_m"].astype(float).tolist() if f"{car}_lane_pos_m" in trace
            else measured.get(car) for car in CARS}
+    # a human that left the network after its conflict (``human_left``) is no longer listed, as in SUMO's own
+    # FCD output of a vehicle that has arrived
+    gone = {car: trace[f"{car}_left"].astype(bool).tolist() if f"{car}_left" in trace else None for car in CARS}
     f = f"{{:.{precision}f}}"
     fmt_time = "{:.2f}" if precision <= 2 else f  # SUMO writes times with 2 decimals at least
 
@@ -95,6 +98,8 @@ def to_fcd(trace: pd.DataFrame, path: str | Path, *, scenario: Scenario | None =
         for i, t in enumerate(cols["time_s"]):
             yield f'    <timestep time="{fmt_time.format(t)}">\n'
             for car in CARS:
+                if gone[car] is not None and gone[car][i]:
+                    continue
                 attrs = [("id", ids[car]), ("x", f.format(cols[f"{car}_x_m"][i])),
                          ("y", f.format(cols[f"{car}_y_m"][i])), ("angle", f.format(cols[f"{car}_angle_deg"][i])),
                          ("type", types[car]), ("speed", f.format(cols[f"{car}_speed_mps"][i]))]

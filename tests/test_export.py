@@ -216,3 +216,25 @@ def test_unknown_format_is_a_usage_error(tmp_path, capsys):
     assert main(["export", str(tmp_path / "t.csv"), "--format", "kml"]) == 2
     err = capsys.readouterr().err
     assert "invalid choice: 'kml'" in err and err.count("\n") == 1
+
+
+def test_a_human_that_left_the_network_is_no_longer_in_the_fcd(scenarios, tmp_path):
+    """After passing its conflict the human drives off the network; the episode goes on (issue 17), and the
+    FCD export lists the human only while it is there, as SUMO's own FCD output does for an arrived car."""
+    from sumo_ipl.planning.base import Decision, Planner
+    from sumo_ipl.scenario import InitialState
+    from sumo_ipl.world import RobotAction
+
+    class WaitLong(Planner):
+        name = "wait-long"
+
+        def plan(self, obs):
+            return Decision(RobotAction.DECELERATE if obs.time_s < 16.0 else RobotAction.ACCELERATE)
+
+    sc = scenarios["intersection"]
+    ep = cosim.run_episode(sc, WaitLong(), make_human("constant"), initial=InitialState(30.0, 3.0, 20.0, 8.0), seed=1)
+    assert ep.outcome == "goal" and ep.trace["human_left"].any()
+    out = export.to_fcd(ep.trace, tmp_path / "ep.fcd.xml", scenario=sc)
+    steps = _read_fcd(out)
+    present = ["human" in vehicles for vehicles in steps.values()]
+    assert present == list(~ep.trace["human_left"].to_numpy()) and all("ego" in v for v in steps.values())
