@@ -101,7 +101,7 @@ def human_column(name: str, i: int) -> str:
 HISTORY_LEN = 2  # k in the paper's pi_H(a_H | x_t, h_t^k, theta), eq. (2)
 
 #: How far ahead along its route the ego looks for a leader [m] (and the radius within which other cars
-#: count for its near-miss, :data:`sumo_ipl.cosim.NEAR_RADIUS_M`): at 8.33 m/s braking at 2 m/s^2 takes
+#: count for its near-miss, :data:`sumo_ipl.cosim.NEAR_RADIUS_M`): at 8.33 m/s even gentle braking at 2 m/s^2 takes
 #: 17 m, so 50 m leaves room for roads up to ~50 km/h.
 LEADER_LOOKAHEAD_M = 50.0
 #: Keeping a gap behind a leader (:func:`follow_accel_cap_mps2`): the bumper gap left at a stop [m]
