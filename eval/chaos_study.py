@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from sumo_ipl.study import load_config  # noqa: E402
+from sumo_ipl.study.execute import live_workers  # noqa: E402
 from sumo_ipl.study.records import read_records  # noqa: E402
 from sumo_ipl.study.tasks import main_tasks  # noqa: E402
 
@@ -51,17 +52,6 @@ def _eval(study: Path, out: Path, workers: int) -> subprocess.Popen:
            "--no-progress"]
     return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
-
-def _workers(pid: int) -> list[psutil.Process]:
-    def is_worker(c: psutil.Process) -> bool:
-        try:
-            return c.status() != psutil.STATUS_ZOMBIE and "spawn_main" in " ".join(c.cmdline())
-        except psutil.Error:  # it ended meanwhile
-            return False
-    try:
-        return [c for c in psutil.Process(pid).children() if is_worker(c)]
-    except psutil.Error:
-        return []
 
 
 def main() -> int:
@@ -98,7 +88,7 @@ def main() -> int:
         if time.perf_counter() < next_kill:
             continue
         next_kill += args.interval
-        workers = _workers(proc.pid)
+        workers = live_workers(proc.pid)
         if workers:
             try:
                 rng.choice(workers).kill()

@@ -20,7 +20,7 @@ import pytest
 from sumo_ipl.cli import main
 from sumo_ipl.study import load_config, run_study
 from sumo_ipl.study.episode import run_task
-from sumo_ipl.study.execute import execute
+from sumo_ipl.study.execute import execute, live_workers
 from sumo_ipl.study.outputs import write_outputs
 from sumo_ipl.study.records import read_records
 from sumo_ipl.study.tasks import Task, main_tasks
@@ -68,24 +68,12 @@ def _keys(out):
     return [r["key"] for r in read_records(out)]
 
 
-def _workers(pid):
-    """The study's live worker processes (a killed one not yet reaped is left out)."""
-    def is_worker(c):
-        try:
-            return c.status() != psutil.STATUS_ZOMBIE and "spawn_main" in " ".join(c.cmdline())
-        except psutil.Error:  # it ended meanwhile
-            return False
-    try:
-        return [c for c in psutil.Process(pid).children() if is_worker(c)]
-    except psutil.Error:  # the study ended meanwhile
-        return []
-
 
 def test_a_killed_worker_never_hangs_the_study(study_file, tmp_path):
     out = tmp_path / "out"
     proc = _eval(study_file, out, "--workers", "2")
     _wait_for_records(out, 5, proc)
-    workers = _workers(proc.pid)
+    workers = live_workers(proc.pid)
     assert workers, "no worker processes found"
     os.kill(workers[0].pid, signal.SIGKILL)
     _, err = proc.communicate(timeout=120)  # it finishes by itself
@@ -121,7 +109,7 @@ def test_chaos_a_worker_killed_every_few_seconds_costs_nothing(tmp_path):
     while proc.poll() is None:
         time.sleep(4.0 if rounds == 3 else 1.5)  # (after both: time for the retries on their successors)
         rounds += 1
-        workers = _workers(proc.pid)
+        workers = live_workers(proc.pid)
         for w in workers if rounds == 3 else rng.sample(workers, min(1, len(workers))):
             try:
                 w.kill()

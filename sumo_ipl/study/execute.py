@@ -203,3 +203,20 @@ def execute(tasks: list[Task], workers: int = 1, client=None, timeout_s: float =
     if workers <= 1:
         return _in_process(tasks)
     return _processes(tasks, workers, timeout_s, notify or (lambda msg: None))
+
+
+def live_workers(pid: int) -> list:
+    """The live worker processes of the study running in process ``pid`` (``psutil.Process`` objects; a
+    killed one not yet reaped is left out), for chaos tools and tests that kill them
+    (``eval/chaos_study.py``, ``tests/test_study_faults.py``). Needs psutil (the test extras)."""
+    import psutil  # noqa: PLC0415  (only the chaos tools need it)
+
+    def is_worker(c) -> bool:
+        try:  # our workers are multiprocessing's spawn children
+            return c.status() != psutil.STATUS_ZOMBIE and "spawn_main" in " ".join(c.cmdline())
+        except psutil.Error:  # it ended meanwhile
+            return False
+    try:
+        return [c for c in psutil.Process(pid).children() if is_worker(c)]
+    except psutil.Error:  # the study ended meanwhile
+        return []
