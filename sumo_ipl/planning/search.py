@@ -19,7 +19,8 @@ The tree is expanded level by level as whole numpy arrays (measured cheaper than
 robot's 3 speed actions x the human's 3 acceleration classes for every node of the level before, each
 held for ``m`` decisions (``level_decisions``; m = 1 is one decision). Robot and human motion are
 integrated separately (each depends only on its own action) with the SUMO update rule, then combined for
-the collision check at every SUMO step.
+the collision check at every SUMO step. Terminal children (goal, collision) are dropped from the next
+level.
 
 The model's physics is the simulated cars'. The robot's accelerate / keep / decelerate are its vType's
 +accel / 0 / -decel (:meth:`sumo_ipl.world.RobotAction.accel_mps2`, held through the same Euler update
@@ -28,8 +29,9 @@ demonstrations at the human's current speed bin (the policy table's ``class_acce
 predicted braking is as hard as the demonstrated humans' braking, not a fixed rate; it depends on the
 human's own state only, which keeps the tree factored (robot states x human states). A test runs one
 decision in SUMO with the human doing what the model predicts and compares both cars' positions and
-speeds with the prediction (``tests/test_planning_model.py``). Terminal children (goal, collision) are dropped from the next
-level. Several (ego, human) pairs of one conflict kind are searched in one call (:class:`PairModels`):
+speeds with the prediction (``tests/test_planning_model.py``).
+
+Several (ego, human) pairs of one conflict kind are searched in one call (:class:`PairModels`):
 every array carries a leading pair axis, the robot's too (each pair's colliding point lies at its own
 d_R along the ego's path), and each pair's belief, conflict constants and tables are its own, so every
 pair gets exactly the numbers it would get searched alone; only the numpy calls are shared.
