@@ -22,6 +22,12 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # noqa: D102
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}; see --help\n")
 
+    def _get_values(self, action, arg_strings):
+        # Python 3.11's argparse turns `--seed --` into an empty list instead of a usage error
+        if action.nargs is None and action.option_strings and arg_strings == ["--"]:
+            self.error(f"argument {'/'.join(action.option_strings)}: expected one argument")
+        return super()._get_values(action, arg_strings)
+
 
 def _fmt_s(x: float) -> str:
     return "never" if math.isnan(x) else "inf" if math.isinf(x) else f"{x:.2f} s"

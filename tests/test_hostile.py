@@ -54,6 +54,14 @@ def _refused(capsys, argv, message, watch: Path | None = None):
     return err
 
 
+# -- an option whose value is `--` (Python 3.11's argparse yields an empty list) ---------------------
+
+@pytest.mark.parametrize("option", ["--seed", "--planner", "--human", "--trace"])
+def test_an_option_given_only_the_end_of_options_marker_is_a_usage_error(capsys, option):
+    _refused(capsys, ["run", str(NETWORKS / "intersection.net.xml"), option, "--"],
+             f"argument {option}: expected one argument")
+
+
 # -- sumo-ipl scenario: unparsable route files, unbounded ranges -------------------------------------
 
 @pytest.mark.parametrize("content", [b"\xff\xfe<routes>", b'<routes><route id="r" edges="W2C C2E"/>', b"",
