@@ -9,7 +9,8 @@ restructuring keeps, so the same script runs on both sides of the change. What i
 - a small study over every planner of ``eval/paper.toml`` (records sorted by key, summary, report);
 - a small ``collect`` + ``train`` (demonstrations and model files) and one FCD export.
 
-Wall-clock timings are not behaviour and are left out. Usage::
+Wall-clock timings are not behaviour and are left out. Provenance text (which module wrote a
+file) names the code's layout, so demonstrations and FCD files are also hashed without it. Usage::
 
     python eval/behaviour_hashes.py > before.txt   # ... change the code ...
     python eval/behaviour_hashes.py > after.txt && diff before.txt after.txt
@@ -22,6 +23,7 @@ import contextlib
 import hashlib
 import io
 import json
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -86,7 +88,8 @@ def traces(tmp: Path, seeds: int) -> None:
                         print(key, _sha(path.read_bytes()), _frame(path), _sha(printed.encode()))
     fcd = tmp / "t.fcd.xml"
     _cli("export", tmp / "t.parquet", "--format", "fcd", "-o", fcd)
-    print("export fcd", _sha(fcd.read_bytes()))
+    text = fcd.read_text()
+    print("export fcd", _sha(text.encode()), "without comments", _sha(re.sub(r"<!--.*?-->", "", text).encode()))
 
 
 def study(tmp: Path, runs: int) -> None:
@@ -111,7 +114,8 @@ def models(tmp: Path) -> None:
     for folder in (data, model):
         for path in sorted(folder.rglob("*")):
             if path.is_file():
-                print("file", path.relative_to(tmp), _sha(path.read_bytes()))
+                content = _frame(path) if path.suffix == ".parquet" else ""  # the rows, without the provenance
+                print("file", path.relative_to(tmp), _sha(path.read_bytes()), content)
 
 
 def run() -> None:

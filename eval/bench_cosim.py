@@ -32,10 +32,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from sumo_ipl import cosim, scenario
-from sumo_ipl.human import make_human
-from sumo_ipl.planning import make_planner
-from sumo_ipl.sumo import Sumo
+from sumo_ipl import cosim
+from sumo_ipl.world import scenario
+from sumo_ipl.humans import make_human
+from sumo_ipl.planners import make_planner
+from sumo_ipl.world.sumo import Sumo
 
 ROOT = Path(__file__).resolve().parent.parent
 

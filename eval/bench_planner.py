@@ -32,13 +32,14 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from sumo_ipl import cosim, scenario  # noqa: E402
-from sumo_ipl.human import HUMANS, make_human  # noqa: E402
-from sumo_ipl.planning import PLANNERS  # noqa: E402
-from sumo_ipl.planning.ipl import IntentionPlanner  # noqa: E402
-from sumo_ipl.planning.search import SearchConfig  # noqa: E402
-from sumo_ipl.sumo import Sumo  # noqa: E402
-from sumo_ipl.world import INTENTIONS  # noqa: E402
+from sumo_ipl import cosim
+from sumo_ipl.world import scenario  # noqa: E402
+from sumo_ipl.humans import HUMANS, make_human  # noqa: E402
+from sumo_ipl.planners import PLANNERS  # noqa: E402
+from sumo_ipl.planners.ipl import IntentionPlanner  # noqa: E402
+from sumo_ipl.planners.search import SearchConfig  # noqa: E402
+from sumo_ipl.world.sumo import Sumo  # noqa: E402
+from sumo_ipl.world.state import INTENTIONS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 #: A choice that differs from the reference's counts as agreement only when the reference values both

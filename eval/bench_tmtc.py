@@ -21,11 +21,14 @@ from pathlib import Path
 
 import sumo as sumo_pkg
 
-from sumo_ipl import cosim, metrics, scenario
-from sumo_ipl.human import make_human
-from sumo_ipl.planning import make_planner
-from sumo_ipl.scenario import InitialState
-from sumo_ipl.sumo import Sumo
+from sumo_ipl import cosim
+
+from sumo_ipl.cosim import metrics
+from sumo_ipl.world import scenario
+from sumo_ipl.humans import make_human
+from sumo_ipl.planners import make_planner
+from sumo_ipl.world.scenario import InitialState
+from sumo_ipl.world.sumo import Sumo
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))

@@ -48,7 +48,7 @@ OUTPUTS = ("summary.csv", "summary.md", "report.md")
 
 
 def _eval(study: Path, out: Path, workers: int) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "sumo_ipl.cli", "eval", str(study), "--out", str(out), "--workers", str(workers),
+    cmd = [sys.executable, "-m", "sumo_ipl", "eval", str(study), "--out", str(out), "--workers", str(workers),
            "--no-progress"]
     return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 

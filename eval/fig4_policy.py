@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sumo_ipl.human.gp import load_gp
+from sumo_ipl.intention.gp import load_gp
 
 ROOT = Path(__file__).resolve().parent.parent
 PANELS = [  # (scenario, title, x label, x values, input builder)

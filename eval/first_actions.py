@@ -14,10 +14,11 @@ import sys
 
 import numpy as np
 
-from sumo_ipl import cosim, scenario
-from sumo_ipl.human import make_human
-from sumo_ipl.planning import make_planner
-from sumo_ipl.sumo import Sumo
+from sumo_ipl import cosim
+from sumo_ipl.world import scenario
+from sumo_ipl.humans import make_human
+from sumo_ipl.planners import make_planner
+from sumo_ipl.world.sumo import Sumo
 
 CLAIMS = ("accelerate", "switch_left", "switch_right")
 

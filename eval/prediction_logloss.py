@@ -17,9 +17,9 @@ from pathlib import Path
 import pandas as pd
 
 from sumo_ipl.files import atomic_text
-from sumo_ipl.human.collect import SCENARIOS
-from sumo_ipl.human.prediction import log_loss
-from sumo_ipl.human.schema import read
+from sumo_ipl.demos.collect import SCENARIOS
+from sumo_ipl.demos.prediction import log_loss
+from sumo_ipl.demos.schema import read
 
 
 def main() -> int:

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from sumo_ipl import scenario
-from sumo_ipl.planning.base import Decision, Planner
-from sumo_ipl.world import RobotAction
+from sumo_ipl.world import scenario
+from sumo_ipl.planners.base import Decision, Planner
+from sumo_ipl.world.state import RobotAction
 
 ROOT = Path(__file__).resolve().parent.parent
 NETWORKS = ROOT / "networks"

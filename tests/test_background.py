@@ -11,11 +11,14 @@ import pandas as pd
 import pytest
 import sumolib
 
-from sumo_ipl import cosim, metrics, scenario
-from sumo_ipl.human import make_human
-from sumo_ipl.planning import make_planner
-from sumo_ipl.sumo import Sumo
-from sumo_ipl.world import FOLLOW_MIN_GAP_M, LEADER_DECEL_MPS2, euler_step, follow_accel_cap_mps2
+from sumo_ipl import cosim
+
+from sumo_ipl.cosim import metrics
+from sumo_ipl.world import scenario
+from sumo_ipl.humans import make_human
+from sumo_ipl.planners import make_planner
+from sumo_ipl.world.sumo import Sumo
+from sumo_ipl.world.state import FOLLOW_MIN_GAP_M, LEADER_DECEL_MPS2, euler_step, follow_accel_cap_mps2
 
 from conftest import NETWORKS, ROOT
 

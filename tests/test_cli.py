@@ -19,7 +19,7 @@ def test_run_prints_a_summary_via_the_console_script(tmp_path):
     out = tmp_path / "t.parquet"
     res = subprocess.run([shutil.which("sumo-ipl") or sys.executable, "run", NET, "--trace", str(out)]
                          if shutil.which("sumo-ipl") else
-                         [sys.executable, "-m", "sumo_ipl.cli", "run", NET, "--trace", str(out)],
+                         [sys.executable, "-m", "sumo_ipl", "run", NET, "--trace", str(out)],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     for word in ("outcome", "T(goal)", "min TMTC", "near-miss", "collision"):

@@ -8,10 +8,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sumo_ipl import cosim, trace
-from sumo_ipl.human import make_human
-from sumo_ipl.planning import make_planner
-from sumo_ipl.scenario import InitialState
+from sumo_ipl import cosim
+
+from sumo_ipl.cosim import trace_file
+from sumo_ipl.humans import make_human
+from sumo_ipl.planners import make_planner
+from sumo_ipl.world.scenario import InitialState
 
 from conftest import SCENARIOS, KeepPlanner
 
@@ -101,7 +103,7 @@ def test_same_seed_same_trace_different_seed_differs(scenarios, tmp_path):
     paths = []
     for i, seed in enumerate((5, 5, 6)):
         ep = cosim.run_episode(sc, make_planner("heuristic"), make_human("sumo"), seed=seed)
-        paths.append(trace.save(ep.trace, tmp_path / f"t{i}.parquet"))
+        paths.append(trace_file.save(ep.trace, tmp_path / f"t{i}.parquet"))
     a, b, c = (p.read_bytes() for p in paths)
     assert a == b
     assert a != c
@@ -110,7 +112,7 @@ def test_same_seed_same_trace_different_seed_differs(scenarios, tmp_path):
 def test_trace_round_trips_through_csv_and_parquet(scenarios, tmp_path):
     ep = cosim.run_episode(scenarios["intersection"], make_planner("heuristic"), make_human("sumo"), seed=2)
     for ext in ("csv", "parquet"):
-        back = trace.load(trace.save(ep.trace, tmp_path / f"t.{ext}"))
+        back = trace_file.load(trace_file.save(ep.trace, tmp_path / f"t.{ext}"))
         assert list(back.columns) == [c for c in ep.trace.columns if c != "plan_time_s"]
         pd.testing.assert_series_equal(back.d_R_m, ep.trace.d_R_m)
 
@@ -127,8 +129,8 @@ def test_heuristic_explores_then_waits_for_an_aggressive_human(scenarios):
 
 def test_a_planner_asking_for_a_lane_that_does_not_exist_is_refused(scenarios):
     from sumo_ipl.errors import SimulationError
-    from sumo_ipl.planning.base import Decision, Planner
-    from sumo_ipl.world import RobotAction
+    from sumo_ipl.planners.base import Decision, Planner
+    from sumo_ipl.world.state import RobotAction
 
     class Right(Planner):
         name = "right"
@@ -142,7 +144,7 @@ def test_a_planner_asking_for_a_lane_that_does_not_exist_is_refused(scenarios):
 
 
 def test_episode_metrics_use_the_traces_tmtc_column_and_equal_a_fresh_computation(scenarios):
-    from sumo_ipl import metrics
+    from sumo_ipl.cosim import metrics
 
     sc = scenarios["lane_merge"]
     ep = cosim.run_episode(sc, make_planner("heuristic"), make_human("sumo"), seed=3)
@@ -153,8 +155,8 @@ def test_an_episode_goes_on_after_the_human_has_passed_the_conflict_and_left(sce
     """Issue 17: a planner that waits until the human has driven off the network (it passes the crossing
     at 8 m/s and leaves 100 m later), then goes: the episode does not end as human_left but at the goal;
     from the row it left, the human stands where it left, flagged, with no TMTC to the ego."""
-    from sumo_ipl.planning.base import Decision, Planner
-    from sumo_ipl.world import RobotAction
+    from sumo_ipl.planners.base import Decision, Planner
+    from sumo_ipl.world.state import RobotAction
 
     class WaitLong(Planner):
         name = "wait-long"

@@ -13,12 +13,15 @@ import pytest
 import sumo as sumo_pkg
 import sumolib
 
-from sumo_ipl import cosim, export, trace
+from sumo_ipl import cosim
+
+from sumo_ipl.cosim import trace_file
+from sumo_ipl.views import export
 from sumo_ipl.cli import main
 from sumo_ipl.errors import InputError
-from sumo_ipl.human import make_human
-from sumo_ipl.planning import make_planner
-from sumo_ipl.sumo import Sumo
+from sumo_ipl.humans import make_human
+from sumo_ipl.planners import make_planner
+from sumo_ipl.world.sumo import Sumo
 
 from conftest import NETWORKS
 
@@ -108,7 +111,7 @@ def test_fcd_without_scenario_uses_role_names(sumo_and_ours, tmp_path):
 def test_table_exports_keep_every_column(sumo_and_ours, tmp_path, fmt):
     ep, _, _ = sumo_and_ours
     path = export.export(ep.trace, tmp_path / f"t{export.FORMATS[fmt]}", fmt)
-    back = trace.load(path)
+    back = trace_file.load(path)
     assert list(back.columns) == list(ep.trace.columns)  # plan_time_s included
     if fmt == "csv":  # CSV cannot tell an empty string (the last row's action) from a missing value
         back["action_R"] = back["action_R"].fillna("")
@@ -123,7 +126,7 @@ def test_cli_export_every_format_next_to_the_trace(tmp_path, capsys):
     assert main(["export", str(src), "--format", "csv", "-o", str(tmp_path / "copy.csv")]) == 0
     assert {p.name for p in tmp_path.iterdir()} == {"ep.csv", "ep.fcd.xml", "ep.parquet", "copy.csv"}
     fcd = _read_fcd(tmp_path / "ep.fcd.xml")
-    assert len(fcd) == len(trace.load(src))
+    assert len(fcd) == len(trace_file.load(src))
     assert next(iter(fcd.values()))["human"].type in ("human_aggressive", "human_conservative")
     assert "ep.fcd.xml" in capsys.readouterr().out
 
@@ -142,7 +145,7 @@ def test_replay_runs_in_plain_sumo_and_moves_the_cars_as_in_the_trace(tmp_path, 
     run = subprocess.run([str(sumo), "-c", str(config), "--fcd-output", str(out), "--no-step-log"],
                          capture_output=True, text=True, timeout=120, cwd="/")
     assert run.returncode == 0, run.stderr
-    replayed, tr = _read_fcd(out), trace.load(src)
+    replayed, tr = _read_fcd(out), trace_file.load(src)
     assert list(replayed) == [f"{t:.2f}" for t in tr["time_s"]]  # the episode's steps, no more
     for (_, row), vehicles in zip(tr.iterrows(), replayed.values()):
         assert set(vehicles) == {"ego", "human"}
@@ -197,8 +200,8 @@ def _bad_traces(tmp_path: Path) -> dict[str, Path]:
 def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, case, extra, message, sumo_and_ours):
     ep, _, _ = sumo_and_ours
     paths = _bad_traces(tmp_path)
-    paths["good"] = trace.save(ep.trace, tmp_path / "good.parquet")
-    whole = trace.save(ep.trace, tmp_path / "whole.csv").read_bytes()
+    paths["good"] = trace_file.save(ep.trace, tmp_path / "good.parquet")
+    whole = trace_file.save(ep.trace, tmp_path / "whole.csv").read_bytes()
     for name, cut in (("cut_mid", len(whole) // 2), ("cut_row", whole.rfind(b"\n", 0, len(whole) // 2) + 1)):
         paths[name] = tmp_path / f"{name}.csv"
         paths[name].write_bytes(whole[:cut])
@@ -221,9 +224,9 @@ def test_unknown_format_is_a_usage_error(tmp_path, capsys):
 def test_a_human_that_left_the_network_is_no_longer_in_the_fcd(scenarios, tmp_path):
     """After passing its conflict the human drives off the network; the episode goes on (issue 17), and the
     FCD export lists the human only while it is there, as SUMO's own FCD output does for an arrived car."""
-    from sumo_ipl.planning.base import Decision, Planner
-    from sumo_ipl.scenario import InitialState
-    from sumo_ipl.world import RobotAction
+    from sumo_ipl.planners.base import Decision, Planner
+    from sumo_ipl.world.scenario import InitialState
+    from sumo_ipl.world.state import RobotAction
 
     class WaitLong(Planner):
         name = "wait-long"

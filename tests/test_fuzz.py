@@ -122,7 +122,7 @@ def test_fuzzed_study_files(tmp_path_factory, data):
 @FUZZ
 @given(st.data())
 def test_fuzzed_scenario_files(tmp_path_factory, data):
-    from sumo_ipl import scenario
+    from sumo_ipl.world import scenario
 
     tmp = tmp_path_factory.mktemp("scenario")
     net = NETWORKS / "intersection.net.xml"

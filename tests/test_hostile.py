@@ -98,7 +98,7 @@ def test_scenario_takes_ranges_up_to_the_limits(tmp_path, capsys):
                                   "--step-length 1", "--seed 4", "--version", "-?"])
 def test_sumo_args_that_make_sumo_wait_exit_or_write_elsewhere_are_refused(tmp_path, args):
     # in a subprocess with a time limit: a regression would hang (libsumo waiting for a TraCI client)
-    run = subprocess.run([sys.executable, "-m", "sumo_ipl.cli", "run", NET, "--planner", "go", "--human", "constant",
+    run = subprocess.run([sys.executable, "-m", "sumo_ipl", "run", NET, "--planner", "go", "--human", "constant",
                           f"--sumo-args={args}"], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert run.returncode == 2, run.stderr
     assert "--sumo-args: " in run.stderr and "leave it out" in run.stderr and run.stderr.count("\n") == 1
@@ -208,7 +208,7 @@ def test_train_on_refused_data_leaves_no_folder(tmp_path, capsys):
 # -- a disk that fills up, a folder made read-only, mid-study ----------------------------------------
 
 def _eval(study, out, *extra, **kw):
-    return subprocess.Popen([sys.executable, "-m", "sumo_ipl.cli", "eval", str(study), "--out", str(out),
+    return subprocess.Popen([sys.executable, "-m", "sumo_ipl", "eval", str(study), "--out", str(out),
                              "--no-progress", "--workers", "2", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
@@ -247,7 +247,7 @@ def test_a_folder_made_read_only_mid_study_stops_it_with_one_line_and_resume_com
     home.chmod(0o777)
     env = {**os.environ, "HOME": str(home), "MPLCONFIGDIR": str(home)}
     cmd = ["setpriv", f"--reuid={nobody.pw_uid}", f"--regid={nobody.pw_gid}", "--clear-groups", sys.executable,
-           "-m", "sumo_ipl.cli", "eval", str(study), "--out", str(out), "--no-progress", "--workers", "1",
+           "-m", "sumo_ipl", "eval", str(study), "--out", str(out), "--no-progress", "--workers", "1",
            "--keep-traces"]  # (in-process: here the spawned interpreter is not nobody's to run)
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 90

@@ -5,10 +5,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sumo_ipl import cli, scenario
+from sumo_ipl import cli
+from sumo_ipl.world import scenario
 from sumo_ipl.errors import InputError
-from sumo_ipl.human import schema
-from sumo_ipl.human.collect import collect_scenario
+from sumo_ipl.demos import schema
+from sumo_ipl.demos.collect import collect_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -8,16 +8,19 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sumo_ipl import cli, cosim, scenario
-from sumo_ipl.bins import Bins
-from sumo_ipl.human import make_human, schema
-from sumo_ipl.human.cells import query_grid
-from sumo_ipl.human.collect import collect_scenario
-from sumo_ipl.human.gp import load_gp
-from sumo_ipl.human.tables import load_policy, load_safe
-from sumo_ipl.human.train import TrainConfig, safe_table, split_episodes, train
-from sumo_ipl.planning import make_planner
-from sumo_ipl.world import LANE_SWITCH_ACTIONS, SPEED_ACTIONS
+from sumo_ipl import cli
+from sumo_ipl import cosim
+from sumo_ipl.world import scenario
+from sumo_ipl.intention.bins import Bins
+from sumo_ipl.humans import make_human
+from sumo_ipl.demos import schema
+from sumo_ipl.demos.cells import query_grid
+from sumo_ipl.demos.collect import collect_scenario
+from sumo_ipl.intention.gp import load_gp
+from sumo_ipl.intention.tables import load_policy, load_safe
+from sumo_ipl.demos.train import TrainConfig, safe_table, split_episodes, train
+from sumo_ipl.planners import make_planner
+from sumo_ipl.world.state import LANE_SWITCH_ACTIONS, SPEED_ACTIONS
 
 ROOT = Path(__file__).resolve().parent.parent
 NET = ROOT / "networks" / "intersection.net.xml"
@@ -101,7 +104,7 @@ def test_shipped_models_pass_the_checks_written_before_training(scenario_name, r
     """docs/human_model.md, "Checks": (a) after a probe the conservative human brakes where the aggressive
     one does not, (b) a probe tells the intentions apart far more than waiting, (d) the expert's p_G of
     the probe is lower in the unsafe setting's cells than in the safe one's."""
-    from sumo_ipl.human.checks import check_scenario
+    from sumo_ipl.demos.premises import check_scenario
 
     r = check_scenario(scenario.load(ROOT / "networks" / f"{scenario_name}.net.xml"), ROOT / "models")
     assert r.sign_ok, r
@@ -166,7 +169,7 @@ def test_bad_model_file_gives_exit_2_and_one_line(tmp_path, capsys, damage, mess
 def test_corrupt_gp_file_gives_exit_2(tmp_path, capsys):
     net = _checkout(tmp_path)
     meta = tmp_path / "models" / "intersection.gp.json"
-    from sumo_ipl.human.tables import FORMAT_VERSION
+    from sumo_ipl.intention.tables import FORMAT_VERSION
 
     meta.write_text(meta.read_text().replace(f'"format_version": {FORMAT_VERSION}', '"format_version": 99'))
     code, err = _run(net, capsys, "gp")
@@ -187,8 +190,8 @@ def test_training_on_a_user_csv_in_the_schema(tiny, tmp_path, capsys):
 def test_table_human_does_what_the_planner_predicts_with_the_tables_class_probabilities():
     """The table human draws a class with the table's probabilities for its intention and cell and applies
     what the class means at its speed bin (the planner's own model, issue 17); aleatoric: N(mean, noise)."""
-    from sumo_ipl.human.learned import TableHuman, noise_std
-    from sumo_ipl.world import Observation
+    from sumo_ipl.humans.learned import TableHuman, noise_std
+    from sumo_ipl.world.state import Observation
 
     sc = scenario.load(NET)
     obs = Observation(0.5, 12.0, 12.0, 3.0, 3.0, (), 0, 0, False, False, 1)
@@ -210,8 +213,8 @@ def test_table_human_does_what_the_planner_predicts_with_the_tables_class_probab
 def test_table_human_streaks_last_with_the_correlation_but_keep_the_tables_probabilities():
     """AR(1) under the class draw: with correlation 0.8 successive decisions repeat their class more often
     than with 0, and each decision still has the table's class distribution."""
-    from sumo_ipl.human.learned import TableHuman
-    from sumo_ipl.world import Observation
+    from sumo_ipl.humans.learned import TableHuman
+    from sumo_ipl.world.state import Observation
 
     sc = scenario.load(NET)
     obs = Observation(0.5, 40.0, 25.0, 5.0, 3.0, (), 0, 0, False, False, 1)
@@ -301,9 +304,9 @@ def test_check_c_reads_the_learned_human_from_the_models_folder_given(tmp_path, 
 def test_cell_class_probabilities_are_the_dirichlet_posterior_with_the_gp_as_prior(tiny):
     """Each cell's class probabilities: (n_c + a p_GP,c) / (n + a), with p_GP the GP's Gaussian over the
     classes at the cell's point, a = TrainConfig.prior_counts and n the cell's training rows' classes."""
-    from sumo_ipl.human.prediction import held_out
-    from sumo_ipl.human.tables import class_probs
-    from sumo_ipl.human.train import class_counts
+    from sumo_ipl.demos.prediction import held_out
+    from sumo_ipl.intention.tables import class_probs
+    from sumo_ipl.demos.train import class_counts
 
     out, df, _ = tiny
     config = TrainConfig(ks=(0, 2), n_fit=60, seed=1)
@@ -325,7 +328,7 @@ def test_held_out_log_loss_of_the_shipped_table_lies_between_its_references(name
     (the floor) predicts their action classes best, and the shipped table, told the intention, beats
     both a model that ignores the state (the class frequencies) and the same table with the intention
     unknown (what knowing the intention is worth to the model)."""
-    from sumo_ipl.human.prediction import log_loss
+    from sumo_ipl.demos.prediction import log_loss
 
     r = log_loss(pd.read_parquet(ROOT / "data" / f"{name}.demos.parquet"), ROOT / "models", name)
     r = r[r["subset"] == "all"]

@@ -1,10 +1,10 @@
 """The lane switch is a gradual lateral manoeuvre in SUMO's sublane model: seen, and abortable."""
 
 from sumo_ipl import cosim
-from sumo_ipl.human import make_human
-from sumo_ipl.planning.base import Decision, Planner
-from sumo_ipl.scenario import InitialState
-from sumo_ipl.world import RobotAction
+from sumo_ipl.humans import make_human
+from sumo_ipl.planners.base import Decision, Planner
+from sumo_ipl.world.scenario import InitialState
+from sumo_ipl.world.state import RobotAction
 
 
 class Scripted(Planner):

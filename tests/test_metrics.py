@@ -1,4 +1,4 @@
-"""Specification of sumo_ipl.metrics: TMTC (Hayward 1972), near miss, collision, time to goal.
+"""Specification of sumo_ipl.cosim.metrics: TMTC (Hayward 1972), near miss, collision, time to goal.
 
 Conventions (SUMO's): a car's (x, y) is the centre of its front bumper; its
 angle is the heading in degrees, 0 = north (+y), 90 = east (+x), clockwise;
@@ -14,18 +14,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sumo_ipl.metrics import (
-    CONTACT_TOLERANCE_M,
-    NEAR_MISS_THRESHOLD_S,
-    EpisodeMetrics,
-    collided,
-    min_tmtc_s,
-    near_miss,
-    summarize,
-    time_to_goal_s,
-    tmtc_s,
-    tmtc_series,
-)
+from sumo_ipl.cosim.metrics import (CONTACT_TOLERANCE_M, NEAR_MISS_THRESHOLD_S, EpisodeMetrics, collided, min_tmtc_s,
+                                    near_miss, summarize, time_to_goal_s, tmtc_s, tmtc_series)
 
 NORTH, EAST, SOUTH, WEST = 0.0, 90.0, 180.0, 270.0
 INF = math.inf

@@ -14,9 +14,9 @@ import pandas as pd
 import pytest
 import sumo as sumo_pkg
 
-from sumo_ipl import scenario
+from sumo_ipl.world import scenario
 from sumo_ipl.cli import main
-from sumo_ipl.scenario_make import RULE
+from sumo_ipl.world.scenario_from_network import RULE
 
 from conftest import NETWORKS, ROOT, SCENARIOS
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from sumo_ipl import cosim
-from sumo_ipl.human import make_human
-from sumo_ipl.human.participants import ParticipantHuman, arrival_time_s, draw
-from sumo_ipl.planning import make_planner
+from sumo_ipl.humans import make_human
+from sumo_ipl.humans.participants import ParticipantHuman, arrival_time_s, draw
+from sumo_ipl.planners import make_planner
 
 RUNS = 20
 

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, strategies as st
 
 from sumo_ipl.errors import InputError
-from sumo_ipl.planning.belief import (BELIEF_FLOOR, IntentionBelief, bayes_update, class_posteriors,
+from sumo_ipl.planners.belief import (BELIEF_FLOOR, IntentionBelief, bayes_update, class_posteriors,
                                       observed_likelihood, reward_bonus, uniform)
 
 prob = st.floats(0.0, 1.0, allow_nan=False)
@@ -119,7 +119,7 @@ def test_a_car_at_rest_seen_to_keep_may_have_meant_to_brake():
 
 def test_two_intention_bonus_equals_the_general_formula():
     """reward_bonus's written-out two-intention path gives E_c ||tau(b, c) - b||_1 of the general one."""
-    from sumo_ipl.planning.belief import class_posteriors, reward_bonus
+    from sumo_ipl.planners.belief import class_posteriors, reward_bonus
 
     rng = np.random.default_rng(0)
     for _ in range(200):

@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sumo_ipl import scenario
+from sumo_ipl.world import scenario
 from sumo_ipl.errors import InputError, SimulationError
-from sumo_ipl.planning.ipl import IntentionPlanner
-from sumo_ipl.planning.synthetic import synthetic_policy, synthetic_safe
-from sumo_ipl.world import Observation, RobotAction
+from sumo_ipl.planners.ipl import IntentionPlanner
+from sumo_ipl.intention.synthetic import synthetic_policy, synthetic_safe
+from sumo_ipl.world.state import Observation, RobotAction
 
 NETS = Path(__file__).resolve().parent.parent / "networks"
 POLICY = synthetic_policy()
@@ -124,7 +124,7 @@ def test_a_wait_that_stands_in_the_way_of_a_human_who_cannot_stop_is_no_safe_wai
     """Waiting for the first human 3.2 m past the second's lane would leave the ego standing in the
     second's crossing: no safe wait when that human comes before the ego can leave, a safe one when
     it can still stop (then it stops for the car in its way)."""
-    from sumo_ipl.planning.model import ConflictModel, Reward, leaf_value
+    from sumo_ipl.planners.model import ConflictModel, Reward, leaf_value
     cm = ConflictModel.from_scenario(one)
     blocked = cm.blocking([cm], [3.2])
     assert blocked.block_lo_m[0] < 4.0 < blocked.block_hi_m[0]

@@ -5,13 +5,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sumo_ipl import scenario
+from sumo_ipl.world import scenario
 from sumo_ipl.errors import InputError, ModelError
-from sumo_ipl.human.tables import SafeTable, model_paths, save_policy
-from sumo_ipl.planning import PLANNERS, make_planner
-from sumo_ipl.planning.ipl import IntentionPlanner
-from sumo_ipl.planning.synthetic import synthetic_class_accel, synthetic_policy, synthetic_safe
-from sumo_ipl.world import Observation, RobotAction
+from sumo_ipl.intention.tables import SafeTable, model_paths, save_policy
+from sumo_ipl.planners import PLANNERS, make_planner
+from sumo_ipl.planners.ipl import IntentionPlanner
+from sumo_ipl.intention.synthetic import synthetic_class_accel, synthetic_policy, synthetic_safe
+from sumo_ipl.world.state import Observation, RobotAction
 
 NETS = Path(__file__).resolve().parent.parent / "networks"
 EXPLORE = {RobotAction.ACCELERATE, RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT}
@@ -58,9 +58,9 @@ def test_in_a_safe_state_ipl_explores_where_myopic_waits(scenarios, net, state):
 def _probe_only_policy():
     """Synthetic humans whose intentions differ only after a probe (the conservative brakes when the
     robot accelerated over the last decision), never because of where the cars are."""
-    from sumo_ipl.bins import Bins
-    from sumo_ipl.human.tables import PolicyTable, class_probs
-    from sumo_ipl.world import INTENTIONS
+    from sumo_ipl.intention.bins import Bins
+    from sumo_ipl.intention.tables import PolicyTable, class_probs
+    from sumo_ipl.world.state import INTENTIONS
 
     bins = Bins()
     g = np.indices(bins.cell_shape).reshape(len(bins.cell_shape), -1)

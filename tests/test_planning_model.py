@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from sumo_ipl import scenario
-from sumo_ipl.bins import Bins
-from sumo_ipl.planning.model import (CROSSING, GAP_MARGIN_M, LANE_SWITCH, MERGE, ConflictModel, Reward,
-                                     euler_steps, leaf_value, travel_time_s, value_of_arrival)
-from sumo_ipl.planning.base import Decision, Planner
-from sumo_ipl.planning.search import TableIndex
-from sumo_ipl.world import euler_step
+from sumo_ipl.world import scenario
+from sumo_ipl.intention.bins import Bins
+from sumo_ipl.planners.model import (CROSSING, GAP_MARGIN_M, LANE_SWITCH, MERGE, ConflictModel, Reward, euler_steps,
+                                     leaf_value, travel_time_s, value_of_arrival)
+from sumo_ipl.planners.base import Decision, Planner
+from sumo_ipl.planners.search import TableIndex
+from sumo_ipl.world.state import euler_step
 
 NETS = Path(__file__).resolve().parent.parent / "networks"
 
@@ -66,7 +66,7 @@ def test_merge_and_switch_need_a_longitudinal_overlap(scenarios):
 
 def test_a_switch_into_a_closing_gap_collides(scenarios):
     """A switch is refused when the closing speed would bring TMTC under SWITCH_TMTC_S, not only by gap."""
-    from sumo_ipl.planning.model import SWITCH_TMTC_S
+    from sumo_ipl.planners.model import SWITCH_TMTC_S
 
     sc = scenarios["lane_switch"]
     sw = ConflictModel.from_scenario(sc)
@@ -124,7 +124,7 @@ def test_leaf_goes_on_a_free_road_waits_when_blocked_and_flags_a_certain_collisi
 
 
 def test_lane_switch_leaf(scenarios):
-    from sumo_ipl.planning.model import SWITCH_TIME_S, value_of_arrival
+    from sumo_ipl.planners.model import SWITCH_TIME_S, value_of_arrival
 
     cm, rw = ConflictModel.from_scenario(scenarios["lane_switch"]), Reward()
     now = value_of_arrival(SWITCH_TIME_S, rw, 0.95, cm.period_s)  # the switch itself takes SWITCH_TIME_S
@@ -155,11 +155,11 @@ def test_one_decision_predicted_by_the_search_is_what_sumo_does(scenarios, net):
     acceleration at its speed bin): both cars' distances to the point and speeds after every SUMO step
     match the search's prediction (:func:`predict_motion`) to 1e-6 m and m/s."""
     from sumo_ipl import cosim
-    from sumo_ipl.human.base import HumanDriver
-    from sumo_ipl.planning.search import PairModels, SearchConfig, SearchModel, predict_motion
-    from sumo_ipl.planning.synthetic import synthetic_policy
-    from sumo_ipl.scenario import InitialState
-    from sumo_ipl.world import SPEED_ACTIONS
+    from sumo_ipl.humans.base import HumanDriver
+    from sumo_ipl.planners.search import PairModels, SearchConfig, SearchModel, predict_motion
+    from sumo_ipl.intention.synthetic import synthetic_policy
+    from sumo_ipl.world.scenario import InitialState
+    from sumo_ipl.world.state import SPEED_ACTIONS
 
     sc = scenarios[net]
     bins = Bins()

@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sumo_ipl import scenario
+from sumo_ipl.world import scenario
 from sumo_ipl.errors import ModelError
-from sumo_ipl.planning.ipl import IntentionPlanner
-from sumo_ipl.planning.model import switch_time_left_s
-from sumo_ipl.planning.search import PairModels, search
-from sumo_ipl.world import Observation
+from sumo_ipl.planners.ipl import IntentionPlanner
+from sumo_ipl.planners.model import switch_time_left_s
+from sumo_ipl.planners.search import PairModels, search
+from sumo_ipl.world.state import Observation
 
 NETS = Path(__file__).resolve().parent.parent / "networks"
 NAMES = ("intersection", "lane_merge", "lane_switch")

@@ -8,12 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sumo_ipl import cosim, scenario
-from sumo_ipl.human import HUMANS, make_human
-from sumo_ipl.human.base import HumanDriver
-from sumo_ipl.human.tables import model_paths, save_policy, save_safe
-from sumo_ipl.planning import make_planner
-from sumo_ipl.planning.synthetic import synthetic_policy, synthetic_safe
+from sumo_ipl import cosim
+from sumo_ipl.world import scenario
+from sumo_ipl.humans import HUMANS, make_human
+from sumo_ipl.humans.base import HumanDriver
+from sumo_ipl.intention.tables import model_paths, save_policy, save_safe
+from sumo_ipl.planners import make_planner
+from sumo_ipl.intention.synthetic import synthetic_policy, synthetic_safe
 
 ROOT = Path(__file__).resolve().parent.parent
 NAMES = ("intersection", "lane_merge", "lane_switch")
@@ -76,7 +77,7 @@ def test_same_seed_same_trace(checkout):
 @pytest.mark.parametrize("net", NAMES)
 def test_cli_run_with_each_planner(checkout, net):
     for name in ("ipl-g", "ipl", "myopic"):
-        out = subprocess.run([sys.executable, "-m", "sumo_ipl.cli", "run", str(checkout / "networks" / f"{net}.net.xml"),
+        out = subprocess.run([sys.executable, "-m", "sumo_ipl", "run", str(checkout / "networks" / f"{net}.net.xml"),
                               "--planner", name, "--human", "sumo", "--setting", "unsafe", "--seed", "2"],
                              capture_output=True, text=True, timeout=120)
         if out.returncode and "No module named sumo_ipl.cli.__main__" in out.stderr:

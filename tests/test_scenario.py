@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from sumo_ipl import scenario
+from sumo_ipl.world import scenario
 from sumo_ipl.errors import InputError
 
 from conftest import NETWORKS, ROOT, SCENARIOS

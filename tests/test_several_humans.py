@@ -6,11 +6,14 @@ import sys
 import numpy as np
 import pytest
 
-from sumo_ipl import cosim, metrics, scenario
+from sumo_ipl import cosim
+
+from sumo_ipl.cosim import metrics
+from sumo_ipl.world import scenario
 from sumo_ipl.errors import InputError
-from sumo_ipl.human import make_human
-from sumo_ipl.planning import make_planner
-from sumo_ipl.sumo import Sumo
+from sumo_ipl.humans import make_human
+from sumo_ipl.planners import make_planner
+from sumo_ipl.world.sumo import Sumo
 
 from conftest import NETWORKS, ROOT
 
@@ -82,7 +85,7 @@ def test_intentions_one_per_human_or_refused(traffic, sim):
 
 
 def test_run_prints_every_humans_belief():
-    out = subprocess.run([sys.executable, "-m", "sumo_ipl.cli", "run", str(TRAFFIC), "--human", "table", "--seed", "1"],
+    out = subprocess.run([sys.executable, "-m", "sumo_ipl", "run", str(TRAFFIC), "--human", "table", "--seed", "1"],
                          capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert out.returncode == 0, out.stderr
     line = next(ln for ln in out.stdout.splitlines() if ln.strip().startswith("belief"))

@@ -27,10 +27,13 @@ import numpy as np
 import pytest
 import sumo as sumo_pkg
 
-from sumo_ipl import cosim, metrics, scenario
-from sumo_ipl.human import make_human
-from sumo_ipl.scenario import InitialState
-from sumo_ipl.sumo import Sumo
+from sumo_ipl import cosim
+
+from sumo_ipl.cosim import metrics
+from sumo_ipl.world import scenario
+from sumo_ipl.humans import make_human
+from sumo_ipl.world.scenario import InitialState
+from sumo_ipl.world.sumo import Sumo
 
 from conftest import ROOT, KeepPlanner
 

@@ -91,7 +91,7 @@ def test_one_worker_equals_two_workers_byte_for_byte(study_file, tmp_path):
 def test_killed_study_resumes_to_the_same_table(study_file, tmp_path):
     ref, killed = tmp_path / "ref", tmp_path / "killed"
     run_study(load_config(study_file), ref, workers=1, bar=False)
-    cmd = [sys.executable, "-m", "sumo_ipl.cli", "eval", str(study_file), "--out", str(killed),
+    cmd = [sys.executable, "-m", "sumo_ipl", "eval", str(study_file), "--out", str(killed),
            "--workers", "1", "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
@@ -122,7 +122,7 @@ def test_dask_cluster_gives_the_local_table(study_file, tmp_path):
 
 
 def test_a_crashing_episode_is_recorded_and_the_study_goes_on(study_file, tmp_path):
-    from sumo_ipl.planning import PLANNERS, Planner, register_planner
+    from sumo_ipl.planners import PLANNERS, Planner, register_planner
 
     class Boom(Planner):
         name = "boom"

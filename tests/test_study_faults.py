@@ -49,7 +49,7 @@ def study_file(tmp_path):
 
 
 def _eval(study_file, out, *extra):
-    cmd = [sys.executable, "-m", "sumo_ipl.cli", "eval", str(study_file), "--out", str(out), "--no-progress", *extra]
+    cmd = [sys.executable, "-m", "sumo_ipl", "eval", str(study_file), "--out", str(out), "--no-progress", *extra]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 

@@ -9,10 +9,11 @@ from pathlib import Path
 import pytest
 import sumo as sumo_pkg
 
-from sumo_ipl import cosim, scenario
-from sumo_ipl.human import make_human
-from sumo_ipl.planning import make_planner
-from sumo_ipl.sumo import SUBLANE_RESOLUTION_M
+from sumo_ipl import cosim
+from sumo_ipl.world import scenario
+from sumo_ipl.humans import make_human
+from sumo_ipl.planners import make_planner
+from sumo_ipl.world.sumo import SUBLANE_RESOLUTION_M
 
 from conftest import NETWORKS, ROOT, SCENARIOS
 

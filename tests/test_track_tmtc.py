@@ -1,4 +1,4 @@
-"""TMTC along the cars' paths (sumo_ipl.metrics.tmtc_along_tracks_s, sumo_ipl.track).
+"""TMTC along the cars' paths (sumo_ipl.cosim.metrics.tmtc_along_tracks_s, sumo_ipl.world.track).
 
 Specification: each footprint is moved along its own path at its constant current speed, oriented
 like SUMO's (the chord from rear to front); on straight paths that is tmtc_s to the bit; through a
@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from sumo_ipl.errors import TraceError
-from sumo_ipl.metrics import CarRows, tmtc_along_tracks_s, tmtc_s
-from sumo_ipl.track import from_shapes
+from sumo_ipl.cosim.metrics import CarRows, tmtc_along_tracks_s, tmtc_s
+from sumo_ipl.world.track import from_shapes
 
 from test_metrics import corners, separation  # the brute-force footprint overlap test
 
@@ -148,8 +148,8 @@ def test_the_recorded_tmtc_is_every_piece_tested_row_by_row_on_sumo_traces(scena
     """Real lane-merge episodes (the ego's ramp bends): the TMTC column the co-simulation computed over
     the whole trace at once, screened, equals the TMTC of each row alone with every piece tested, to the bit."""
     from sumo_ipl import cosim
-    from sumo_ipl.human import make_human
-    from sumo_ipl.planning import make_planner
+    from sumo_ipl.humans import make_human
+    from sumo_ipl.planners import make_planner
 
     sc = scenarios["lane_merge"]
     finite = 0

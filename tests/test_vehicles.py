@@ -7,9 +7,10 @@ import shutil
 
 import pytest
 
-from sumo_ipl import cosim, scenario
+from sumo_ipl import cosim
+from sumo_ipl.world import scenario
 from sumo_ipl.errors import InputError
-from sumo_ipl.human import make_human
+from sumo_ipl.humans import make_human
 
 from conftest import NETWORKS, ROOT, KeepPlanner
 

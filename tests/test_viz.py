@@ -18,13 +18,16 @@ import pyarrow as pa
 import pytest
 from rerun.chunk import RrdReader
 
-from sumo_ipl import cosim, gui, plot, trace, viz
+from sumo_ipl import cosim
+
+from sumo_ipl.cosim import trace_file
+from sumo_ipl.views import gui, plot, rerun_recording as viz
 from sumo_ipl.cli import main
 from sumo_ipl.errors import InputError
-from sumo_ipl.human import make_human
-from sumo_ipl.planning import make_planner
-from sumo_ipl.planning.base import Decision, Planner
-from sumo_ipl.world import RobotAction
+from sumo_ipl.humans import make_human
+from sumo_ipl.planners import make_planner
+from sumo_ipl.planners.base import Decision, Planner
+from sumo_ipl.world.state import RobotAction
 
 from conftest import NETWORKS
 
@@ -226,7 +229,7 @@ def test_plot_outcome_read_off_the_trace(episode):
 
 
 def test_cli_plot_writes_next_to_the_trace(tmp_path, capsys, plain_episode):
-    src = trace.save(plain_episode.trace, tmp_path / "ep.csv")
+    src = trace_file.save(plain_episode.trace, tmp_path / "ep.csv")
     assert main(["plot", str(src)]) == 0
     assert (tmp_path / "ep.png").read_bytes()[:4] == b"\x89PNG"
     assert main(["plot", str(src), "-o", str(tmp_path / "other.png"), "--title", "lane switch"]) == 0
@@ -243,7 +246,7 @@ def test_cli_plot_writes_next_to_the_trace(tmp_path, capsys, plain_episode):
 def test_cli_plot_bad_input(tmp_path, capsys, plain_episode, case, extra, message):
     (tmp_path / "garbage.parquet").write_bytes(b"not parquet")
     (tmp_path / "no_cols.csv").write_text("time_s\n0.0\n")
-    trace.save(plain_episode.trace, tmp_path / "good.parquet")
+    trace_file.save(plain_episode.trace, tmp_path / "good.parquet")
     files = {"missing": tmp_path / "nope.csv", "garbage": tmp_path / "garbage.parquet",
              "no_cols": tmp_path / "no_cols.csv", "good": tmp_path / "good.parquet"}
     before = sorted(tmp_path.iterdir())
@@ -299,7 +302,7 @@ def xvfb(monkeypatch):
 
 
 def test_gui_episode_under_xvfb_is_coloured_and_the_same_as_headless(xvfb, scenarios, plain_episode):
-    from sumo_ipl.sumo import Sumo
+    from sumo_ipl.world.sumo import Sumo
 
     assert gui.display_problem() is None
     sc = scenarios["lane_switch"]

@@ -42,9 +42,9 @@ from pydantic import AfterValidator, Field, model_validator
 
 from ..errors import InputError
 from ..files import check_input, read_toml
-from ..planning.base import EXPLORING
-from ..scenario import SETTINGS
-from ..validate import Name as FileName, Strict, parse
+from ..planners.base import EXPLORING
+from ..world.scenario import SETTINGS
+from ..parsing import Name as FileName, Strict, parse
 
 FORMAT_HELP = "see the format in sumo_ipl/study/config.py"
 MAX_RUNS = 100_000
@@ -187,7 +187,7 @@ def load_config(path: str | Path, *, runs: int | None = None, scenarios: list[st
             if key == "humans":
                 doc.pop("human", None)
     f = parse(StudyFile, doc, where, FORMAT_HELP)
-    from ..scenario import is_scenario_file, load as load_scenario
+    from ..world.scenario import is_scenario_file, load as load_scenario
 
     names, files = [], {}
     models_dir = (path.parent / f.models).resolve() if f.models else None
@@ -214,8 +214,8 @@ def load_config(path: str | Path, *, runs: int | None = None, scenarios: list[st
         _check(cfg.network(sc).is_file(), f"scenario {sc!r}: no network {str(cfg.network(sc))!r}; "
                "fix 'scenarios' or 'networks'")
         check_input(cfg.network(sc), "network file")
-    from ..human import HUMANS
-    from ..planning import PLANNERS
+    from ..humans import HUMANS
+    from ..planners import PLANNERS
 
     bad = [p for p in cfg.planners if p not in PLANNERS and not re.fullmatch(r"heuristic-(\d|1\d|20)", p)]
     _check(not bad, f"unknown planner(s) {bad}; choose from {', '.join(sorted(PLANNERS))} or heuristic-K (K in 0..20)")

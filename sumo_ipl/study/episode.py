@@ -64,10 +64,12 @@ def _timing(plan: np.ndarray, wall_s: float) -> dict:
 
 def run_task(task: Task) -> tuple[dict, dict]:
     """Run one episode; return (record, timing). An episode that fails becomes an "error" record."""
-    from .. import cosim, scenario as scenario_mod, trace as trace_mod
-    from ..human import make_human
-    from ..planning import make_planner
-    from ..sumo import Sumo
+    from .. import cosim
+    from ..cosim import trace_file
+    from ..world import scenario as scenario_mod
+    from ..humans import make_human
+    from ..planners import make_planner
+    from ..world.sumo import Sumo
 
     rec = base_record(task)
     plan = np.array([])
@@ -100,7 +102,7 @@ def run_task(task: Task) -> tuple[dict, dict]:
         if task.keep_trace_dir:
             try:
                 Path(task.keep_trace_dir).mkdir(parents=True, exist_ok=True)
-                trace_mod.save(tr, check_output_in(task.keep_trace_dir, task.key.replace("/", "__") + ".parquet",
+                trace_file.save(tr, check_output_in(task.keep_trace_dir, task.key.replace("/", "__") + ".parquet",
                                                    (".parquet",), "trace file"))
             except (InputError, OutputError, OSError) as exc:  # e.g. the folder was made read-only: not the episode's
                 # fault (trace.save's atomic write says "run it again": the study is resumed instead)

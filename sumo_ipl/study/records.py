@@ -17,7 +17,7 @@ from pydantic import Field, ValidationError
 
 from ..errors import InputError
 from ..files import atomic_write
-from ..validate import Strict, describe
+from ..parsing import Strict, describe
 
 RESULTS = "episodes.jsonl"
 TIMINGS = "timings.jsonl"

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..planning.base import EXPLORING
+from ..planners.base import EXPLORING
 from .config import StudyConfig
 
 

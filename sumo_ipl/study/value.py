@@ -36,11 +36,11 @@ from pathlib import Path
 import numpy as np
 
 from .. import cosim
-from ..human import make_human
-from ..planning import make_planner
-from ..scenario import Scenario
-from ..sumo import Sumo
-from ..world import INTENTIONS
+from ..humans import make_human
+from ..planners import make_planner
+from ..world.scenario import Scenario
+from ..world.sumo import Sumo
+from ..world.state import INTENTIONS
 from .paired import mean_ci
 
 PLANNERS = ("myopic", "oracle-myopic", "prior-myopic", "yield", "oracle-rule")

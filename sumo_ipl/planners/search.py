@@ -1,0 +1,472 @@
+"""Expectimax look-ahead of the intention POMDP-lite's mean MDP (eqs. 4 and 5, sections 3.3/3.4).
+
+At a decision the planner solves, over a finite tree with a leaf estimate,
+
+    Q(x, a_R) = beta * p_G(x, a_R) * r_B(b, x, a_R) + r_R(b, x, a_R)
+                + gamma^m * sum_{a_H} P(a_H | b, x, h^k) * V(x', h'^k)            (eq. 5; IPL: p_G = 1, eq. 4)
+    V(x, h^k) = max_{a_R} Q(x, a_R),        V = the leaf estimate at the horizon,
+
+with the CURRENT belief b throughout (b is not updated inside the plan: the mean MDP of eq. 4), the mean
+transition P(a_H | b, x, h^k) = sum_theta b(theta) pi_H(a_H | x, h^k, theta) from the policy table, and
+the bonus r_B(b, x, a_R) = the expected L1 belief change that *taking a_R* brings. The human answers a_R
+at the next decision (a_R enters its history h^k there), so r_B(b, x, a_R) is the expectation, over the
+human's action now, of :func:`sumo_ipl.planners.belief.reward_bonus` in the child cell (x', h'^k) that
+a_R leads to; p_G(x, a_R) weights exactly the information that a_R gains (eq. 5). A child that ends the
+episode (goal, collision) gains nothing, and what the last level's actions would reveal lies beyond the
+horizon (not counted, as the leaf estimate holds no bonus). Myopic is beta = 0.
+
+The tree is expanded level by level as whole numpy arrays (measured cheaper than node-by-node search): a level holds the
+robot's 3 speed actions x the human's 3 acceleration classes for every node of the level before, each
+held for ``m`` decisions (``level_decisions``; m = 1 is one decision). Robot and human motion are
+integrated separately (each depends only on its own action) with the SUMO update rule, then combined for
+the collision check at every SUMO step. Terminal children (goal, collision) are dropped from the next
+level.
+
+The model's physics is the simulated cars'. The robot's accelerate / keep / decelerate are its vType's
++accel / 0 / -decel (:meth:`sumo_ipl.world.state.RobotAction.accel_mps2`, held through the same Euler update
+the co-simulation hands to SUMO). A predicted human class moves the human by what that class meant in the
+demonstrations at the human's current speed bin (the policy table's ``class_accel_mps2``), so its
+predicted braking is as hard as the demonstrated humans' braking, not a fixed rate; it depends on the
+human's own state only, which keeps the tree factored (robot states x human states). A test runs one
+decision in SUMO with the human doing what the model predicts and compares both cars' positions and
+speeds with the prediction (``tests/test_planning_model.py``).
+
+Several (ego, human) pairs of one conflict kind are searched in one call (:class:`PairModels`):
+every array carries a leading pair axis, the robot's too (each pair's colliding point lies at its own
+d_R along the ego's path), and each pair's belief, conflict constants and tables are its own, so every
+pair gets exactly the numbers it would get searched alone; only the numpy calls are shared.
+In lane-switch the switch towards the human's lane is a leaf at every node: it ends the episode
+at the goal, or in a collision when the gap is too small for the closing speed
+(:meth:`~sumo_ipl.planners.model.ConflictModel.switch_collides`) or the lane ends before the switch does. The search is deterministic and its
+budget is the fixed tree shape, not wall-clock time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import ModelError
+from ..intention.tables import is_past
+from .belief import BELIEF_FLOOR, LIKELIHOOD_FLOOR, reward_bonus, reward_bonus_2
+from .model import (CROSSING, LANE_SWITCH, SWITCH_TIME_S, ConflictModel, Reward, euler_steps, leaf_value,
+                    switch_has_room, value_of_arrival)
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """The fixed search budget and the planner's discount."""
+
+    level_decisions: tuple[int, ...] = (1, 1, 1, 1)
+    gamma: float = 0.95
+    likelihood_floor: float = LIKELIHOOD_FLOOR
+    belief_floor: float = BELIEF_FLOOR
+
+    @property
+    def horizon_s_per_period(self) -> int:
+        return sum(self.level_decisions)
+
+
+@dataclass
+class TableIndex:
+    """Flat policy-table cells (layout of :meth:`sumo_ipl.intention.bins.Bins.cell`) split into a robot part and a
+    human part, cell = robot_part + human_part, so that the cells of all (robot, human) pairs of a level
+    are one outer sum.
+
+    Layout: cell = state * n_hist + history, state = ((bin d_H * n_d + bin d_R) * n_v + bin v_H) * n_v +
+    bin v_R, history = the base-9 number whose digits are 3 * class(a_R) + class(a_H), oldest first.
+    """
+
+    distance_edges: np.ndarray
+    speed_edges: np.ndarray
+    accel_lo: float
+    accel_hi: float
+    n_d: int
+    n_v: int
+    n_hist: int  # 9 ** k
+    keep_mod: int  # 9 ** (k - 1): what of a history code survives one more pair
+
+    @classmethod
+    def from_bins(cls, bins) -> "TableIndex":
+        if bins.n_accel != 3:
+            raise ModelError(f"the planner needs 3 acceleration classes, the model's bins have {bins.n_accel}; "
+                             "retrain with the default bins")
+        k = bins.history_len
+        return cls(np.asarray(bins.distance_m), np.asarray(bins.speed_mps), bins.accel_mps2[0],
+                   bins.accel_mps2[-1], bins.n_distance, bins.n_speed, 9 ** k, 9 ** (k - 1) if k else 1)
+
+    def robot_state(self, d_r, v_r):
+        return np.searchsorted(self.distance_edges, d_r, "right") * (self.n_v * self.n_v) \
+            + np.searchsorted(self.speed_edges, v_r, "right")
+
+    def human_state(self, d_h, v_h):
+        return np.searchsorted(self.distance_edges, d_h, "right") * (self.n_d * self.n_v * self.n_v) \
+            + np.searchsorted(self.speed_edges, v_h, "right") * self.n_v
+
+    def state_code(self, d_h, d_r, v_h, v_r):
+        """Flat state cell (equal to :meth:`sumo_ipl.intention.bins.Bins.state_cell`)."""
+        return self.human_state(d_h, v_h) + self.robot_state(d_r, v_r)
+
+    def cell(self, d_h: float, d_r: float, v_h: float, v_r: float, history_flat) -> int:
+        """Flat policy-table cell of one state and padded history (equal to :meth:`sumo_ipl.intention.bins.Bins.cell`)."""
+        return int(self.state_code(d_h, d_r, v_h, v_r)) * self.n_hist + sum(self.history_parts(history_flat))
+
+    def accel_class(self, a):
+        return (np.asarray(a) >= self.accel_lo).astype(np.int64) + (np.asarray(a) > self.accel_hi)
+
+    def shift(self, code, digit):
+        """A (part of a) history code after one more pair whose digit (part) is ``digit``."""
+        if self.n_hist == 1:
+            return code * 0
+        return (code % self.keep_mod) * 9 + digit
+
+    def history_parts(self, history_flat) -> tuple[int, int]:
+        """(robot part, human part) of the history code of a padded history (a_R, a_H, ... oldest first);
+        :meth:`accel_class` and :meth:`shift` on Python numbers (a decision's few, without array calls)."""
+        rp = hp = 0
+        flat = [float(a) for a in np.asarray(history_flat, dtype=float).reshape(-1)]
+        for a_r, a_h in zip(flat[::2], flat[1::2]):
+            rp = self.shift(rp, 3 * ((a_r >= self.accel_lo) + (a_r > self.accel_hi)))
+            hp = self.shift(hp, (a_h >= self.accel_lo) + (a_h > self.accel_hi))
+        return int(rp), int(hp)
+
+    def same_bins(self, other: "TableIndex") -> bool:
+        return (np.array_equal(self.distance_edges, other.distance_edges)
+                and np.array_equal(self.speed_edges, other.speed_edges)
+                and (self.accel_lo, self.accel_hi, self.n_hist) == (other.accel_lo, other.accel_hi, other.n_hist))
+
+
+@dataclass
+class SearchModel:
+    """What the search of one (ego, human) pair needs: tables, conflict model, reward, config."""
+
+    cm: ConflictModel
+    index: TableIndex
+    probs: np.ndarray  # (n_cells, n_intentions, 3)
+    guide_speed: np.ndarray  # (n_states, 3): p_G of the speed actions (ones for IPL)
+    past_probs: np.ndarray  # (n_speed, 3): a car past the point, by the human's speed bin (both intentions)
+    class_accel: np.ndarray  # (n_speed, 3): a predicted class's acceleration [m/s^2], by the human's speed bin
+    reward: Reward
+    config: SearchConfig
+    beta: float
+
+
+def robot_accel_mps2(cm: ConflictModel) -> np.ndarray:
+    """The robot's speed actions inside the tree (order of ``sumo_ipl.world.state.SPEED_ACTIONS``) [m/s^2]:
+    its vType's +accel, 0, -decel; shape (P, 3) for a stacked model, (3,) for one pair."""
+    a = np.asarray(cm.ego_accel_mps2, dtype=float)
+    return np.stack([a, np.zeros_like(a), -np.asarray(cm.ego_decel_mps2, dtype=float)], axis=-1)
+
+
+def batchable(a: SearchModel, b: SearchModel) -> bool:
+    """Can the two pairs be searched in one call (:class:`PairModels`)? One conflict kind, one clock,
+    one set of table bins, one planner setting."""
+    return ((a.cm.kind, a.cm.dt_s, a.cm.steps_per_decision, len(a.cm.block_lo_m), a.reward, a.config, a.beta)
+            == (b.cm.kind, b.cm.dt_s, b.cm.steps_per_decision, len(b.cm.block_lo_m), b.reward, b.config, b.beta)
+            and a.index.same_bins(b.index))
+
+
+@dataclass
+class PairModels:
+    """P pair models searched in one call (:meth:`of`): one conflict kind, one clock, one set of bins.
+
+    The per-pair conflict constants are arrays on a leading pair axis (``cm``: shape (P,); ``cm_joint``:
+    (P, 1, 1), against (pair, robot node, human node) arrays and (step, pair, robot, human) ones). Pairs may have different tables with the same bins: each distinct table is stored once,
+    stacked, and a pair reads its own through ``state_offset`` (its table's first state, added to the
+    human's part of every state code; a cell code is state * n_hist + history, so the same offset
+    times n_hist addresses its cells) and ``speed_offset`` (its past table's first row).
+    """
+
+    cm: ConflictModel
+    cm_joint: ConflictModel
+    index: TableIndex
+    probs: np.ndarray  # (n_intentions, n_tables * n_cells, 3): intention first, each plane contiguous
+    guide_speed: np.ndarray  # (n_tables * n_states, 3)
+    past_probs: np.ndarray  # (n_tables * n_speed, 3)
+    class_accel: np.ndarray  # (n_tables * n_speed, 3)
+    state_offset: np.ndarray  # (P, 1) int
+    speed_offset: np.ndarray  # (P, 1) int
+    reward: Reward
+    config: SearchConfig
+    beta: float
+    _rows: dict = field(default_factory=dict, repr=False)  # per tree size: the motion's constant rows
+
+    @property
+    def n_pairs(self) -> int:
+        return self.state_offset.shape[0]
+
+    @property
+    def n_tables(self) -> int:
+        return self.past_probs.shape[0] // self.index.n_v  # one past row per speed bin per table
+
+    @classmethod
+    def of(cls, models: Sequence[SearchModel]) -> "PairModels":
+        first = models[0]
+        for m in models[1:]:
+            if not batchable(first, m):
+                raise ModelError("pairs searched together need one conflict kind, one SUMO step and decision "
+                                 "period, one set of table bins and one planner setting; search them apart")
+        tables, which = [], []
+        for m in models:
+            t = next((j for j, o in enumerate(tables) if o.probs is m.probs or (
+                np.array_equal(o.probs, m.probs) and np.array_equal(o.guide_speed, m.guide_speed)
+                and np.array_equal(o.past_probs, m.past_probs) and np.array_equal(o.class_accel, m.class_accel))),
+                None)
+            if t is None:
+                t = len(tables)
+                tables.append(m)
+            which.append(t)
+        which = np.array(which, dtype=np.int64)[:, None]
+        n_states, n_speed = first.guide_speed.shape[0], first.past_probs.shape[0]
+        cms = [m.cm for m in models]
+        out = cls(ConflictModel.stack(cms, 1), ConflictModel.stack(cms, 3),
+                  first.index, np.ascontiguousarray(np.concatenate([m.probs for m in tables]).transpose(1, 0, 2)),
+                  np.concatenate([m.guide_speed for m in tables]), np.concatenate([m.past_probs for m in tables]),
+                  np.concatenate([m.class_accel for m in tables]), which * n_states, which * n_speed, first.reward, first.config, first.beta)
+        for k in range(len(first.config.level_decisions)):  # a full tree: 3^k robot and human states per pair
+            out.motion_rows(3 ** k, 3 ** k)
+        return out
+
+    def motion_rows(self, n_r: int, n_h: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The constant rows of the motion of a level with ``n_r`` robot and ``n_h`` human states per pair:
+        the robot's accelerations (P * n_r, 3), its decel and emergencyDecel (P * n_r, 2) and the top speeds
+        (rows, 1), rows being the pairs' robot states, then their human states."""
+        key = (n_r, n_h)
+        if key not in self._rows:
+            a = np.repeat(robot_accel_mps2(self.cm), n_r, axis=0)
+            brakes = np.repeat(np.stack([self.cm.ego_decel_mps2, self.cm.ego_emergency_decel_mps2], axis=-1),
+                               n_r, axis=0)
+            v_max = np.concatenate([np.repeat(self.cm.ego_max_speed_mps, n_r),
+                                    np.repeat(self.cm.human_max_speed_mps, n_h)])[:, None]
+            self._rows[key] = (a, brakes, v_max)
+        return self._rows[key]
+
+    def human_accel(self, vh: np.ndarray) -> np.ndarray:
+        """The predicted human's acceleration per class (P * n_h, 3) [m/s^2] at speeds ``vh`` (P, n_h): what
+        each class means at the speed bin of each human state, in each pair's own table."""
+        return self.class_accel[(np.searchsorted(self.index.speed_edges, vh, "right") + self.speed_offset).reshape(-1)]
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """Per pair (leading axis P): Q of the root's speed actions (and the switch), their exploration
+    part, and the tree size."""
+
+    q_speed: np.ndarray  # (P, 3)
+    q_switch: np.ndarray  # (P,): -inf when there is no switch
+    bonus_value_speed: np.ndarray  # (P, 3): the discounted beta * p_G * r_B part of q_speed
+    r_b_speed: np.ndarray  # (P, 3): r_B(b, x, a_R) at the root, the information each speed action gains
+    nodes: np.ndarray  # (P,)
+
+
+def _count(mask: np.ndarray) -> np.ndarray:
+    """Number of True along the last axis (for a monotone trajectory: the first step where it turns False)."""
+    return mask.sum(axis=-1)
+
+
+def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None):
+    """Speeds and distances to the point of both cars over a level, robot (P, n_r, 3, steps) and human
+    (P, n_h, 3, steps): the robot's 3 speed actions and the human's 3 classes, integrated in one call
+    (rows: the pairs' robot states, then their human states). ``leader`` = (the leader's distance to
+    each pair's point (P, 1) [m] at the level's start, its speed): the robot keeps a gap behind it
+    (integrated apart: the human has no leader here)."""
+    (p, n_r), n_h = dr.shape, dh.shape[1]
+    a_r, brakes, v_max = model.motion_rows(n_r, n_h)
+    a_h = model.human_accel(vh)
+    if leader is not None:
+        n, room = p * n_r, dr.reshape(-1, 1) if model.cm.kind == LANE_SWITCH else None
+        v_r, x_r = euler_steps(vr.reshape(-1, 1), a_r, steps, model.cm.dt_s, v_max[:n], room,
+                               ((dr - leader[0]).reshape(-1, 1), leader[1], brakes[:, :1], brakes[:, 1:]))
+        v_h, x_h = euler_steps(vh.reshape(-1, 1), a_h, steps, model.cm.dt_s, v_max[n:])
+        return (v_r.reshape(p, n_r, 3, steps), (dr.reshape(-1)[:, None, None] - x_r).reshape(p, n_r, 3, steps),
+                v_h.reshape(p, n_h, 3, steps), (dh.reshape(-1)[:, None, None] - x_h).reshape(p, n_h, 3, steps))
+    a = np.concatenate([a_r, a_h])
+    v = np.concatenate([vr.reshape(-1), vh.reshape(-1)])[:, None]
+    d = np.concatenate([dr.reshape(-1), dh.reshape(-1)])
+    room = None
+    if model.cm.kind == LANE_SWITCH:  # the ego's lane ends at the point: it stops there (the human's does not)
+        room = np.concatenate([dr.reshape(-1), np.full(p * n_h, np.inf)])[:, None]
+    v_t, x_t = euler_steps(v, a, steps, model.cm.dt_s, v_max, room)
+    d_t = d[:, None, None] - x_t
+    n = p * n_r
+    return (v_t[:n].reshape(p, n_r, 3, steps), d_t[:n].reshape(p, n_r, 3, steps),
+            v_t[n:].reshape(p, n_h, 3, steps), d_t[n:].reshape(p, n_h, 3, steps))
+
+
+def predict_motion(model: PairModels, d_h, d_r, v_h, v_r, n_steps: int):
+    """The motion the search predicts from one state per pair over ``n_steps`` SUMO steps (no leader): the
+    robot's speeds and distances to the point (P, 3 actions, n_steps) and the human's (P, 3 classes,
+    n_steps), after each step -- the first level of :func:`search`."""
+    col = [np.asarray(x, dtype=float).reshape(-1, 1) for x in (d_h, d_r, v_h, v_r)]
+    v_r_t, d_r_t, v_h_t, d_h_t = _motion(col[3], col[1], col[2], col[0], n_steps, model)
+    return v_r_t[:, 0], d_r_t[:, 0], v_h_t[:, 0], d_h_t[:, 0]
+
+
+def _cells(model: PairModels, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None):
+    """P(c | b) (P, n_r, n_h, 3) of every (robot, human) node pair's cell (state parts ``s_r``, ``s_h``)
+    under each pair's fixed belief (P, n_intentions) -- the approach table, or the past table (the same
+    for both intentions) once either car is past the point -- and, given ``floors``, r_B (P, n_r, n_h)
+    there (0 past the point). The mean MDP never updates b: these are the mean model's class probabilities."""
+    ix = model.index
+    cell = (s_r * ix.n_hist + rp)[:, :, None] + (s_h * ix.n_hist + hp)[:, None, :]
+    planes = model.probs[:, cell]  # (n_intentions, P, n_r, n_h, 3): per intention, contiguous
+    b = belief.T.reshape(belief.shape[1:] + belief.shape[:1] + (1, 1, 1))  # (n_intentions, P, 1, 1, 1)
+    mix = b[0] * planes[0]
+    for i in range(1, len(planes)):
+        mix = mix + b[i] * planes[i]
+    if floors is None:
+        r_b = None
+    elif len(planes) == 2:
+        r_b = reward_bonus_2(b[0], b[1], planes[0], planes[1], **floors)
+    else:
+        r_b = reward_bonus(belief, np.moveaxis(planes, 0, -2), **floors)
+    past = is_past(dh[:, None, :], dr[:, :, None])
+    if past.any():
+        pm = model.past_probs[np.searchsorted(ix.speed_edges, vh, "right") + model.speed_offset]  # (P, n_h, 3)
+        mix = np.where(past[..., None], pm[:, None], mix)
+        r_b = None if r_b is None else np.where(past, 0.0, r_b)
+    return mix, r_b
+
+
+def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_parts,
+           switch_left_s: float = SWITCH_TIME_S, leader_gap_m: float = np.inf,
+           leader_speed_mps: float = 0.0, block_arrival_s=None) -> SearchResult:
+    """Solve the mean MDP of each pair's belief from each pair's state by level-by-level expectimax.
+
+    Every input has a leading pair axis: ``belief`` (P, n_intentions), the state (P,) each, and
+    ``history_parts`` (P, 2) as from :meth:`TableIndex.history_parts`; ``switch_left_s`` and the leader
+    are the ego's. Each pair is solved on its own, exactly as if searched alone (the pairs only share
+    the calls).
+
+    A leader (background car ahead on the ego's route, ``leader_gap_m`` finite) is predicted at constant
+    speed, and the robot's motion keeps a safe gap behind it (:func:`~sumo_ipl.world.state.follow_accel_cap_mps2`,
+    as the co-simulation applies it): every action is "at most this acceleration". The leaf estimate
+    leaves the leader out (it is optimistic about the time to the goal behind a slow car).
+
+    ``block_arrival_s`` (P, K), with several humans: per pair, when (from now, constant speed) each of
+    the other humans enters its zone (``ConflictModel.block_lo_m``): the leaf estimate's wait must not
+    stand in a zone whose human comes first (:func:`~.model.leaf_value`).
+
+    A level-k node is a pair (robot action sequence r, human class sequence h), held as matrices
+    [r, h] per pair: the robot's state depends on r only and the human's on h only, so motion is
+    integrated for 3^k robot and 3^k human states and only the cell index, the collision test and the
+    values are joint.
+    """
+    cm, cmj, ix, cfg = model.cm, model.cm_joint, model.index, model.config
+    gamma, beta, rw = cfg.gamma, model.beta, model.reward
+    spd, period = cm.steps_per_decision, cm.period_s
+    lane_switch, crossing = cm.kind == LANE_SWITCH, cm.kind == CROSSING
+    floors = {"likelihood_floor": cfg.likelihood_floor, "belief_floor": cfg.belief_floor}
+
+    belief = np.asarray(belief, dtype=float)
+    hist = np.asarray(history_parts, dtype=np.int64)
+    dr, vr, rp = (np.asarray(d_r, float)[:, None], np.asarray(v_r, float)[:, None], hist[:, :1])
+    dh, vh, hp = (np.asarray(d_h, float)[:, None], np.asarray(v_h, float)[:, None], hist[:, 1:])
+    n_p = dr.shape[0]
+    alive = np.ones((n_p, 1, 1), dtype=bool)
+    levels = []
+    nodes = np.ones(n_p, dtype=np.int64)
+    # the leader's rear bumper as a distance to each pair's point, moving at its speed
+    lead_d, t_level = (np.asarray(d_r, float)[:, None] - leader_gap_m, 0.0) if np.isfinite(leader_gap_m) \
+        else (None, 0.0)
+    for k, m in enumerate(cfg.level_decisions):
+        horizon = k + 1 == len(cfg.level_decisions)  # no cells below it: no children's histories, no r_B
+        n_r, n_h = dr.shape[1], dh.shape[1]
+        steps = m * spd
+        s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh) + model.state_offset
+        # P(a_H | b) of this level's cells, and r_B there (what the human's action here reveals,
+        # credited to the parent's a_R; the root's own r_B is no action's)
+        mix, r_b = _cells(model, belief, s_r, rp, s_h, hp, dr, dh, vh, floors if beta and levels else None)
+        if levels:
+            levels[-1]["r_b_children"] = r_b
+        leader = None if lead_d is None else (lead_d - leader_speed_mps * t_level, leader_speed_mps)
+        vr_t, dr_t, vh_t, dh_t = _motion(vr, dr, vh, dh, steps, model, leader)
+        t_level += steps * cm.dt_s
+        # events at each SUMO step, as (P, n_r*3, n_h*3) matrices; a collision in the step in which the
+        # goal is reached counts, as in the co-simulation (collision first)
+        R, H = n_r * 3, n_h * 3
+        if lane_switch:
+            col = np.zeros((n_p, R, H), dtype=bool)
+            goal = col
+        else:
+            drf, dhf = dr_t.reshape(n_p, R, steps), dh_t.reshape(n_p, H, steps)
+            first_goal = _count(drf > cmj.goal_d_r_m)  # distances only fall: a count is the first index
+            if crossing:  # each car is in the zone over one run of steps [enter, leave)
+                enter_r, leave_r = _count(drf >= cmj.ego_front_m), _count(drf > -cmj.ego_back_m)
+                enter_h, leave_h = _count(dhf >= cmj.human_front_m), _count(dhf > -cmj.human_back_m)
+                first_col = np.maximum(enter_r[:, :, None], enter_h[:, None, :])
+                col = (first_col < np.minimum(leave_r[:, :, None], leave_h[:, None, :])) \
+                    & (first_col <= first_goal[:, :, None])
+            else:  # a touch at a step up to the goal's (its own step too): the robot out of reach after it;
+                # the steps lead (contiguous (steps, P, R, H)): the joint tests run over whole rows
+                drf_upto = np.where(np.arange(steps) <= first_goal[:, :, None], drf, np.inf)
+                col = cmj.collide(np.ascontiguousarray(dhf.transpose(2, 0, 1))[:, :, None, :],
+                                  np.ascontiguousarray(drf_upto.transpose(2, 0, 1))[:, :, :, None]).any(axis=0)
+            goal = (first_goal < steps)[:, :, None] & ~col
+        time_cost = -rw.time_cost_per_s * period * sum(gamma ** j for j in range(m))
+        r = time_cost + rw.goal * goal - rw.collision * col  # (P, R, H)
+        child_alive = np.repeat(np.repeat(alive, 3, axis=1), 3, axis=2) & ~(goal | col)
+        # histories of the children: one (a_R, a_H) digit per decision of the level
+        c_rp, c_hp = (None, None) if horizon else (np.repeat(rp, 3, axis=1), np.repeat(hp, 3, axis=1))
+        for j in range(0 if horizon else m):
+            last = (j + 1) * spd - 1
+            v0r = vr[:, :, None] if j == 0 else vr_t[..., j * spd - 1]
+            v0h = vh[:, :, None] if j == 0 else vh_t[..., j * spd - 1]
+            c_rp = ix.shift(c_rp, 3 * ix.accel_class(((vr_t[..., last] - v0r) / period).reshape(n_p, R)))
+            c_hp = ix.shift(c_hp, ix.accel_class(((vh_t[..., last] - v0h) / period).reshape(n_p, H)))
+        if lane_switch:  # a leaf: it ends the episode, so it gains no information (bonus 0)
+            t_sw = switch_left_s if not levels else SWITCH_TIME_S
+            bad = cmj.switch_collides(dh[:, None, :], dr[:, :, None], vh[:, None, :], vr[:, :, None], t_sw)
+            bad |= ~switch_has_room(dr, vr, t_sw)[:, :, None]  # its lane would end before the switch does
+            q_sw = np.where(bad, -rw.collision, value_of_arrival(t_sw, rw, gamma, period))
+        else:
+            q_sw = None
+        levels.append({"mix": mix, "r": r, "alive": alive,
+                       "guide": model.guide_speed[s_r[:, :, None] + s_h[:, None, :]] if beta and not horizon else None,
+                       "child_alive": child_alive, "q_sw": q_sw, "disc": gamma ** m, "m": m})
+        dr, vr, rp = dr_t[..., -1].reshape(n_p, R), vr_t[..., -1].reshape(n_p, R), c_rp
+        dh, vh, hp = dh_t[..., -1].reshape(n_p, H), vh_t[..., -1].reshape(n_p, H), c_hp
+        alive = child_alive
+        nodes += alive.sum(axis=(1, 2))
+        if not alive.any():  # a pair whose tree ended earlier only adds masked (dead) levels
+            break
+
+    # back up from the horizon: V at the leaves is the r_R-only leaf estimate (no bonus)
+    blocks = ()
+    if block_arrival_s is not None:  # from the horizon on (the levels expanded): one (P, 1, 1) per zone
+        horizon_s = period * sum(lv["m"] for lv in levels)
+        blocks = tuple(np.asarray(block_arrival_s, float)[:, k, None, None] - horizon_s
+                       for k in range(np.shape(block_arrival_s)[1]))
+    v_next = leaf_value(cmj, dh[:, None, :], dr[:, :, None], vh[:, None, :], vr[:, :, None], rw, gamma, blocks)
+    bv_next = np.zeros_like(v_next)
+    r_b_a = bonus = 0.0  # beta = 0 (myopic and its controls): no bonus, and no part of Q to track for it
+    for lv in reversed(levels):
+        mix, child_alive, disc = lv["mix"], lv["child_alive"], lv["disc"]
+        shape = lv["alive"].shape[:2] + (3,) + lv["alive"].shape[2:] + (3,)  # (P, n_r, 3, n_h, 3)
+        if beta:
+            if "r_b_children" in lv:  # eq. 5: beta * p_G(x, a_R) * E_{a_H}[r_B of the child a_R leads to]
+                r_b_c = np.where(child_alive, lv["r_b_children"], 0.0).reshape(shape)
+                r_b_a = np.einsum("prhc,prahc->prha", mix, r_b_c)
+                bonus = beta * lv["guide"] * r_b_a
+            else:
+                r_b_a = bonus = np.zeros(mix.shape)
+        v_c = np.where(child_alive, disc * v_next, 0.0).reshape(shape)
+        q = bonus + np.einsum("prhc,prahc->prha", mix, lv["r"].reshape(shape) + v_c)
+        if beta:
+            bv_c = np.where(child_alive, disc * bv_next, 0.0).reshape(shape)
+            bq = bonus + np.einsum("prhc,prahc->prha", mix, bv_c)
+        if lv["q_sw"] is not None:
+            q = np.concatenate([q, lv["q_sw"][..., None]], axis=3)
+            if beta:
+                bq = np.concatenate([bq, np.zeros(mix.shape[:3] + (1,))], axis=3)
+        v_next = q.max(axis=3)
+        if beta:
+            bv_next = q.argmax(axis=3).choose(bq.transpose(3, 0, 1, 2))  # bq of the maximal action
+    q0 = q[:, 0, 0]
+    bq0 = bq[:, 0, 0] if beta else np.zeros_like(q0)
+    r_b0 = r_b_a[:, 0, 0] if beta else np.zeros((n_p, 3))
+    return SearchResult(
+        q_speed=q0[:, :3].copy(), q_switch=q0[:, 3].copy() if q0.shape[1] > 3 else np.full(n_p, -np.inf),
+        bonus_value_speed=bq0[:, :3].copy(), r_b_speed=r_b0.copy(), nodes=nodes,
+    )

@@ -1,0 +1,184 @@
+"""Rule-based planners: go, yield, and the paper's heuristic-k baseline (section 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import SimulationError
+from ..world.state import Observation, RobotAction, euler_step
+from .base import Decision, Planner, register_planner
+from .model import ConflictModel, switch_has_room, switch_time_left_s
+
+#: The policy table's "decelerate" bin edge [m/s^2]: below it the human has slowed down.
+SLOWED_DOWN_MPS2 = -0.2
+
+
+class _RulePlanner(Planner):
+    def _go(self, obs: Observation) -> RobotAction:
+        """Commit: switch into the target lane (lane-switch), else speed up."""
+        if self.scenario.lane_switch and obs.ego_lane_index != self.scenario.target_lane_index:
+            return (RobotAction.SWITCH_LEFT if obs.ego_lane_index < self.scenario.target_lane_index
+                    else RobotAction.SWITCH_RIGHT)
+        return RobotAction.ACCELERATE
+
+    def _wait(self, obs: Observation) -> RobotAction:
+        """Hold back: brake (the dynamics stop the car at 0 m/s and at a lane end)."""
+        return RobotAction.DECELERATE
+
+
+class GoPlanner(_RulePlanner):
+    """Always commit at once, whatever the human does."""
+
+    name = "go"
+
+    def plan(self, obs: Observation) -> Decision:
+        return Decision(self._go(obs))
+
+
+class YieldPlanner(_RulePlanner):
+    """Wait until every human has passed, then go."""
+
+    name = "yield"
+
+    def plan(self, obs: Observation) -> Decision:
+        return Decision(self._go(obs) if all(o.human_passed for o in obs.pairs) else self._wait(obs))
+
+
+class HeuristicPlanner(_RulePlanner):
+    """Heuristic-k (section 5): explore for the first k decisions (accelerate; in lane-switch, start to
+    move over), then decide once from what it saw: go if the human slowed down, otherwise wait until
+    the human has passed, then go.
+
+    "Slowed down" is the human's mean acceleration over the exploration (from its second decision on,
+    when k >= 2: the human needs a reaction time to answer) below the decelerate bin edge.
+    A go never drives into a conflict that is not free: crossing and merging, it brakes (emergency)
+    when keeping on accelerating would meet the human within ``LOOKAHEAD_S`` (the human keeping its
+    last acceleration), and once it can no longer stop before the conflict it clears it instead of braking; in lane-switch it switches only into a gap that the closing speed leaves open
+    (:meth:`~sumo_ipl.planners.model.ConflictModel.switch_collides`) and holds its speed until then.
+    With several humans it goes if every human that has not passed slowed down, waits until all have
+    passed otherwise, and its emergency braking and clearing look at every human's conflict.
+    """
+
+    name = "heuristic"
+    LOOKAHEAD_S = 3.0
+    PROBE_LATERAL_M = 0.2
+
+    def __init__(self, k: int = 2):
+        self.k = k
+
+    def reset(self, scenario, rng) -> None:
+        super().reset(scenario, rng)
+        self.cms = [ConflictModel.from_scenario(v) for v in scenario.pairs]
+        self.cm = self.cms[0]
+        self.start = None  # (time, every human's speed) at the first decision
+        self.go = None  # decided once, after the exploration
+
+    def plan(self, obs: Observation) -> Decision:
+        # "slowed down" is measured from the second decision on when k >= 2: over the first period the
+        # human has not yet seen the probe (a reaction time)
+        if self.start is None or (obs.decision == 1 and self.k >= 2):
+            self.start = (obs.time_s, [o.v_h_mps for o in obs.pairs])
+        passed = all(o.human_passed for o in obs.pairs)
+        if obs.decision < self.k and not passed:
+            return Decision(self._explore(obs), {"exploring": 1.0})
+        if self.go is None:
+            elapsed = obs.time_s - self.start[0]
+            slowed = elapsed > 0 and all((o.v_h_mps - v0) / elapsed < SLOWED_DOWN_MPS2
+                                         for o, v0 in zip(obs.pairs, self.start[1]) if not o.human_passed)
+            self.go = bool(slowed)
+        if self.go or passed:
+            return Decision(self._safe_go(obs), {"exploring": 0.0})
+        return Decision(self._wait(obs), {"exploring": 0.0})
+
+    def _explore(self, obs: Observation) -> RobotAction:
+        """Crossing and merging: accelerate (brake in an emergency). Lane-switch: start to move over,
+        while it is less than ``PROBE_LATERAL_M`` over (with SUMO's lateral inertia it peaks near 0.8 m; the
+        footprints touch at about 1.4 m), then back."""
+        if self.scenario.lane_switch:
+            return self._go(obs) if obs.ego_lateral_m < self.PROBE_LATERAL_M else RobotAction.KEEP
+        return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
+
+    def _safe_go(self, obs: Observation) -> RobotAction:
+        if self.scenario.lane_switch:
+            t_switch = switch_time_left_s(obs.ego_lateral_m)
+            if self.cm.switch_collides(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, t_switch):
+                return RobotAction.KEEP  # no gap yet: hold (and move back to the lane's centre)
+            if not switch_has_room(obs.d_r_m, obs.v_r_mps, t_switch):
+                return RobotAction.DECELERATE  # no room left to finish before the lane ends: slow down
+            return self._go(obs)
+        return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
+
+    def _can_stop(self, obs: Observation) -> bool:
+        """Can the ego, braking, still stop before the conflict zone of every human it has not passed?"""
+        stop_m = obs.v_r_mps * obs.v_r_mps / (2 * self.scenario.ego.decel_mps2)
+        return all(stop_m < o.d_r_m - cm.ego_front_m for o, cm, v in zip(obs.pairs, self.cms, self.scenario.pairs)
+                   if not v.at_goal(o.d_r_m, o.ego_lane_index))
+
+    def _conflict_ahead(self, obs: Observation) -> bool:
+        """Would the ego, accelerating, meet a human (keeping its last acceleration) within LOOKAHEAD_S, while
+        it can still stop before the conflict zones? (Once it cannot, braking would stop it in the way.)"""
+        if self.scenario.lane_switch or not self._can_stop(obs):
+            return False  # lane-switch: the ego is not on the human's lane before it switches
+        return any(self._meets(o, cm) for o, cm in zip(obs.pairs, self.cms))
+
+    def _meets(self, obs: Observation, cm: ConflictModel) -> bool:
+        d_r, d_h, v_r, v_h = obs.d_r_m, obs.d_h_m, obs.v_r_mps, obs.v_h_mps
+        a_h = obs.history[-1][1] if obs.history else 0.0  # the human keeps its last acceleration
+        a_r = RobotAction.ACCELERATE.accel_mps2(self.scenario.ego)
+        d_rs, d_hs = [], []
+        for _ in range(round(self.LOOKAHEAD_S / cm.dt_s)):  # the motion step by step, then one collision test
+            v_r, dx = euler_step(v_r, a_r, cm.dt_s, cm.ego_max_speed_mps)
+            v_h, dx_h = euler_step(v_h, a_h, cm.dt_s, cm.human_max_speed_mps)
+            d_r, d_h = d_r - dx, d_h - dx_h
+            if d_r <= cm.goal_d_r_m:  # at the goal first: no conflict from here on
+                break
+            d_rs.append(d_r)
+            d_hs.append(d_h)
+        return bool(d_rs) and bool(cm.collide(np.array(d_hs), np.array(d_rs)).any())
+
+    def _wait(self, obs: Observation) -> RobotAction:
+        """Brake -- unless the ego can no longer stop before the conflict zone (crossing, merging):
+        then braking would leave it standing in the human's way, and it clears the zone instead."""
+        if self.scenario.lane_switch or self._can_stop(obs):
+            return RobotAction.DECELERATE
+        return RobotAction.ACCELERATE
+
+
+class OracleRulePlanner(HeuristicPlanner):
+    """The world's stake, by rule: heuristic-k's rules with the answer told instead of probed for. Told every
+    human's true intention (:meth:`reveal`, as ``oracle-myopic`` is), it claims the conflict while every
+    human it has not yet let pass is conservative -- heuristic-k's safe go (it never drives into a conflict
+    that is not free), and in lane-switch, while the gap is not there yet, its probe (moving over a little)
+    so that the human sees the claim -- and waits (brakes) while an aggressive one has not passed.
+    cost(yield) - cost(oracle-rule) is what knowing the intention is worth to a rule (docs/human_model.md,
+    "The adequacy gate").
+    """
+
+    name = "oracle-rule"
+
+    def __init__(self):
+        super().__init__(k=0)
+
+    def reset(self, scenario, rng) -> None:
+        super().reset(scenario, rng)
+        self.intentions = None
+
+    def reveal(self, *intentions: str) -> None:
+        self.intentions = intentions
+
+    def plan(self, obs: Observation) -> Decision:
+        if self.intentions is None or len(self.intentions) != len(obs.pairs):
+            raise SimulationError("oracle-rule was not told every human's intention; run it through "
+                                  "cosim.run_episode, which reveals them after reset")
+        if any(i == "aggressive" and not o.human_passed for i, o in zip(self.intentions, obs.pairs)):
+            return Decision(self._wait(obs))
+        action = self._safe_go(obs)
+        if self.scenario.lane_switch and action is RobotAction.KEEP and not all(o.human_passed for o in obs.pairs):
+            action = self._explore(obs)  # no gap yet: claim it
+        return Decision(action)
+
+
+register_planner("go", GoPlanner)
+register_planner("yield", YieldPlanner)
+register_planner("oracle-rule", OracleRulePlanner)
+register_planner("heuristic", HeuristicPlanner)

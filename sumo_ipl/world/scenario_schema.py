@@ -1,0 +1,108 @@
+"""The schema of a scenario description, ``routes/<name>.scenario.toml`` (docs/reference.md, "Scenario files")."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from ..parsing import Name, Strict
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Id = Annotated[str, Field(min_length=1)]
+Range = Annotated[list[Annotated[float, Field(ge=0, allow_inf_nan=False)]], Field(min_length=2, max_length=2)]
+
+
+class EgoSection(Strict):
+    id: Id
+
+
+class HumanSection(Strict):
+    id: Id
+    vtype: Id
+    vtype_aggressive: Id
+    vtype_conservative: Id
+
+
+class SettingSection(Strict):
+    """Ranges [low, high] of the initial state."""
+
+    d_R_m: Range
+    v_R_mps: Range
+    d_H_m: Range
+    v_H_mps: Range
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        for key, (low, high) in self.model_dump().items():
+            if low > high:
+                raise ValueError(f"{key} = [{low}, {high}] has low > high; give [low, high]")
+        return self
+
+
+class SettingsSection(Strict):
+    safe: SettingSection
+    unsafe: SettingSection
+
+
+class HumanRanges(Strict):
+    """Ranges [low, high] of a further human's initial state (the ego's are the scenario's)."""
+
+    d_H_m: Range
+    v_H_mps: Range
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        return SettingSection._ordered(self)
+
+
+class HumanSettings(Strict):
+    safe: HumanRanges
+    unsafe: HumanRanges
+
+
+class OtherHumanSection(Strict):
+    """A further human: its own vehicle, colliding point and belief (docs/reference.md, "Several humans").
+    Its vTypes default to the first human's."""
+
+    id: Id
+    vtype: Id | None = None
+    vtype_aggressive: Id | None = None
+    vtype_conservative: Id | None = None
+    settings: HumanSettings
+
+
+class ScenarioFile(Strict):
+    name: Name  # it becomes file names: models/<name>.*, <out>/<name>.demos.parquet
+    network: str | None = None  # the network it was written for (informative)
+    routes: Id
+    conflict: Literal["path_crossing", "lane_end"]
+    goal: Literal["past_conflict", "in_human_lane"]
+    goal_clearance_m: Annotated[float, Field(ge=0, le=100, allow_inf_nan=False)]
+    step_length_s: Annotated[float, Field(gt=0, le=1)]
+    decision_period_s: Annotated[float, Field(gt=0, le=10)]
+    time_limit_s: Annotated[float, Field(gt=0, le=3600)]
+    ego: EgoSection
+    human: HumanSection
+    settings: SettingsSection
+    other_humans: list[OtherHumanSection] = []
+    #: The scenario whose learned models (models/<name>.*) drive and predict the humans; default: this one.
+    models: Name | None = None
+
+    @model_validator(mode="after")
+    def _distinct_humans(self):
+        ids = [self.ego.id, self.human.id, *(h.id for h in self.other_humans)]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"vehicle ids {ids} repeat; give the ego and every human its own vehicle")
+        if self.other_humans and self.conflict != "path_crossing":
+            raise ValueError("further humans need conflict = \"path_crossing\" (a lane switch has one human); "
+                             "remove [[other_humans]] or change the conflict")
+        return self
+
+    @model_validator(mode="after")
+    def _whole_steps(self):
+        ratio = self.decision_period_s / self.step_length_s
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"decision_period_s = {self.decision_period_s} is not a whole number of steps of "
+                             f"{self.step_length_s} s; make it a multiple of step_length_s")
+        return self
