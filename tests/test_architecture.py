@@ -117,3 +117,13 @@ def test_a_cycle_and_an_upward_import_would_be_found(tmp_path, monkeypatch):
         assert "import cycles" in str(exc)
     else:
         raise AssertionError("the cycle was not found")
+
+
+def test_only_the_adapter_talks_to_sumo():
+    """SUMO's API stays inside world/sumo.py: no other module imports libsumo or traci."""
+    users = sorted(m for m, path in ((_module(p), p) for p in PACKAGE.rglob("*.py"))
+                   if any(isinstance(n, (ast.Import, ast.ImportFrom))
+                          and any(a.name.split(".")[0] in ("libsumo", "traci") for a in n.names)
+                          | ((getattr(n, "module", None) or "").split(".")[0] in ("libsumo", "traci"))
+                          for n in ast.walk(ast.parse(path.read_text()))))
+    assert users == ["sumo_ipl.world.sumo"], users

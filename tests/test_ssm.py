@@ -1,7 +1,7 @@
 """Our TMTC against SUMO's own SSM device (an independent implementation), on real encounters.
 
 Where the definitions agree they must agree in value; where they differ the test pins the
-difference down and says why (docs/reference.md, "Metrics"):
+difference down and says why (docs/formats.md, "Metrics"):
 
 - Crossing at a right angle, both cars at constant speed: SSM's crossing TTC is the time until the
   later car enters the conflict area, which is exactly when the two footprints first touch.

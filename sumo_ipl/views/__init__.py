@@ -1,0 +1,1 @@
+"""Views of an episode: sumo-gui while it runs, a rerun recording, a PNG plot, and exports to SUMO's formats."""

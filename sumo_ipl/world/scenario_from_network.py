@@ -2,7 +2,7 @@
 
 Given a ``.net.xml`` and the ego's and the human's edges, the colliding point comes from the same
 geometry as every scenario's (:mod:`sumo_ipl.world.geometry`); the conflict kind, goal and setting ranges
-follow from it by the rules below (docs/reference.md, "A scenario from any network"), and the written scenario is
+follow from it by the rules below (docs/scenarios.md, "A scenario from any network"), and the written scenario is
 loaded back (:func:`sumo_ipl.world.scenario.load`, SUMO reading the route file) before anything is kept.
 
 - Conflict kind: ``lane_end`` when both cars start on the same edge in different lanes and the ego's
@@ -32,7 +32,7 @@ from ..files import atomic_text, check_output_in
 from .scenario import STATE_KEYS, SETTINGS, _read_net, load
 from .sumo import COLLISION_OPTIONS, SUBLANE_RESOLUTION_M
 
-#: (low, high) per setting: speeds as fractions of v_lim, distances as seconds at v_lim (docs/reference.md).
+#: (low, high) per setting: speeds as fractions of v_lim, distances as seconds at v_lim (docs/scenarios.md).
 RULE = {
     "safe": {"v_R_mps": (0.12, 0.36), "v_H_mps": (0.48, 0.72), "d_R_m": (3.4, 4.3), "d_H_m": (4.8, 6.0)},
     "unsafe": {"v_R_mps": (0.60, 0.84), "v_H_mps": (0.48, 0.72), "d_R_m": (1.45, 2.15), "d_H_m": (1.7, 2.4)},
@@ -235,7 +235,7 @@ def _routes_xml(name, ego_edges, human_edges, ego_lane, human_lane, v_lim, depar
 <!-- {name}: the ego and the human car with their vTypes, written by `sumo-ipl scenario`. Plain SUMO runs
      this file as it is (sumo -c {name}.sumocfg); sumo-ipl reads the vehicles as SUMO builds them and
      re-inserts both cars at each episode's sampled initial state. maxSpeed is each car's first-lane
-     speed limit; the two SUMO-driven human types are the shipped scenarios' (docs/reference.md, "Scenario files"). -->
+     speed limit; the two SUMO-driven human types are the shipped scenarios' (docs/scenarios.md, "Scenario files"). -->
 <routes xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/routes_file.xsd">
     <vType id="ego" {common} minGap="2.00" maxSpeed="{v_r}" {fixed} color="0,160,255"/>
     <vType id="human" {common} minGap="2.00" maxSpeed="{v_h}" {fixed} color="255,120,0"/>
@@ -257,8 +257,8 @@ def _scenario_toml(name, kind, goal, clearance, ranges) -> str:
     def block(setting):
         return "\n".join(f"{k} = [{lo!r}, {hi!r}]" for k, (lo, hi) in ranges[setting].items()
                          for lo, hi in [(float(lo), float(hi))])
-    return f"""# Scenario description written by `sumo-ipl scenario` (format: docs/reference.md, "Scenario files"; the rule that
-# chose the conflict kind, goal and ranges: docs/reference.md, "A scenario from any network"). Paths are relative
+    return f"""# Scenario description written by `sumo-ipl scenario` (format: docs/scenarios.md, "Scenario files"; the rule that
+# chose the conflict kind, goal and ranges: docs/scenarios.md, "A scenario from any network"). Paths are relative
 # to this file; distances [m] are to the colliding point, computed from the network's geometry.
 name = "{name}"
 network = "@NETWORK@"
@@ -315,7 +315,7 @@ def _sumocfg_xml(name, sublane) -> str:
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <!-- {name} for plain SUMO: `sumo -c {name}.sumocfg` or `sumo-gui -c {name}.sumocfg` runs the route file's two
      cars with SUMO's own driver models, at the scenario's step length and with the collision settings
-     sumo-ipl uses (docs/reference.md, "Co-simulation"). Written by `sumo-ipl scenario`. -->
+     sumo-ipl uses (docs/episodes.md, "Co-simulation"). Written by `sumo-ipl scenario`. -->
 <configuration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/sumoConfiguration.xsd">
     <input>
         <net-file value="@NETWORK@"/>

@@ -1,4 +1,4 @@
-"""The schema of a scenario description, ``routes/<name>.scenario.toml`` (docs/reference.md, "Scenario files")."""
+"""The schema of a scenario description, ``routes/<name>.scenario.toml`` (docs/scenarios.md, "Scenario files")."""
 
 from __future__ import annotations
 
@@ -62,7 +62,7 @@ class HumanSettings(Strict):
 
 
 class OtherHumanSection(Strict):
-    """A further human: its own vehicle, colliding point and belief (docs/reference.md, "Several humans").
+    """A further human: its own vehicle, colliding point and belief (docs/scenarios.md, "Several humans").
     Its vTypes default to the first human's."""
 
     id: Id
