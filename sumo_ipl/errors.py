@@ -27,5 +27,10 @@ class ModelError(SumoIplError):
     """A model file is missing, corrupt, or does not match what the code expects."""
 
 
+class RegistryError(SumoIplError):
+    """A registry (:mod:`sumo_ipl.registry`) refused an entry: its name is taken, or it claims a trait
+    its kind does not declare."""
+
+
 class TraceError(InputError, ValueError):
     """A trace lacks columns or holds values the metrics cannot use (also a ValueError)."""

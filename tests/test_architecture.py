@@ -14,7 +14,7 @@ from conftest import ROOT
 PACKAGE = ROOT / "sumo_ipl"
 #: floor of each top-level part of the package; a module may import its own part or a lower floor
 FLOORS = {
-    "errors": 0, "files": 1, "parsing": 1,
+    "errors": 0, "files": 1, "parsing": 1, "registry": 1,
     "world": 2,
     "intention": 3,
     "humans": 4, "planners": 4,

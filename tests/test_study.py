@@ -136,7 +136,7 @@ def test_a_crashing_episode_is_recorded_and_the_study_goes_on(study_file, tmp_pa
         out = tmp_path / "out"
         recs = run_study(cfg, out, workers=1, bar=False)  # in-process: the registration is seen
     finally:
-        PLANNERS.pop("boom")
+        PLANNERS.unregister("boom")
     boom = [r for r in recs if r["planner"] == "boom"]
     assert len(recs) == 32 and len(boom) == 16 and all(r["outcome"] == "error" for r in boom)
     assert "RuntimeError: the planner broke" in boom[0]["error"]

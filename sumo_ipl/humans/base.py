@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Callable, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
-from ..errors import InputError
 from ..world.scenario import Scenario
 from ..world.state import Observation
 
@@ -29,19 +28,3 @@ class HumanDriver(ABC):
     @abstractmethod
     def act(self, obs: Observation) -> float:
         """Acceleration [m/s^2] held until the next decision (ignored when ``external`` is False)."""
-
-
-HUMANS: dict[str, Callable[[], HumanDriver]] = {}
-
-
-def register_human(name: str, factory: Callable[[], HumanDriver]) -> None:
-    """Make a human driver available by name (``--human NAME``)."""
-    HUMANS[name] = factory
-
-
-def make_human(name: str) -> HumanDriver:
-    """A new human driver by name."""
-    try:
-        return HUMANS[name]()
-    except KeyError:
-        raise InputError(f"unknown human driver {name!r}; choose one of {', '.join(sorted(HUMANS))}") from None

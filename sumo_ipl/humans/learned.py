@@ -31,7 +31,7 @@ import numpy as np
 from ..errors import ModelError
 from ..world.scenario import Scenario
 from ..world.state import HISTORY_LEN, Observation
-from .base import HumanDriver, register_human
+from .base import HumanDriver
 from ..intention.tables import PolicyTable, cached, is_past, load_policy, model_paths
 
 if TYPE_CHECKING:
@@ -184,7 +184,3 @@ class GPHuman(_LearnedHuman):
         g = np.concatenate([[obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps], hist.reshape(-1)])
         mean, std = self.gp.predict(g[None, :])
         return float(mean[0]), float(std[0])
-
-
-register_human("table", TableHuman)
-register_human("gp", GPHuman)

@@ -55,7 +55,7 @@ import numpy as np
 from ..intention.bins import Bins
 from ..world.scenario import Scenario
 from ..world.state import Observation
-from .base import HumanDriver, register_human
+from .base import HumanDriver
 
 BOLDNESS_RANGE = {"aggressive": (0.45, 1.0), "conservative": (0.0, 0.55)}
 #: The robot claims the conflict when its acceleration over the last period is above this [m/s^2]
@@ -227,6 +227,3 @@ class ParticipantHuman(HumanDriver):
     def reset_log(self) -> None:
         """Forget the intended accelerations logged so far (:attr:`intended_mps2`, one per decision)."""
         self.intended_mps2: list[float] = []
-
-
-register_human("participant", ParticipantHuman)

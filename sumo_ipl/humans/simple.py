@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..world.state import Observation
-from .base import HumanDriver, register_human
+from .base import HumanDriver
 
 
 class ConstantSpeedHuman(HumanDriver):
@@ -13,6 +13,3 @@ class ConstantSpeedHuman(HumanDriver):
 
     def act(self, obs: Observation) -> float:
         return 0.0
-
-
-register_human("constant", ConstantSpeedHuman)

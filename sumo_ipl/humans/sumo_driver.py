@@ -7,7 +7,7 @@ import math
 
 from ..world.scenario import Scenario
 from ..world.state import Observation
-from .base import HumanDriver, register_human
+from .base import HumanDriver
 
 
 class SumoHuman(HumanDriver):
@@ -21,6 +21,3 @@ class SumoHuman(HumanDriver):
 
     def act(self, obs: Observation) -> float:
         return math.nan
-
-
-register_human("sumo", SumoHuman)

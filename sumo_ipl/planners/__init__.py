@@ -1,7 +1,6 @@
-"""Planners for the ego car, behind one interface (:class:`Planner`)."""
+"""Planners for the ego car, behind one interface (:class:`Planner`), by name from one table (:mod:`.registry`)."""
 
-from .base import Decision, Planner, PLANNERS, make_planner, register_planner
-from . import simple  # noqa: F401  (registers go, yield, heuristic-k)
-from . import ipl  # noqa: F401  (registers ipl-g, ipl, myopic)
+from .base import Decision, Planner
+from .registry import PLANNERS, make_planner, register_planner
 
 __all__ = ["Decision", "Planner", "PLANNERS", "make_planner", "register_planner"]

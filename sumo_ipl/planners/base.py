@@ -1,20 +1,19 @@
 """The planner interface: ``reset`` at the start of an episode, ``plan`` at every decision.
 
 A planner of your own is a subclass of :class:`Planner` (see docs/reference.md, "Planners"); register it with
-:func:`register_planner` to use it by name from the CLI. The co-simulation times every ``plan``
-call and writes the time, and whatever the planner reports in ``Decision.info``, into the trace.
+:func:`~sumo_ipl.planners.registry.register_planner` to use it by name from the CLI. The co-simulation
+times every ``plan`` call and writes the time, and whatever the planner reports in ``Decision.info``,
+into the trace.
 """
 
 from __future__ import annotations
 
-import re
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Callable, ClassVar, Mapping
+from typing import ClassVar, Mapping
 
 import numpy as np
 
-from ..errors import InputError
 from ..world.scenario import Scenario
 from ..world.state import LANE_SWITCH_ACTIONS, SPEED_ACTIONS, Observation, RobotAction
 
@@ -52,33 +51,3 @@ class Planner(ABC):
     @abstractmethod
     def plan(self, obs: Observation) -> Decision:
         """The action for the coming decision period."""
-
-
-PLANNERS: dict[str, Callable[..., Planner]] = {}
-#: The registered planners that explore, so take the bonus weight beta (a study gives them its chosen beta).
-EXPLORING = ("ipl", "ipl-g", "ipl-g-shared")
-
-
-def register_planner(name: str, factory: Callable[..., Planner]) -> None:
-    """Make a planner available by name (``--planner NAME``)."""
-    PLANNERS[name] = factory
-
-
-def make_planner(name: str, **params) -> Planner:
-    """A new planner by name, with keyword parameters for its constructor (e.g. ``beta``);
-    ``heuristic-K`` sets the heuristic's K."""
-    m = re.fullmatch(r"(heuristic)-(\d+)", name)
-    if m:
-        k = int(m.group(2))
-        if not 0 <= k <= 20:
-            raise InputError(f"heuristic-{k}: K must be in 0..20 decisions")
-        return PLANNERS["heuristic"](k=k, **params)
-    try:
-        factory = PLANNERS[name]
-    except KeyError:
-        raise InputError(f"unknown planner {name!r}; choose one of "
-                         f"{', '.join(sorted(PLANNERS))} (or heuristic-K)") from None
-    try:
-        return factory(**params)
-    except TypeError as exc:
-        raise InputError(f"planner {name!r} does not take parameters {sorted(params)} ({exc})") from None

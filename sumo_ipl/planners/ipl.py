@@ -1,6 +1,6 @@
 """The intention POMDP-lite planner (section 3.3) with guided exploration (section 3.4), and its baselines.
 
-One planner, its settings registered by name:
+One planner, its settings registered by name (:mod:`.registry`):
 
 - ``ipl-g``: eq. (5), the bonus weighted by the learned safe probability p_G(x, a_R);
 - ``ipl``: eq. (4), p_G = 1;
@@ -28,6 +28,7 @@ The tables (the policy table is the planner's model of the human, the safe table
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,7 +38,7 @@ from ..errors import InputError, ModelError, SimulationError
 from ..intention.tables import PolicyTable, SafeTable, cached, is_past, load_policy, load_safe, model_paths
 from ..world.scenario import Scenario
 from ..world.state import SPEED_ACTIONS, Observation, RobotAction, follow_accel_cap_mps2, human_column
-from .base import Decision, Planner, register_planner
+from .base import Decision, Planner
 from .belief import IntentionBelief, observed_likelihood
 from .model import ConflictModel, Reward, switch_time_left_s
 from .search import PairModels, SearchConfig, SearchModel, TableIndex, batchable, search
@@ -305,16 +306,7 @@ class IntentionPlanner(Planner):
         return Decision(best, info)
 
 
-def _factory(name: str, **defaults):
-    def make(**kwargs) -> IntentionPlanner:
-        return IntentionPlanner(**{**defaults, **kwargs, "name": kwargs.get("name", name)})
-    make.__name__ = f"make_{name.replace('-', '_')}"
-    return make
-
-
-register_planner("ipl-g", _factory("ipl-g", guided=True))
-register_planner("ipl", _factory("ipl", guided=False))
-register_planner("myopic", _factory("myopic", beta=0.0))
-register_planner("oracle-myopic", _factory("oracle-myopic", beta=0.0, oracle=True))
-register_planner("prior-myopic", _factory("prior-myopic", beta=0.0, learns=False))
-register_planner("ipl-g-shared", _factory("ipl-g-shared", guided=True, shared_belief=True))
+def variant(name: str, **settings) -> "functools.partial[IntentionPlanner]":
+    """The factory of one named setting of :class:`IntentionPlanner` (``ipl-g``: ``guided=True``; the
+    table in :mod:`.registry`): keyword parameters given to it override the setting's."""
+    return functools.partial(IntentionPlanner, name=name, **settings)

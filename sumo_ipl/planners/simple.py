@@ -6,7 +6,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..world.state import Observation, RobotAction, euler_step
-from .base import Decision, Planner, register_planner
+from .base import Decision, Planner
 from .model import ConflictModel, switch_has_room, switch_time_left_s
 
 #: The policy table's "decelerate" bin edge [m/s^2]: below it the human has slowed down.
@@ -176,9 +176,3 @@ class OracleRulePlanner(HeuristicPlanner):
         if self.scenario.lane_switch and action is RobotAction.KEEP and not all(o.human_passed for o in obs.pairs):
             action = self._explore(obs)  # no gap yet: claim it
         return Decision(action)
-
-
-register_planner("go", GoPlanner)
-register_planner("yield", YieldPlanner)
-register_planner("oracle-rule", OracleRulePlanner)
-register_planner("heuristic", HeuristicPlanner)

@@ -42,7 +42,7 @@ from pydantic import AfterValidator, Field, model_validator
 
 from ..errors import InputError
 from ..files import check_input, read_toml
-from ..planners.base import EXPLORING
+from ..planners import PLANNERS
 from ..world.scenario import SETTINGS
 from ..parsing import Name as FileName, Strict, parse
 
@@ -97,6 +97,12 @@ class StudyFile(Strict):
         return self
 
 
+def explores(planner: str) -> bool:
+    """Does ``planner`` (a name of a study's ``planners``) explore, so take the study's beta? The
+    registry's trait ``explores``; False for a name it does not know (refused when a study is loaded)."""
+    return PLANNERS.knows(planner) and PLANNERS.has(planner, "explores")
+
+
 @dataclass(frozen=True)
 class StudyConfig:
     """A resolved study description."""
@@ -122,7 +128,8 @@ class StudyConfig:
 
     @property
     def needs_beta(self) -> bool:
-        return any(p in EXPLORING for p in self.planners)
+        """Does a planner of the study explore, so need the study's beta?"""
+        return any(explores(p) for p in self.planners)
 
     def network(self, scenario: str) -> Path:
         if scenario in self.scenario_files:
@@ -215,10 +222,9 @@ def load_config(path: str | Path, *, runs: int | None = None, scenarios: list[st
                "fix 'scenarios' or 'networks'")
         check_input(cfg.network(sc), "network file")
     from ..humans import HUMANS
-    from ..planners import PLANNERS
 
-    bad = [p for p in cfg.planners if p not in PLANNERS and not re.fullmatch(r"heuristic-(\d|1\d|20)", p)]
-    _check(not bad, f"unknown planner(s) {bad}; choose from {', '.join(sorted(PLANNERS))} or heuristic-K (K in 0..20)")
+    bad = [p for p in cfg.planners if not PLANNERS.knows(p)]
+    _check(not bad, f"unknown planner(s) {bad}; choose from {PLANNERS.choices()}")
     bad = [h for h in cfg.humans if h not in HUMANS]
     _check(not bad, f"{where}: unknown human driver(s) {bad}; choose from {', '.join(sorted(HUMANS))}")
     if cfg.needs_beta:

@@ -12,8 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..planners.base import EXPLORING
-from .config import StudyConfig
+from .config import StudyConfig, explores
 
 
 @dataclass(frozen=True)
@@ -84,7 +83,7 @@ def main_tasks(cfg: StudyConfig, beta: dict[str, float] | None, out: Path | None
                         if p == "heuristic":
                             out_tasks += [_task(cfg, out, "main", sc, st, h, f"heuristic-{k}", f"heuristic-{k}", (), r)
                                           for k in cfg.heuristic_k]
-                        elif p in EXPLORING:
+                        elif explores(p):
                             out_tasks.append(_task(cfg, out, "main", sc, st, h, p, p, (("beta", float(beta[sc])),), r))
                         else:
                             out_tasks.append(_task(cfg, out, "main", sc, st, h, p, p, (), r))

@@ -37,14 +37,15 @@ import numpy as np
 
 from .. import cosim
 from ..humans import make_human
-from ..planners import make_planner
+from ..planners import PLANNERS as REGISTERED, make_planner
 from ..world.scenario import Scenario
 from ..world.sumo import Sumo
 from ..world.state import INTENTIONS
 from .paired import mean_ci
 
-PLANNERS = ("myopic", "oracle-myopic", "prior-myopic", "yield", "oracle-rule")
-RULES = ("yield", "oracle-rule")  # no models
+#: The planners check (c) and the gate compare (the module docstring), in the order they run.
+COMPARED = ("myopic", "oracle-myopic", "prior-myopic", "yield", "oracle-rule")
+PLANNERS = COMPARED  # the name the CLI counts them by
 VPI_TARGET_S = 1.5
 STAKE_MIN_S = 1.0
 SHARE_MIN = 0.8
@@ -121,18 +122,18 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
     sim = sim or Sumo()
     out = []
     for setting in settings:
-        t = {p: np.full(runs, np.nan) for p in PLANNERS}
-        cost = {p: np.full(runs, sc.time_limit_s) for p in PLANNERS}
-        collisions = dict.fromkeys(PLANNERS, 0)
+        t = {p: np.full(runs, np.nan) for p in COMPARED}
+        cost = {p: np.full(runs, sc.time_limit_s) for p in COMPARED}
+        collisions = dict.fromkeys(COMPARED, 0)
         first = 0
         # the first human alternates; every further human's intention is its own, drawn with p = 0.5 from the
         # run's seed (as in a study), so a stream is never all of one intention by construction
         intentions = [("aggressive", "conservative")[r % 2] for r in range(runs)]
         others = [tuple(INTENTIONS[int(i)] for i in np.random.default_rng([seed + r, 17]).integers(2, size=len(sc.others)))
                   for r in range(runs)]
-        for name in PLANNERS:
+        for name in COMPARED:
+            kw = {"models_dir": models_dir} if REGISTERED.has(name, "needs_models") else {}
             for r in range(runs):
-                kw = {} if name in RULES else {"models_dir": models_dir}
                 ep = cosim.run_episode(sc, make_planner(name, **kw), make_human(human),
                                        setting=setting, intention=(intentions[r], *others[r]), seed=seed + r, sim=sim)
                 if ep.outcome == "goal":
@@ -149,8 +150,8 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
         out.append(ValueResult(
             sc.name, setting, human, runs, int(vpi_pairs.sum()),
             _mean(t["myopic"][vpi_pairs]), _mean(t["oracle-myopic"][vpi_pairs]), _mean(t["prior-myopic"][upd_pairs]),
-            vpi, vpi_half, upd, upd_half, *(_mean(v) for v in by), first / (runs * len(PLANNERS)),
-            {p: float(cost[p].mean()) for p in PLANNERS}, collisions))
+            vpi, vpi_half, upd, upd_half, *(_mean(v) for v in by), first / (runs * len(COMPARED)),
+            {p: float(cost[p].mean()) for p in COMPARED}, collisions))
     return out
 
 
