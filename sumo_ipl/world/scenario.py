@@ -17,6 +17,7 @@ import numpy as np
 import sumolib
 
 from . import geometry, track
+from .car import CarSpec
 from ..errors import InputError, SimulationError
 from ..files import check_input, read_toml
 from .scenario_schema import OtherHumanSection, ScenarioFile
@@ -25,26 +26,6 @@ from .state import INTENTIONS
 
 SETTINGS = ("safe", "unsafe")
 STATE_KEYS = ("d_R_m", "v_R_mps", "d_H_m", "v_H_mps")
-
-
-@dataclass(frozen=True)
-class CarSpec:
-    """One car as the route file defines it."""
-
-    id: str
-    vtype: str
-    vclass: str
-    edges: tuple[str, ...]
-    depart_lane: int
-    length_m: float
-    width_m: float
-    max_speed_mps: float
-    #: What SUMO lets the car do [m/s^2, > 0]: the vType's accel, decel and emergencyDecel. The ego's
-    #: actions use them (:meth:`sumo_ipl.world.state.RobotAction.accel_mps2`), so the planner's model moves it
-    #: as SUMO does.
-    accel_mps2: float
-    decel_mps2: float
-    emergency_decel_mps2: float
 
 
 @dataclass(frozen=True)
@@ -174,10 +155,10 @@ class Scenario:
     def depart_pos_m(self, state: InitialState) -> tuple[float, float]:
         """(ego, human) lane positions [m] on their first edges that realise ``state``'s distances."""
         out = []
-        for who, s_conf, d, car in (("ego", self.conflict.s_ego_m, state.d_R_m, self.ego),
-                                    ("human", self.conflict.s_human_m, state.d_H_m, self.human)):
+        for who, s_conf, d, car, path in (("ego", self.conflict.s_ego_m, state.d_R_m, self.ego, self.ego_path),
+                                          ("human", self.conflict.s_human_m, state.d_H_m, self.human, self.human_path)):
             pos = s_conf - d
-            first_len = _first_lane_length(self, car)
+            first_len = _first_lane_length(path)
             if not car.length_m <= pos <= first_len:
                 raise InputError(
                     f"initial distance {d:.1f} m of the {who} does not fit on its first edge "
@@ -188,8 +169,8 @@ class Scenario:
         return out[0], out[1]
 
 
-def _first_lane_length(sc: Scenario, car: CarSpec) -> float:
-    path = sc.ego_path if car is sc.ego else sc.human_path
+def _first_lane_length(path: geometry.Path) -> float:
+    """Length [m] of the first lane of ``path`` (inf when the path has no other)."""
     first = path.lane_ids[0]
     nxt = [lid for lid in path.lane_ids if path.offsets_m[lid] > path.offsets_m[first]]
     return path.offsets_m[nxt[0]] if nxt else math.inf
@@ -239,6 +220,32 @@ def load(network: str | Path | None, routes: str | Path | None = None,
     route file, or ``"auto"`` for every ``<vehicle>`` of it (not the ego or the first human) whose path
     crosses the ego's. They start from the first human's d_H and v_H ranges.
     """
+    files = _read_files(network, routes, scenario_file, humans)
+    net = _read_net(files.network)
+    doc = files.doc
+    wanted = [(doc.ego.id, "ego"), (doc.human.id, "human"), *((o.id, "human") for o in doc.other_humans)]
+    (ego, human, *other_cars), types = _cars(files.network, files.routes_path, wanted, files.where)
+    sc = _zones(_first_pair(files, net, ego, human, types, models_dir))
+    sc = dataclasses.replace(sc, others=_further_humans(sc, net, files, other_cars, types, auto=humans == "auto"))
+    _check_ranges_fit(sc)
+    return sc
+
+
+@dataclass(frozen=True)
+class _Files:
+    """What a scenario is read from: its description (parsed), the network and the route file."""
+
+    scenario_path: Path
+    where: str  # the description, for messages
+    doc: ScenarioFile
+    network: Path
+    routes_path: Path
+
+
+def _read_files(network: str | Path | None, routes: str | Path | None, scenario_file: str | Path | None,
+                humans: "str | Sequence[str] | None") -> _Files:
+    """Find and check the files of :func:`load` and parse the description (its further humans replaced
+    by ``humans`` when given)."""
     if network is None and scenario_file is None:
         raise InputError("give a network or a scenario file")
     if network is not None:
@@ -246,9 +253,11 @@ def load(network: str | Path | None, routes: str | Path | None = None,
     scenario_path = Path(scenario_file) if scenario_file else default_scenario_path(Path(network))
     if not scenario_file and not scenario_path.exists():
         raise InputError(f"no scenario description {str(scenario_path)!r} for network {Path(network).name}; "
-                         "write one with `sumo-ipl scenario` (docs/reference.md, 'Scenario files') or pass --scenario FILE")
+                         "write one with `sumo-ipl scenario` (docs/reference.md, 'Scenario files') "
+                         "or pass --scenario FILE")
     where = f"scenario file {str(scenario_path)!r}"
-    doc = parse(ScenarioFile, read_toml(scenario_path, "scenario file"), where, "see docs/reference.md, 'Scenario files'")
+    doc = parse(ScenarioFile, read_toml(scenario_path, "scenario file"), where,
+                "see docs/reference.md, 'Scenario files'")
     if network is None:
         if doc.network is None:
             raise InputError(f"{where} names no network; add network = \"PATH.net.xml\" (relative to the "
@@ -258,52 +267,64 @@ def load(network: str | Path | None, routes: str | Path | None = None,
     check_input(network, "network file")
     routes_path = Path(routes) if routes else scenario_path.parent / doc.routes
     check_input(routes_path, "route file")
-    auto = humans == "auto"
     if humans is not None:
         doc = _with_humans(doc, routes_path, where, humans)
+    return _Files(scenario_path, where, doc, network, routes_path)
 
-    net = _read_net(network)
-    (ego, human, *other_cars), types = _cars(
-        network, routes_path, [(doc.ego.id, "ego"), (doc.human.id, "human"), *((o.id, "human") for o in doc.other_humans)],
-        where)
-    sumo_vtypes = {i: getattr(doc.human, f"vtype_{i}") for i in INTENTIONS}
-    for vt in (doc.human.vtype, *sumo_vtypes.values()):
+
+def _check_vtypes(vtypes, types: tuple[str, ...], files: _Files) -> None:
+    """Every vType of ``vtypes`` (named in the description) is one the route file defines."""
+    for vt in vtypes:
         if vt not in types:
-            raise InputError(f"vType {vt!r} named in {where} is not defined in {str(routes_path)!r}; "
+            raise InputError(f"vType {vt!r} named in {files.where} is not defined in {str(files.routes_path)!r}; "
                              "add it to the route file or fix the name")
 
+
+def _first_pair(files: _Files, net, ego: CarSpec, human: CarSpec, types: tuple[str, ...],
+                models_dir: str | Path | None) -> Scenario:
+    """The scenario of the ego and the first human (no further humans, no zone entries yet)."""
+    doc = files.doc
+    sumo_vtypes = {i: getattr(doc.human, f"vtype_{i}") for i in INTENTIONS}
+    _check_vtypes((doc.human.vtype, *sumo_vtypes.values()), types, files)
     ego_path = geometry.route_path(net, list(ego.edges), ego.depart_lane)
     human_path = geometry.route_path(net, list(human.edges), human.depart_lane)
     conflict = geometry.CONFLICT_KINDS[doc.conflict](net, ego_path, human_path)
     settings = {name: Setting({k: tuple(v) for k, v in getattr(doc.settings, name).model_dump().items()})
                 for name in SETTINGS}
-    sc = Scenario(
-        name=doc.name, network_path=network, routes_path=routes_path,
+    return Scenario(
+        name=doc.name, network_path=files.network, routes_path=files.routes_path,
         conflict_kind=doc.conflict, goal=doc.goal, goal_clearance_m=doc.goal_clearance_m,
         step_length_s=doc.step_length_s, decision_period_s=doc.decision_period_s,
         time_limit_s=doc.time_limit_s,
         ego=ego, human=human, human_vtype=doc.human.vtype, human_sumo_vtypes=sumo_vtypes,
         settings=settings, ego_path=ego_path, human_path=human_path, conflict=conflict,
-        scenario_path=scenario_path,
-        models_dir=Path(models_dir) if models_dir is not None else default_models_dir(scenario_path),
+        scenario_path=files.scenario_path,
+        models_dir=Path(models_dir) if models_dir is not None else default_models_dir(files.scenario_path),
         ego_start_lanes=len(net.getEdge(ego.edges[0]).getLanes()), models_of=doc.models or "",
         tracks=(track.track(net, ego_path), track.track(net, human_path)),
     )
-    sc = _zones(sc)
+
+
+def _further_humans(sc: Scenario, net, files: _Files, cars: Sequence[CarSpec], types: tuple[str, ...],
+                    auto: bool) -> tuple[Scenario, ...]:
+    """The pair view of every further human of the description. A named human must meet the ego;
+    one found by ``auto`` that does not is no human and is left out."""
     views = []
-    for o, car in zip(doc.other_humans, other_cars):
+    for o, car in zip(files.doc.other_humans, cars):
         try:
-            views.append(_other_human(sc, net, o, car, types, where, routes_path))
+            views.append(_other_human(sc, net, o, car, types, files))
         except InputError as exc:
-            if not auto:  # a named human must meet the ego; a found one that does not is no human
+            if not auto:
                 raise InputError(f"human {car.id!r}: {exc}") from None
-    sc = dataclasses.replace(sc, others=tuple(views))
+    return tuple(views)
+
+
+def _check_ranges_fit(sc: Scenario) -> None:
+    """The extremes of every setting's ranges, in every pair view, fit the network (an InputError if not)."""
     for view in sc.pairs:
-        for name, setting in view.settings.items():  # the extremes of every range must fit the network
+        for setting in view.settings.values():
             for pick in (0, 1):
-                corner = InitialState(**{k: setting.ranges[k][pick] for k in STATE_KEYS})
-                view.depart_pos_m(corner)
-    return sc
+                view.depart_pos_m(InitialState(**{k: setting.ranges[k][pick] for k in STATE_KEYS}))
 
 
 def _with_humans(doc: ScenarioFile, routes_path: Path, where: str, humans) -> ScenarioFile:
@@ -337,15 +358,13 @@ def _zones(sc: Scenario) -> Scenario:
         human_zone_entry_m=geometry.zone_entry_m(sc.human_path, sc.ego_path, sc.conflict.s_human_m, reach))
 
 
-def _other_human(sc: Scenario, net, doc, car: CarSpec, types, where, routes_path) -> Scenario:
+def _other_human(sc: Scenario, net, doc: OtherHumanSection, car: CarSpec, types: tuple[str, ...],
+                 files: _Files) -> Scenario:
     """The (ego, further human) pair view of ``sc``: that human's car, path, point and ranges, the ego's
     ranges shifted to that point."""
     vtype = doc.vtype or sc.human_vtype
     sumo_vtypes = {i: getattr(doc, f"vtype_{i}") or sc.human_sumo_vtypes[i] for i in INTENTIONS}
-    for vt in (vtype, *sumo_vtypes.values()):
-        if vt not in types:
-            raise InputError(f"vType {vt!r} named in {where} is not defined in {str(routes_path)!r}; "
-                             "add it to the route file or fix the name")
+    _check_vtypes((vtype, *sumo_vtypes.values()), types, files)
     path = geometry.route_path(net, list(car.edges), car.depart_lane)
     conflict = geometry.CONFLICT_KINDS[sc.conflict_kind](net, sc.ego_path, path)
     shift = conflict.s_ego_m - sc.conflict.s_ego_m
@@ -390,9 +409,7 @@ def _cars(network: Path, routes_path: Path, wanted: list[tuple[str, str]], where
             raise InputError(f"vehicle {vid!r} ({role}) is made by flow {flow!r} of {str(routes_path)!r}, which would "
                              "make it again in every episode; give it a <vehicle> of its own (the flow's type and "
                              "route) and keep the flow for the background")
-        v = found[vid]
-        cars.append(CarSpec(vid, v.vtype, v.vclass, v.edges, v.lane_index, v.length_m, v.width_m, v.max_speed_mps,
-                            v.accel_mps2, v.decel_mps2, v.emergency_decel_mps2))
+        cars.append(found[vid])
     return cars, types
 
 

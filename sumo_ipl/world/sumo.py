@@ -23,6 +23,7 @@ import numpy as np
 from libsumo import constants as tc
 
 from ..errors import InputError, SimulationError, VehicleLeft
+from .car import CarSpec
 
 #: Speed mode 32: every safety check off except "disregard right of way inside the junction",
 #: i.e. the car does exactly what it is told (docs/reference.md, "Co-simulation").
@@ -78,23 +79,6 @@ REFUSED_OPTIONS = {
     "--step-length": _OURS, "--seed": _OURS, "--random": _OURS, "-b": _OURS, "--begin": _OURS,
     "-e": _OURS, "--end": _OURS,
 }
-
-
-@dataclass(frozen=True)
-class VehicleInfo:
-    """One vehicle of a route file as SUMO built it: its (drawn) vType, route and footprint."""
-
-    id: str
-    vtype: str  # the concrete vType (a member drawn from a vTypeDistribution)
-    vclass: str
-    edges: tuple[str, ...]
-    lane_index: int  # the lane SUMO inserted it on
-    length_m: float
-    width_m: float
-    max_speed_mps: float
-    accel_mps2: float  # the vType's accel, decel and emergencyDecel [m/s^2] (all > 0)
-    decel_mps2: float
-    emergency_decel_mps2: float
 
 
 #: The (network, route file) pairs a ``sumo`` subprocess has loaded without error (:meth:`Sumo.check_files`).
@@ -171,7 +155,7 @@ class Sumo:
                                   "check both files with `sumo -n NET -r ROUTES`") from None
 
     def vehicles(self, net_file: str, route_file: str, ids: Sequence[str], max_time_s: float = 3600.0
-                 ) -> tuple[dict[str, VehicleInfo], tuple[str, ...]]:
+                 ) -> tuple[dict[str, CarSpec], tuple[str, ...]]:
         """The vehicles ``ids`` as SUMO builds them from the route file (vClass defaults, vType
         distributions drawn with seed 0, named or embedded routes, a flow's vehicles ``FLOW.N``), and every
         vType id it defines. SUMO runs the file's own demand in 1 s steps until each car has departed
@@ -183,9 +167,9 @@ class Sumo:
         v = api.vehicle
         while True:
             for vid in wanted.intersection(v.getIDList()) - found.keys():
-                found[vid] = VehicleInfo(vid, v.getTypeID(vid), v.getVehicleClass(vid), tuple(v.getRoute(vid)),
-                                         v.getLaneIndex(vid), v.getLength(vid), v.getWidth(vid), v.getMaxSpeed(vid),
-                                         v.getAccel(vid), v.getDecel(vid), v.getEmergencyDecel(vid))
+                found[vid] = CarSpec(vid, v.getTypeID(vid), v.getVehicleClass(vid), tuple(v.getRoute(vid)),
+                                     v.getLaneIndex(vid), v.getLength(vid), v.getWidth(vid), v.getMaxSpeed(vid),
+                                     v.getAccel(vid), v.getDecel(vid), v.getEmergencyDecel(vid))
             if len(found) == len(wanted) or api.simulation.getTime() >= max_time_s \
                     or api.simulation.getMinExpectedNumber() == 0:
                 return found, tuple(api.vehicletype.getIDList())
