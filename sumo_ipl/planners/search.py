@@ -329,50 +329,82 @@ def _cells(model: PairModels, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None)
     return mix, r_b
 
 
-def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_parts,
-           switch_left_s: float = SWITCH_TIME_S, leader_gap_m: float = np.inf,
-           leader_speed_mps: float = 0.0, block_arrival_s=None) -> SearchResult:
-    """Solve the mean MDP of each pair's belief from each pair's state by level-by-level expectimax.
+def _events(model: PairModels, dr_t, dh_t):
+    """Collision and goal of every (robot, human) child over a level, as (P, n_r*3, n_h*3) matrices, from
+    the level's distances to the point at each SUMO step (robot (P, n_r, 3, steps), human (P, n_h, 3,
+    steps)). A collision in the step in which the goal is reached counts, as in the co-simulation
+    (collision first). In lane-switch neither happens while keeping the lane (the switch is its own leaf)."""
+    cmj = model.cm_joint
+    n_p, n_r, _, steps = dr_t.shape
+    R, H = n_r * 3, dh_t.shape[1] * 3
+    if model.cm.kind == LANE_SWITCH:
+        col = np.zeros((n_p, R, H), dtype=bool)
+        return col, col
+    drf, dhf = dr_t.reshape(n_p, R, steps), dh_t.reshape(n_p, H, steps)
+    first_goal = _count(drf > cmj.goal_d_r_m)  # distances only fall: a count is the first index
+    if model.cm.kind == CROSSING:  # each car is in the zone over one run of steps [enter, leave)
+        enter_r, leave_r = _count(drf >= cmj.ego_front_m), _count(drf > -cmj.ego_back_m)
+        enter_h, leave_h = _count(dhf >= cmj.human_front_m), _count(dhf > -cmj.human_back_m)
+        first_col = np.maximum(enter_r[:, :, None], enter_h[:, None, :])
+        col = (first_col < np.minimum(leave_r[:, :, None], leave_h[:, None, :])) \
+            & (first_col <= first_goal[:, :, None])
+    else:  # a touch at a step up to the goal's (its own step too): the robot out of reach after it;
+        # the steps lead (contiguous (steps, P, R, H)): the joint tests run over whole rows
+        drf_upto = np.where(np.arange(steps) <= first_goal[:, :, None], drf, np.inf)
+        col = cmj.collide(np.ascontiguousarray(dhf.transpose(2, 0, 1))[:, :, None, :],
+                          np.ascontiguousarray(drf_upto.transpose(2, 0, 1))[:, :, :, None]).any(axis=0)
+    return col, (first_goal < steps)[:, :, None] & ~col
 
-    Every input has a leading pair axis: ``belief`` (P, n_intentions), the state (P,) each, and
-    ``history_parts`` (P, 2) as from :meth:`TableIndex.history_parts`; ``switch_left_s`` and the leader
-    are the ego's. Each pair is solved on its own, exactly as if searched alone (the pairs only share
-    the calls).
 
-    A leader (background car ahead on the ego's route, ``leader_gap_m`` finite) is predicted at constant
-    speed, and the robot's motion keeps a safe gap behind it (:func:`~sumo_ipl.world.state.follow_accel_cap_mps2`,
-    as the co-simulation applies it): every action is "at most this acceleration". The leaf estimate
-    leaves the leader out (it is optimistic about the time to the goal behind a slow car).
+def _child_histories(ix: TableIndex, rp, hp, vr, vh, vr_t, vh_t, m: int, spd: int, period: float):
+    """History-code parts of the children, robot (P, n_r*3) and human (P, n_h*3): one (a_R, a_H) digit
+    per decision of the level, each the class of the speed change over that decision."""
+    n_p, R, H = vr.shape[0], vr.shape[1] * 3, vh.shape[1] * 3
+    c_rp, c_hp = np.repeat(rp, 3, axis=1), np.repeat(hp, 3, axis=1)
+    for j in range(m):
+        last = (j + 1) * spd - 1
+        v0r = vr[:, :, None] if j == 0 else vr_t[..., j * spd - 1]
+        v0h = vh[:, :, None] if j == 0 else vh_t[..., j * spd - 1]
+        c_rp = ix.shift(c_rp, 3 * ix.accel_class(((vr_t[..., last] - v0r) / period).reshape(n_p, R)))
+        c_hp = ix.shift(c_hp, ix.accel_class(((vh_t[..., last] - v0h) / period).reshape(n_p, H)))
+    return c_rp, c_hp
 
-    ``block_arrival_s`` (P, K), with several humans: per pair, when (from now, constant speed) each of
-    the other humans enters its zone (``ConflictModel.block_lo_m``): the leaf estimate's wait must not
-    stand in a zone whose human comes first (:func:`~.model.leaf_value`).
+
+def _switch_values(model: PairModels, dr, vr, dh, vh, t_sw: float):
+    """Q of the lane switch at every node (P, n_r, n_h): a leaf, since it ends the episode -- at the goal,
+    or in a collision when the gap is too small for the closing speed or the ego's lane ends before the
+    switch (``t_sw`` seconds) does. It gains no information (bonus 0)."""
+    rw, gamma = model.reward, model.config.gamma
+    bad = model.cm_joint.switch_collides(dh[:, None, :], dr[:, :, None], vh[:, None, :], vr[:, :, None], t_sw)
+    bad |= ~switch_has_room(dr, vr, t_sw)[:, :, None]  # its lane would end before the switch does
+    return np.where(bad, -rw.collision, value_of_arrival(t_sw, rw, gamma, model.cm.period_s))
+
+
+def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leader_speed_mps: float):
+    """Expand the tree level by level from each pair's ``root`` (d_R, v_R, robot history part, d_H, v_H,
+    human history part, each (P, 1)); return the levels (root first), the horizon's states (d_R, v_R, d_H,
+    v_H) and the nodes per pair. A level holds what backing up needs: the mean model's class
+    probabilities P(a_H | b, x, h^k) under the fixed belief, r_R, which children live on, p_G, the
+    switch's Q, the discount, and (set by the level below) r_B of the children.
 
     A level-k node is a pair (robot action sequence r, human class sequence h), held as matrices
     [r, h] per pair: the robot's state depends on r only and the human's on h only, so motion is
     integrated for 3^k robot and 3^k human states and only the cell index, the collision test and the
-    values are joint.
+    values are joint. ``lead_d``: the leader's rear bumper as a distance to each pair's point (P, 1) at the
+    root (None: no leader), moving at ``leader_speed_mps``.
     """
-    cm, cmj, ix, cfg = model.cm, model.cm_joint, model.index, model.config
+    cm, ix, cfg = model.cm, model.index, model.config
     gamma, beta, rw = cfg.gamma, model.beta, model.reward
     spd, period = cm.steps_per_decision, cm.period_s
-    lane_switch, crossing = cm.kind == LANE_SWITCH, cm.kind == CROSSING
     floors = {"likelihood_floor": cfg.likelihood_floor, "belief_floor": cfg.belief_floor}
-
-    belief = np.asarray(belief, dtype=float)
-    hist = np.asarray(history_parts, dtype=np.int64)
-    dr, vr, rp = (np.asarray(d_r, float)[:, None], np.asarray(v_r, float)[:, None], hist[:, :1])
-    dh, vh, hp = (np.asarray(d_h, float)[:, None], np.asarray(v_h, float)[:, None], hist[:, 1:])
+    dr, vr, rp, dh, vh, hp = root
     n_p = dr.shape[0]
     alive = np.ones((n_p, 1, 1), dtype=bool)
     levels = []
     nodes = np.ones(n_p, dtype=np.int64)
-    # the leader's rear bumper as a distance to each pair's point, moving at its speed
-    lead_d, t_level = (np.asarray(d_r, float)[:, None] - leader_gap_m, 0.0) if np.isfinite(leader_gap_m) \
-        else (None, 0.0)
+    t_level = 0.0
     for k, m in enumerate(cfg.level_decisions):
         horizon = k + 1 == len(cfg.level_decisions)  # no cells below it: no children's histories, no r_B
-        n_r, n_h = dr.shape[1], dh.shape[1]
         steps = m * spd
         s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh) + model.state_offset
         # P(a_H | b) of this level's cells, and r_B there (what the human's action here reveals,
@@ -383,64 +415,49 @@ def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_pa
         leader = None if lead_d is None else (lead_d - leader_speed_mps * t_level, leader_speed_mps)
         vr_t, dr_t, vh_t, dh_t = _motion(vr, dr, vh, dh, steps, model, leader)
         t_level += steps * cm.dt_s
-        # events at each SUMO step, as (P, n_r*3, n_h*3) matrices; a collision in the step in which the
-        # goal is reached counts, as in the co-simulation (collision first)
-        R, H = n_r * 3, n_h * 3
-        if lane_switch:
-            col = np.zeros((n_p, R, H), dtype=bool)
-            goal = col
-        else:
-            drf, dhf = dr_t.reshape(n_p, R, steps), dh_t.reshape(n_p, H, steps)
-            first_goal = _count(drf > cmj.goal_d_r_m)  # distances only fall: a count is the first index
-            if crossing:  # each car is in the zone over one run of steps [enter, leave)
-                enter_r, leave_r = _count(drf >= cmj.ego_front_m), _count(drf > -cmj.ego_back_m)
-                enter_h, leave_h = _count(dhf >= cmj.human_front_m), _count(dhf > -cmj.human_back_m)
-                first_col = np.maximum(enter_r[:, :, None], enter_h[:, None, :])
-                col = (first_col < np.minimum(leave_r[:, :, None], leave_h[:, None, :])) \
-                    & (first_col <= first_goal[:, :, None])
-            else:  # a touch at a step up to the goal's (its own step too): the robot out of reach after it;
-                # the steps lead (contiguous (steps, P, R, H)): the joint tests run over whole rows
-                drf_upto = np.where(np.arange(steps) <= first_goal[:, :, None], drf, np.inf)
-                col = cmj.collide(np.ascontiguousarray(dhf.transpose(2, 0, 1))[:, :, None, :],
-                                  np.ascontiguousarray(drf_upto.transpose(2, 0, 1))[:, :, :, None]).any(axis=0)
-            goal = (first_goal < steps)[:, :, None] & ~col
+        col, goal = _events(model, dr_t, dh_t)
         time_cost = -rw.time_cost_per_s * period * sum(gamma ** j for j in range(m))
         r = time_cost + rw.goal * goal - rw.collision * col  # (P, R, H)
         child_alive = np.repeat(np.repeat(alive, 3, axis=1), 3, axis=2) & ~(goal | col)
-        # histories of the children: one (a_R, a_H) digit per decision of the level
-        c_rp, c_hp = (None, None) if horizon else (np.repeat(rp, 3, axis=1), np.repeat(hp, 3, axis=1))
-        for j in range(0 if horizon else m):
-            last = (j + 1) * spd - 1
-            v0r = vr[:, :, None] if j == 0 else vr_t[..., j * spd - 1]
-            v0h = vh[:, :, None] if j == 0 else vh_t[..., j * spd - 1]
-            c_rp = ix.shift(c_rp, 3 * ix.accel_class(((vr_t[..., last] - v0r) / period).reshape(n_p, R)))
-            c_hp = ix.shift(c_hp, ix.accel_class(((vh_t[..., last] - v0h) / period).reshape(n_p, H)))
-        if lane_switch:  # a leaf: it ends the episode, so it gains no information (bonus 0)
-            t_sw = switch_left_s if not levels else SWITCH_TIME_S
-            bad = cmj.switch_collides(dh[:, None, :], dr[:, :, None], vh[:, None, :], vr[:, :, None], t_sw)
-            bad |= ~switch_has_room(dr, vr, t_sw)[:, :, None]  # its lane would end before the switch does
-            q_sw = np.where(bad, -rw.collision, value_of_arrival(t_sw, rw, gamma, period))
-        else:
-            q_sw = None
+        c_rp, c_hp = (None, None) if horizon else _child_histories(ix, rp, hp, vr, vh, vr_t, vh_t, m, spd, period)
+        q_sw = _switch_values(model, dr, vr, dh, vh, switch_left_s if not levels else SWITCH_TIME_S) \
+            if cm.kind == LANE_SWITCH else None
         levels.append({"mix": mix, "r": r, "alive": alive,
                        "guide": model.guide_speed[s_r[:, :, None] + s_h[:, None, :]] if beta and not horizon else None,
                        "child_alive": child_alive, "q_sw": q_sw, "disc": gamma ** m, "m": m})
+        R, H = col.shape[1:]
         dr, vr, rp = dr_t[..., -1].reshape(n_p, R), vr_t[..., -1].reshape(n_p, R), c_rp
         dh, vh, hp = dh_t[..., -1].reshape(n_p, H), vh_t[..., -1].reshape(n_p, H), c_hp
         alive = child_alive
         nodes += alive.sum(axis=(1, 2))
         if not alive.any():  # a pair whose tree ended earlier only adds masked (dead) levels
             break
+    return levels, (dr, vr, dh, vh), nodes
 
-    # back up from the horizon: V at the leaves is the r_R-only leaf estimate (no bonus)
+
+def _leaf_estimate(model: PairModels, levels, leaves, block_arrival_s):
+    """V at the horizon's nodes (P, n_r, n_h): the r_R-only leaf estimate (no bonus; it leaves the leader
+    out), the other humans' zones (``block_arrival_s``) counted from the horizon on."""
+    dr, vr, dh, vh = leaves
     blocks = ()
     if block_arrival_s is not None:  # from the horizon on (the levels expanded): one (P, 1, 1) per zone
-        horizon_s = period * sum(lv["m"] for lv in levels)
+        horizon_s = model.cm.period_s * sum(lv["m"] for lv in levels)
         blocks = tuple(np.asarray(block_arrival_s, float)[:, k, None, None] - horizon_s
                        for k in range(np.shape(block_arrival_s)[1]))
-    v_next = leaf_value(cmj, dh[:, None, :], dr[:, :, None], vh[:, None, :], vr[:, :, None], rw, gamma, blocks)
+    return leaf_value(model.cm_joint, dh[:, None, :], dr[:, :, None], vh[:, None, :], vr[:, :, None], model.reward,
+                      model.config.gamma, blocks)
+
+
+def _back_up(levels, v_next, beta: float):
+    """Back up from the horizon to the root (eq. 5; IPL: p_G = 1, eq. 4): at every level
+    Q(x, a_R) = beta * p_G(x, a_R) * r_B(b, x, a_R) + E_{a_H}[r_R + gamma^m * V(child)], the expectation
+    under the mean model's P(a_H | b, x, h^k), dead children adding nothing, and V = max_{a_R} Q (the
+    switch among the actions in lane-switch). ``v_next``: V at the horizon. Returns the root level's Q
+    (P, n_r, n_h, actions), the bonus part of Q (None when beta = 0: myopic and its controls have no
+    bonus, and no part of Q to track for it) and r_B(b, x, a_R) of the speed actions."""
     bv_next = np.zeros_like(v_next)
-    r_b_a = bonus = 0.0  # beta = 0 (myopic and its controls): no bonus, and no part of Q to track for it
+    r_b_a = bonus = 0.0
+    bq = None
     for lv in reversed(levels):
         mix, child_alive, disc = lv["mix"], lv["child_alive"], lv["disc"]
         shape = lv["alive"].shape[:2] + (3,) + lv["alive"].shape[2:] + (3,)  # (P, n_r, 3, n_h, 3)
@@ -463,6 +480,39 @@ def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_pa
         v_next = q.max(axis=3)
         if beta:
             bv_next = q.argmax(axis=3).choose(bq.transpose(3, 0, 1, 2))  # bq of the maximal action
+    return q, bq, r_b_a
+
+
+def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_parts,
+           switch_left_s: float = SWITCH_TIME_S, leader_gap_m: float = np.inf,
+           leader_speed_mps: float = 0.0, block_arrival_s=None) -> SearchResult:
+    """Solve the mean MDP of each pair's belief from each pair's state by level-by-level expectimax:
+    :func:`_expand` the tree, take the :func:`_leaf_estimate` at its horizon, :func:`_back_up` to the root.
+
+    Every input has a leading pair axis: ``belief`` (P, n_intentions), the state (P,) each, and
+    ``history_parts`` (P, 2) as from :meth:`TableIndex.history_parts`; ``switch_left_s`` and the leader
+    are the ego's. Each pair is solved on its own, exactly as if searched alone (the pairs only share
+    the calls).
+
+    A leader (background car ahead on the ego's route, ``leader_gap_m`` finite) is predicted at constant
+    speed, and the robot's motion keeps a safe gap behind it (:func:`~sumo_ipl.world.state.follow_accel_cap_mps2`,
+    as the co-simulation applies it): every action is "at most this acceleration". The leaf estimate
+    leaves the leader out (it is optimistic about the time to the goal behind a slow car).
+
+    ``block_arrival_s`` (P, K), with several humans: per pair, when (from now, constant speed) each of
+    the other humans enters its zone (``ConflictModel.block_lo_m``): the leaf estimate's wait must not
+    stand in a zone whose human comes first (:func:`~.model.leaf_value`).
+    """
+    belief = np.asarray(belief, dtype=float)
+    hist = np.asarray(history_parts, dtype=np.int64)
+    root = (np.asarray(d_r, float)[:, None], np.asarray(v_r, float)[:, None], hist[:, :1],
+            np.asarray(d_h, float)[:, None], np.asarray(v_h, float)[:, None], hist[:, 1:])
+    n_p = root[0].shape[0]
+    # the leader's rear bumper as a distance to each pair's point, moving at its speed
+    lead_d = np.asarray(d_r, float)[:, None] - leader_gap_m if np.isfinite(leader_gap_m) else None
+    levels, leaves, nodes = _expand(model, belief, root, switch_left_s, lead_d, leader_speed_mps)
+    beta = model.beta
+    q, bq, r_b_a = _back_up(levels, _leaf_estimate(model, levels, leaves, block_arrival_s), beta)
     q0 = q[:, 0, 0]
     bq0 = bq[:, 0, 0] if beta else np.zeros_like(q0)
     r_b0 = r_b_a[:, 0, 0] if beta else np.zeros((n_p, 3))
