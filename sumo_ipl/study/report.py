@@ -67,33 +67,30 @@ def _verdict(ok: bool | None) -> str:
     return "n/a" if ok is None else ("**holds**" if ok else "**does not hold**")
 
 
-def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
-    """The Markdown report."""
-    df = episodes_frame(records)
-    humans = list(dict.fromkeys(table.human)) if len(table) else []
-    cells = [(sc, h) for sc in dict.fromkeys(table.scenario) for h in humans] if len(table) else []
-    have = set(table.planner) if len(table) else set()
+def _header(df: pd.DataFrame, humans: list[str], meta: dict) -> list[str]:
+    """The report's title and its first paragraph: the episodes, humans, beta, heuristic k and the tests."""
     betas = meta.get("beta") or {}
     beta_text = ", ".join(f"{sc} {b:g}" for sc, b in betas.items()) if isinstance(betas, dict) else str(betas)
     swept = bool(meta.get("beta_sweep"))
     sweep_human = (meta.get("config", {}).get("humans") or humans or ["?"])[0]
-    lines = [f"# Study `{meta.get('config', {}).get('name', '?')}`: the paper's findings beside ours", "",
-             f"Episodes: {len(df)} (main phase), humans: {', '.join(humans) or '–'}. beta per scenario: "
-             f"{beta_text or '–'} ({'chosen by a sweep on IPL against ' + sweep_human if swept else 'fixed'}); "
-             f"heuristic k = {meta.get('heuristic_k')} (best of {meta.get('config', {}).get('heuristic_k')}). "
-             "Paired tests (same runs for every planner): McNemar exact for near-misses, Wilcoxon "
-             f"signed-rank for time cost (T(goal), a failure counting as the time limit); alpha = {ALPHA}.", ""]
+    return [f"# Study `{meta.get('config', {}).get('name', '?')}`: the paper's findings beside ours", "",
+            f"Episodes: {len(df)} (main phase), humans: {', '.join(humans) or '–'}. beta per scenario: "
+            f"{beta_text or '–'} ({'chosen by a sweep on IPL against ' + sweep_human if swept else 'fixed'}); "
+            f"heuristic k = {meta.get('heuristic_k')} (best of {meta.get('config', {}).get('heuristic_k')}). "
+            "Paired tests (same runs for every planner): McNemar exact for near-misses, Wilcoxon "
+            f"signed-rank for time cost (T(goal), a failure counting as the time limit); alpha = {ALPHA}.", ""]
 
-    def finding(title: str, rows: list[tuple[tuple[str, str], bool | None, str]]) -> None:
-        lines.append(f"## {title}")
-        lines.append("")
-        lines.append("| task | verdict | evidence |")
-        lines.append("|---|---|---|")
-        for cell, ok, ev in rows:
-            lines.append(f"| {_task(cell, humans)} | {_verdict(ok)} | {ev} |")
-        lines.append("")
 
-    # 1. Safe: active exploration (IPL, IPL-G) reaches the goal faster than myopic and heuristic.
+def _finding(title: str, rows: list[tuple[tuple[str, str], bool | None, str]], humans: list[str]) -> list[str]:
+    """One finding's section: a (task, verdict, evidence) row per cell."""
+    lines = [f"## {title}", "", "| task | verdict | evidence |", "|---|---|---|"]
+    for cell, ok, ev in rows:
+        lines.append(f"| {_task(cell, humans)} | {_verdict(ok)} | {ev} |")
+    return lines + [""]
+
+
+def _safe_exploration_is_faster(df, cells, have) -> list[tuple]:
+    """Finding 1 (safe): active exploration (IPL, IPL-G) reaches the goal faster than myopic and heuristic."""
     rows = []
     for cell in cells:
         if not {"ipl", "ipl-g", "myopic", "heuristic"} <= have:
@@ -107,17 +104,21 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
                 ok &= ca < cb and p < ALPHA
                 ev.append(f"{a} {ca:.2f} s vs {b} {cb:.2f} s (p={p:.2g})")
         rows.append((cell, ok, "; ".join(ev)))
-    finding("Safe to explore: IPL and IPL-G reach the goal faster than myopic and heuristic", rows)
+    return rows
 
-    # 2. Safe: near-miss rate < 0.02 for every planner.
+
+def _safe_near_misses_are_rare(table, cells, have) -> list[tuple]:
+    """Finding 2 (safe): near-miss rate < 0.02 for every planner."""
     rows = []
     for cell in cells:
         rates = {p: _nm(table, cell, "safe", p) for p in ("myopic", "heuristic", "ipl", "ipl-g") if p in have}
         rows.append((cell, all(r < 0.02 for r in rates.values()) if rates else None,
                      ", ".join(f"{p} {r:.3f}" for p, r in rates.items())))
-    finding("Safe to explore: near-miss rate below 0.02 for all planners", rows)
+    return rows
 
-    # 3. Unsafe: IPL is the fastest but has many near-misses (above 0.35 at the intersection).
+
+def _unsafe_ipl_is_fastest(df, table, cells, have) -> list[tuple]:
+    """Finding 3 (unsafe): IPL is the fastest but has many near-misses (above 0.35 at the intersection)."""
     rows = []
     for cell in cells:
         if "ipl" not in have:
@@ -129,9 +130,11 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
         ok = fastest == "ipl" and (nm > DAILY_TRAFFIC_NEAR_MISS if cell[0] == "intersection" else True)
         rows.append((cell, ok, f"fastest: {fastest} ({', '.join(f'{p} {c:.2f} s' for p, c in costs.items())}); "
                      f"IPL near-miss rate {nm:.3f}"))
-    finding("Unsafe to explore: IPL is fastest, with many near-misses (above 0.35 at the intersection)", rows)
+    return rows
 
-    # 4. Unsafe: IPL-G has significantly fewer near-misses than IPL in every task.
+
+def _unsafe_guidance_avoids_near_misses(df, table, cells, have) -> list[tuple]:
+    """Finding 4 (unsafe): IPL-G has significantly fewer near-misses than IPL in every task."""
     rows = []
     for cell in cells:
         if not {"ipl", "ipl-g"} <= have:
@@ -140,9 +143,11 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
         pairs = _paired(df, cell, "unsafe", "ipl-g", "ipl")
         a, b, p = _nm(table, cell, "unsafe", "ipl-g"), _nm(table, cell, "unsafe", "ipl"), near_miss_p(pairs)
         rows.append((cell, a < b and p < ALPHA, f"IPL-G {a:.3f} vs IPL {b:.3f} (McNemar p={p:.2g}, {len(pairs)} pairs)"))
-    finding("Unsafe to explore: IPL-G has significantly fewer near-misses than IPL", rows)
+    return rows
 
-    # 5. Unsafe: heuristic-2 has many near-misses.
+
+def _unsafe_heuristic_2_near_misses(table, cells, have, meta) -> list[tuple]:
+    """Finding 5 (unsafe): heuristic-2 has many near-misses (above daily traffic, or twice IPL-G's)."""
     rows = []
     h2 = "heuristic" if meta.get("heuristic_k") == 2 else "heuristic-2"
     for cell in cells:
@@ -153,8 +158,27 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
         best_ipl_g = _nm(table, cell, "unsafe", "ipl-g") if "ipl-g" in have else math.nan
         rows.append((cell, nm > DAILY_TRAFFIC_NEAR_MISS or (not math.isnan(best_ipl_g) and nm > 2 * best_ipl_g),
                      f"heuristic-2 {nm:.3f} (IPL-G {best_ipl_g:.3f}, daily traffic {DAILY_TRAFFIC_NEAR_MISS})"))
-    finding("Unsafe to explore: heuristic-2 has many near-misses (above daily traffic, or twice IPL-G's)", rows)
+    return rows
 
+
+def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
+    """The Markdown report: the header, the paper's five findings, the sections of the planners that were
+    run (adequacy gate, value of information, time to know, shared belief) and the summary table."""
+    df = episodes_frame(records)
+    humans = list(dict.fromkeys(table.human)) if len(table) else []
+    cells = [(sc, h) for sc in dict.fromkeys(table.scenario) for h in humans] if len(table) else []
+    have = set(table.planner) if len(table) else set()
+    lines = _header(df, humans, meta)
+    lines += _finding("Safe to explore: IPL and IPL-G reach the goal faster than myopic and heuristic",
+                      _safe_exploration_is_faster(df, cells, have), humans)
+    lines += _finding("Safe to explore: near-miss rate below 0.02 for all planners",
+                      _safe_near_misses_are_rare(table, cells, have), humans)
+    lines += _finding("Unsafe to explore: IPL is fastest, with many near-misses (above 0.35 at the intersection)",
+                      _unsafe_ipl_is_fastest(df, table, cells, have), humans)
+    lines += _finding("Unsafe to explore: IPL-G has significantly fewer near-misses than IPL",
+                      _unsafe_guidance_avoids_near_misses(df, table, cells, have), humans)
+    lines += _finding("Unsafe to explore: heuristic-2 has many near-misses (above daily traffic, or twice IPL-G's)",
+                      _unsafe_heuristic_2_near_misses(table, cells, have, meta), humans)
     if {"yield", "oracle-rule", "oracle-myopic"} <= have:
         lines += adequacy_gate(df, cells, humans)
     if {"myopic", "oracle-myopic"} <= have:
