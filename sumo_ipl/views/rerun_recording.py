@@ -153,41 +153,56 @@ def record(trace: pd.DataFrame, scenario: Scenario | None, rec: rr.RecordingStre
                else {c: c for c in cars})
     ids = {**{c: c for c in cars}, **ids}
     times = rr.TimeColumn(TIMELINE, duration=trace["time_s"].to_numpy(dtype=float))
-
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     if scenario is not None:
-        lanes = lane_shapes(scenario.network_path)
-        rec.log("world/lanes", rr.LineStrips3D(
-            [[(x, y, 0.0) for x, y in shape] for shape, _ in lanes.values()],
-            radii=[0.5 * w for _, w in lanes.values()], colors=LANE_RGBA, labels=list(lanes),
-            show_labels=False), static=True)
-        points = [v.conflict.point for v in scenario.pairs]
-        rec.log("world/conflict", rr.Points3D([(px, py, 0.05) for px, py in points], radii=0.6, colors=CONFLICT_RGB,
-                                             labels=["potential colliding point"] * len(points)), static=True)
-
+        _log_network(rec, scenario)
     for car, rgb in zip(cars, (EGO_RGB, *(HUMAN_RGB,) * len(roles))):
-        poses = [box_pose(x, y, a, ln) for x, y, a, ln in zip(
-            trace[f"{car}_x_m"], trace[f"{car}_y_m"], trace[f"{car}_angle_deg"], trace[f"{car}_length_m"])]
-        centres = np.array([(cx, cy, 0.5 * CAR_HEIGHT_M) for (cx, cy), _ in poses])
-        half = np.column_stack([0.5 * trace[f"{car}_length_m"], 0.5 * trace[f"{car}_width_m"],
-                                np.full(len(trace), 0.5 * CAR_HEIGHT_M)])
-        colours = None
-        if car == "ego":
-            labels = [f"{ids[car]}: {a}" if a else ids[car] for a in trace["action_R"].fillna("").astype(str)]
-        else:
-            i = roles.index(car)
-            labels = [f"{ids[car]} ({it})" for it in trace[human_column("intention", i)].astype(str)]
-            belief = human_column("belief_conservative", i)
-            if belief in trace:  # coloured as in sumo-gui: red aggressive .. green conservative
-                held = pd.to_numeric(trace[belief], errors="coerce").ffill()
-                colours = [belief_rgba(None if math.isnan(p) else p) for p in held]
-        static = {"colors": rgb} if colours is None else {}  # a static colour would hide the temporal ones
-        rec.log(f"world/{car}", rr.Boxes3D.from_fields(fill_mode="solid", show_labels=True, **static), static=True)
-        rec.send_columns(f"world/{car}", indexes=[times], columns=rr.Boxes3D.columns(
-            centers=centres, half_sizes=half,
-            rotation_axis_angles=[rr.RotationAxisAngle(axis=(0, 0, 1), degrees=deg) for _, deg in poses],
-            labels=labels, **({"colors": colours} if colours is not None else {})))
+        _log_car(rec, trace, car, rgb, roles, ids[car], times)
+    _log_series(rec, trace, roles)
+    _log_actions(rec, trace)
 
+
+def _log_network(rec: rr.RecordingStream, scenario: Scenario) -> None:
+    """The static map: every lane's centreline, lane-wide, and each pair's potential colliding point."""
+    lanes = lane_shapes(scenario.network_path)
+    rec.log("world/lanes", rr.LineStrips3D(
+        [[(x, y, 0.0) for x, y in shape] for shape, _ in lanes.values()],
+        radii=[0.5 * w for _, w in lanes.values()], colors=LANE_RGBA, labels=list(lanes),
+        show_labels=False), static=True)
+    points = [v.conflict.point for v in scenario.pairs]
+    rec.log("world/conflict", rr.Points3D([(px, py, 0.05) for px, py in points], radii=0.6, colors=CONFLICT_RGB,
+                                         labels=["potential colliding point"] * len(points)), static=True)
+
+
+def _log_car(rec: rr.RecordingStream, trace: pd.DataFrame, car: str, rgb: tuple[int, int, int],
+             roles: list[str], car_id: str, times: rr.TimeColumn) -> None:
+    """One car's footprint box over the timeline: the ego labelled by its action, a human by its
+    intention and coloured by the belief about it when the trace has one (as in sumo-gui)."""
+    poses = [box_pose(x, y, a, ln) for x, y, a, ln in zip(
+        trace[f"{car}_x_m"], trace[f"{car}_y_m"], trace[f"{car}_angle_deg"], trace[f"{car}_length_m"])]
+    centres = np.array([(cx, cy, 0.5 * CAR_HEIGHT_M) for (cx, cy), _ in poses])
+    half = np.column_stack([0.5 * trace[f"{car}_length_m"], 0.5 * trace[f"{car}_width_m"],
+                            np.full(len(trace), 0.5 * CAR_HEIGHT_M)])
+    colours = None
+    if car == "ego":
+        labels = [f"{car_id}: {a}" if a else car_id for a in trace["action_R"].fillna("").astype(str)]
+    else:
+        i = roles.index(car)
+        labels = [f"{car_id} ({it})" for it in trace[human_column("intention", i)].astype(str)]
+        belief = human_column("belief_conservative", i)
+        if belief in trace:  # coloured as in sumo-gui: red aggressive .. green conservative
+            held = pd.to_numeric(trace[belief], errors="coerce").ffill()
+            colours = [belief_rgba(None if math.isnan(p) else p) for p in held]
+    static = {"colors": rgb} if colours is None else {}  # a static colour would hide the temporal ones
+    rec.log(f"world/{car}", rr.Boxes3D.from_fields(fill_mode="solid", show_labels=True, **static), static=True)
+    rec.send_columns(f"world/{car}", indexes=[times], columns=rr.Boxes3D.columns(
+        centers=centres, half_sizes=half,
+        rotation_axis_angles=[rr.RotationAxisAngle(axis=(0, 0, 1), degrees=deg) for _, deg in poses],
+        labels=labels, **({"colors": colours} if colours is not None else {})))
+
+
+def _log_series(rec: rr.RecordingStream, trace: pd.DataFrame, roles: list[str]) -> None:
+    """The time series: speeds, distances, TMTC with the near-miss line, a_R and the planner's columns."""
     _series(rec, trace, "plots/speed/ego", "ego_speed_mps", "ego", EGO_RGB)
     _series(rec, trace, "plots/distance/d_R", "d_R_m", "d_R (ego)", EGO_RGB)
     for i, role in enumerate(roles):
@@ -209,6 +224,10 @@ def record(trace: pd.DataFrame, scenario: Scenario | None, rec: rr.RecordingStre
         if column in trace:
             _series(rec, trace, entity, column, column, None)
 
+
+def _log_actions(rec: rr.RecordingStream, trace: pd.DataFrame) -> None:
+    """The ego's chosen action as a state change at each decision that chose one."""
+    t = trace["time_s"].to_numpy(dtype=float)
     changed = trace["decision"].ne(trace["decision"].shift()) & trace["action_R"].fillna("").astype(bool)
     if changed.any():
         rec.send_columns("plots/action", indexes=[rr.TimeColumn(TIMELINE, duration=t[changed.to_numpy()])],
