@@ -1,4 +1,4 @@
-"""The ``sumo-ipl eval`` subcommand."""
+"""``sumo-ipl eval``: run a study (many paired episodes) and write its records, table, figures and report."""
 
 from __future__ import annotations
 
@@ -7,16 +7,11 @@ import os
 import sys
 from pathlib import Path
 
-def _csv(text: str) -> list[str]:
-    names = [s for s in (t.strip() for t in text.split(",")) if s]
-    if not names:
-        raise argparse.ArgumentTypeError(f"{text!r} names nothing; give comma-separated names")
-    return names
+from . import options
 
 
-def add_command(sub) -> None:
-    """Register ``eval`` on the CLI's subparsers."""
-    from . import _number, _positive_int, _workers
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Add ``eval`` to the command line's subcommands."""
     from ..study.execute import DEFAULT_EPISODE_TIMEOUT_S
 
     p = sub.add_parser("eval", help="run a study (many paired episodes) and write its table, figures and report",
@@ -28,15 +23,18 @@ def add_command(sub) -> None:
                            "timings.csv, fig7_performance.png, fig8_lane_switch_trajectories.png and report.md "
                            "into OUT."))
     p.add_argument("study", help="study description (TOML), e.g. eval/paper.toml")
-    p.add_argument("--runs", type=_positive_int, help="runs per scenario and setting (overrides the file)")
-    p.add_argument("--scenarios", type=_csv, help="comma-separated scenario names or scenario files (overrides the file)")
+    p.add_argument("--runs", type=options.positive_int, help="runs per scenario and setting (overrides the file)")
+    p.add_argument("--scenarios", type=options.names,
+                   help="comma-separated scenario names or scenario files (overrides the file)")
     p.add_argument("--models", help="models folder of every scenario (overrides the file's 'models')")
-    p.add_argument("--planners", type=_csv, help="comma-separated planners, e.g. myopic,heuristic,ipl,ipl-g")
-    p.add_argument("--settings", type=_csv, help="comma-separated settings: safe,unsafe")
-    p.add_argument("--humans", type=_csv, help="comma-separated human drivers, e.g. table,sumo (overrides the file)")
-    p.add_argument("--workers", type=_workers, default=os.cpu_count() or 1,
+    p.add_argument("--planners", type=options.names, help="comma-separated planners, e.g. myopic,heuristic,ipl,ipl-g")
+    p.add_argument("--settings", type=options.names, help="comma-separated settings: safe,unsafe")
+    p.add_argument("--humans", type=options.names,
+                   help="comma-separated human drivers, e.g. table,sumo (overrides the file)")
+    p.add_argument("--workers", type=options.workers, default=os.cpu_count() or 1,
                    help="worker processes, one SUMO each; at most one per episode (default: all cores)")
-    p.add_argument("--episode-timeout", type=_number(float, "time limit", 1, 86_400, "1..86400 s"), default=DEFAULT_EPISODE_TIMEOUT_S, metavar="S",
+    p.add_argument("--episode-timeout", type=options.number(float, "time limit", 1, 86_400, "1..86400 s"),
+                   default=DEFAULT_EPISODE_TIMEOUT_S, metavar="S",
                    help=f"wall-clock limit of one episode in a worker process, then it is recorded as an error "
                         f"(default: {DEFAULT_EPISODE_TIMEOUT_S:g})")
     p.add_argument("--scheduler", help="address of a Dask distributed scheduler (e.g. tcp://10.0.0.1:8786); "
@@ -46,23 +44,22 @@ def add_command(sub) -> None:
     p.add_argument("--repair", action="store_true",
                    help="with --resume: move bad lines of OUT/episodes.jsonl to episodes.quarantine.jsonl and "
                         "run their episodes again")
-    p.add_argument("--overwrite", action="store_true",
-                   help="delete OUT's records and run the study again from nothing (e.g. the committed eval/paper)")
+    options.add_overwrite(p, "delete OUT's records and run the study again from nothing (e.g. the committed eval/paper)")
     p.add_argument("--keep-traces", action="store_true", help="also save every episode's trace in OUT/traces/")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_eval)
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
+    """Run (or resume) the study, write its outputs under the folder's lock, print where they are."""
     from ..study.config import load_config
     from ..study.execute import check_dask_address
     from ..study.outputs import write_outputs
     from ..study.runner import run_study
+    from ..world.scenario import is_scenario_file
 
     if args.scheduler is not None:  # (also "", which names no scheduler)
         check_dask_address(args.scheduler)
-    from ..world.scenario import is_scenario_file
-
     # paths on the command line are relative to the working directory, those in the file to the file
     scenarios = args.scenarios and [str(Path(s).resolve()) if is_scenario_file(s) else s for s in args.scenarios]
     cfg = load_config(args.study, runs=args.runs, scenarios=scenarios, planners=args.planners,
