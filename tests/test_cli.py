@@ -1,18 +1,68 @@
-"""`sumo-ipl run` end to end, and every kind of bad input: one line, exit status 2, no file left."""
+"""`sumo-ipl run` end to end: the summary each run must print, line by line, checked against the trace it
+wrote; and every kind of bad input: one line, exit status 2, no file left."""
 
 from __future__ import annotations
 
+import math
+import re
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from sumo_ipl.cli import main
+from sumo_ipl.cosim.metrics import summarize
 
 from conftest import NETWORKS, ROOT
 
 NET = str(NETWORKS / "intersection.net.xml")
+#: the planners that report a belief (the trace's belief_conservative), which the summary then prints
+BELIEVERS = {"ipl-g", "ipl", "myopic"}
+_TIME = re.compile(r"\d+\.\d\d s|never|inf")
+
+
+def _s(x: float) -> str:
+    """A time as the summary writes it: two decimals and "s", "never" for no time, "inf" for no conflict."""
+    return "never" if math.isnan(x) else "inf" if math.isinf(x) else f"{x:.2f} s"
+
+
+def _summary_lines(out: str) -> tuple[str, dict[str, str]]:
+    """The summary's header and its lines by label ("  LABEL      VALUE"), in the printed order."""
+    header, *rest = out.splitlines()
+    assert all(line[:2] == "  " and line[13:14] != " " for line in rest), out  # labels in one column
+    lines = {line[2:13].strip(): line[13:] for line in rest}
+    assert len(lines) == len(rest), out  # each label once
+    return header, lines
+
+
+def assert_summary(out: str, trace_path: Path, *, scenario: str, setting: str, planner: str, human: str,
+                   seed: int, belief: bool, ssm: bool = False) -> None:
+    """``out`` is the summary of the episode whose trace is at ``trace_path``: every line there, in order,
+    in its format, and with the values that the trace gives."""
+    trace = pd.read_parquet(trace_path)
+    m = summarize(trace, tmtc=trace["tmtc_s"])
+    header, lines = _summary_lines(out)
+    intention = trace["intention"].iloc[0]
+    assert header == f"{scenario}: setting {setting}, {intention} human ({human}), planner {planner}, seed {seed}"
+    assert list(lines) == ["outcome", *(["belief"] if belief else []), "T(goal)", "min TMTC",
+                           *(["SSM TTC"] if ssm else []), "near-miss", "collision", "trace"], out
+    outcome = lines["outcome"]
+    assert outcome in ("goal", "collision", "timeout", "human_left"), outcome
+    assert (outcome == "collision") == m.collision and (outcome == "goal") == (not math.isnan(m.t_goal_s))
+    if belief:
+        b = trace["belief_conservative"].dropna().iloc[-1]
+        assert lines["belief"] == f"human P(conservative) {b:.2f} (truth: {intention}) at the last decision"
+    assert _TIME.fullmatch(lines["T(goal)"]) and lines["T(goal)"] == _s(m.t_goal_s)
+    assert _TIME.fullmatch(lines["min TMTC"]) and lines["min TMTC"] == _s(m.min_tmtc_s)
+    if ssm:
+        assert lines["SSM TTC"] == (f"{_s(trace['ssm_ttc_s'].min())} (SUMO's SSM device, min; never: it saw no "
+                                    "conflict)")
+    assert lines["near-miss"] == f"{'yes' if m.near_miss else 'no'} (min TMTC < 1 s)"
+    assert lines["collision"] == (f"yes (with {trace['collision_with'].iloc[-1]})" if m.collision else "no")
+    assert lines["trace"] == f"{trace_path} ({len(trace)} rows, one per SUMO step)"
 
 
 def test_run_prints_a_summary_via_the_console_script(tmp_path):
@@ -22,28 +72,57 @@ def test_run_prints_a_summary_via_the_console_script(tmp_path):
                          [sys.executable, "-m", "sumo_ipl", "run", NET, "--trace", str(out)],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
-    for word in ("outcome", "T(goal)", "min TMTC", "near-miss", "collision"):
-        assert word in res.stdout
     assert res.stderr == ""  # importing libsumo prints no warning
-    assert out.is_file()
+    assert_summary(res.stdout, out, scenario="intersection", setting="safe", planner="ipl-g", human="table", seed=0,
+                   belief=True)
+
+
+@pytest.mark.parametrize("net", ["intersection", "lane_merge"])
+@pytest.mark.parametrize("planner", ["ipl-g", "ipl", "myopic", "go", "heuristic-2", "yield"])
+def test_cli_run_with_each_planner(tmp_path, capsys, net, planner):
+    """Against SUMO's own driver in the unsafe setting: the summary of each planner, the belief where it has one."""
+    trace = tmp_path / "t.parquet"
+    assert main(["run", str(NETWORKS / f"{net}.net.xml"), "--planner", planner, "--human", "sumo", "--setting",
+                 "unsafe", "--seed", "2", "--trace", str(trace)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    assert_summary(captured.out, trace, scenario=net, setting="unsafe", planner=planner, human="sumo", seed=2,
+                   belief=planner in BELIEVERS)
 
 
 @pytest.mark.parametrize("name", ["intersection", "lane_merge", "lane_switch"])
 @pytest.mark.parametrize("setting", ["safe", "unsafe"])
-def test_run_every_network_and_setting(capsys, name, setting):
-    assert main(["run", str(NETWORKS / f"{name}.net.xml"), "--setting", setting, "--seed", "3"]) == 0
-    assert "outcome" in capsys.readouterr().out
+def test_run_every_network_and_setting(tmp_path, capsys, name, setting):
+    trace = tmp_path / "t.parquet"
+    assert main(["run", str(NETWORKS / f"{name}.net.xml"), "--setting", setting, "--seed", "3",
+                 "--trace", str(trace)]) == 0
+    assert_summary(capsys.readouterr().out, trace, scenario=name, setting=setting, planner="ipl-g", human="table",
+                   seed=3, belief=True)
+
+
+def test_run_with_several_humans_names_each_and_its_belief(tmp_path, capsys):
+    trace = tmp_path / "t.parquet"
+    assert main(["run", str(ROOT / "routes" / "intersection_traffic.scenario.toml"), "--humans", "auto",
+                 "--setting", "unsafe", "--trace", str(trace)]) == 0
+    header, lines = _summary_lines(capsys.readouterr().out)
+    df = pd.read_parquet(trace)
+    truths = [df["intention"].iloc[0], df["intention_human2"].iloc[0]]
+    assert header == (f"intersection_traffic: setting unsafe, humans {truths[0]}, {truths[1]} (table), "
+                      "planner ipl-g, seed 0")
+    beliefs = [df[c].dropna().iloc[-1] for c in ("belief_conservative", "belief_conservative_human2")]
+    assert lines["belief"] == (f"human P(conservative) {beliefs[0]:.2f} (truth: {truths[0]}), human2 "
+                               f"P(conservative) {beliefs[1]:.2f} (truth: {truths[1]}) at the last decision")
+    assert lines["min TMTC"] == _s(summarize(df, tmtc=df["tmtc_s"]).min_tmtc_s)
 
 
 def test_run_ssm_adds_sumos_ttc_column_only_when_asked(tmp_path, capsys):
-    import pandas as pd
-
     plain, with_ssm = tmp_path / "plain.parquet", tmp_path / "ssm.parquet"
     args = ["run", NET, "--planner", "go", "--setting", "unsafe", "--trace"]
     assert main([*args, str(plain)]) == 0
     assert "SSM TTC" not in capsys.readouterr().out
     assert main([*args, str(with_ssm), "--ssm"]) == 0
-    assert "SSM TTC" in capsys.readouterr().out
+    assert_summary(capsys.readouterr().out, with_ssm, scenario="intersection", setting="unsafe", planner="go",
+                   human="table", seed=0, belief=False, ssm=True)
     a, b = pd.read_parquet(plain), pd.read_parquet(with_ssm)
     assert "ssm_ttc_s" not in a and b["ssm_ttc_s"].notna().any()
     pd.testing.assert_frame_equal(a, b.drop(columns=["ssm_ttc_s"]))  # the device changes nothing else
@@ -142,3 +221,4 @@ def test_collect_keeps_existing_demonstrations_unless_told_to_overwrite(tmp_path
     assert "exists" in err and "--overwrite" in err and err.count("\n") == 1
     assert path.read_bytes() == b"mine"
     assert main([*argv, "--overwrite"]) == 0 and path.read_bytes() == first  # the same seed, the same bytes
+
