@@ -43,7 +43,8 @@ def test_traits_say_which_planners_explore_know_the_answer_or_read_models():
 
 
 def test_a_study_gives_beta_to_the_planners_that_explore():
-    assert [p for p in ("myopic", "heuristic", "heuristic-2", "ipl", "ipl-g", "nobody") if explores(p)] == ["ipl", "ipl-g"]
+    names = ("myopic", "heuristic", "heuristic-2", "ipl", "ipl-g", "nobody")
+    assert [p for p in names if explores(p)] == ["ipl", "ipl-g"]
     cfg = StudyConfig("s", networks_dir=None, scenarios=("x",), planners=("myopic", "heuristic-2"))
     assert not cfg.needs_beta
     assert StudyConfig("s", networks_dir=None, scenarios=("x",), planners=("ipl-g-shared",)).needs_beta
