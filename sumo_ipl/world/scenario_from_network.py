@@ -83,7 +83,8 @@ def route_edges(net: sumolib.net.Net, text: str, role: str, routes: Path | None 
     ids = tuple(text.replace(",", " ").split())
     if len(ids) == 1 and routes is not None and not net.hasEdge(ids[0]):
         try:
-            named = {r.id: r.edges.split() for r in sumolib.xml.parse(str(routes), "route") if r.hasAttribute("id")}
+            named = {r.id: (r.edges or "").split() for r in sumolib.xml.parse(str(routes), "route")
+                     if r.hasAttribute("id")}
         except (UnicodeDecodeError, ParseError, SAXException, ValueError) as exc:
             reason = " ".join(str(exc).split()) or type(exc).__name__
             raise InputError(f"route file {str(routes)!r} cannot be read as XML ({reason}); give a SUMO route "
