@@ -1,10 +1,12 @@
 """`sumo-ipl run` end to end: the summary each run must print, line by line, checked against the trace it
-wrote; and every kind of bad input: one line, exit status 2, no file left."""
+wrote; every kind of bad input: one line, exit status 2, no file left; and each exit status of the
+table in `sumo-ipl --help`, caused as a user would meet it."""
 
 from __future__ import annotations
 
 import math
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -15,6 +17,7 @@ import pytest
 
 from sumo_ipl.cli import main
 from sumo_ipl.cosim.metrics import summarize
+from sumo_ipl.errors import InputError, ModelError, OutputError, SimulationError, TraceError, VehicleLeft
 
 from conftest import NETWORKS, ROOT
 
@@ -222,3 +225,118 @@ def test_collect_keeps_existing_demonstrations_unless_told_to_overwrite(tmp_path
     assert path.read_bytes() == b"mine"
     assert main([*argv, "--overwrite"]) == 0 and path.read_bytes() == first  # the same seed, the same bytes
 
+
+# -- the exit statuses of `sumo-ipl --help`, one test per class -----------------------------------------
+
+def _one_line(capsys) -> str:
+    err = capsys.readouterr().err
+    assert err.startswith("sumo-ipl") and err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_help_lists_every_exit_status(capsys):
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    table = out[out.index("exit status:"):].splitlines()[1:]
+    assert [line.split()[0] for line in table if not line.startswith("       ")] == \
+        ["0", "1", "2", "3", "4", "5", "130"]
+    for code, words in (("1", "check"), ("2", "usage or input"), ("3", "simulation"), ("4", "model"),
+                        ("5", "output"), ("130", "interrupted")):
+        assert words in next(line for line in table if line.split()[0] == code)
+
+
+def test_exit_1_when_a_check_ran_and_failed(capsys, monkeypatch):
+    """(d) made to fail on the shipped intersection models: the checks ran, so exit status 1, not an error."""
+    import dataclasses
+
+    from sumo_ipl.demos import premises
+
+    real = premises.check_scenario
+    monkeypatch.setattr(premises, "check_scenario",
+                        lambda sc, models: dataclasses.replace(real(sc, models), p_g_unsafe=2.0, p_g_safe=1.0))
+    assert main(["checks", "--scenarios", "intersection"]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL" in out and out.splitlines()[-1] == "checks FAIL for intersection"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run"], "the following arguments are required: network"),  # argparse
+    (["run", NET, "--bogus"], "unrecognized arguments: --bogus"),
+    (["run", "networks/missing.net.xml"], "not found"),  # an InputError
+    (["run", NET, "--sumo-args", "--no-such-sumo-option 1"], "SUMO refused the extra options"),  # given by the user
+])
+def test_exit_2_for_usage_and_input_errors(capsys, argv, message):
+    assert main(argv) == 2
+    assert message in _one_line(capsys)
+
+
+def test_exit_3_when_sumo_cannot_start(tmp_path, capsys):
+    """SUMO accepts the option but cannot open its output when it starts: a simulation failure."""
+    assert main(["run", NET, "--planner", "go", "--sumo-args", f"--fcd-output {tmp_path}/no/such/dir/f.xml"]) == 3
+    assert "SUMO could not load" in _one_line(capsys)
+
+
+def test_exit_3_when_sumo_fails_mid_episode(capsys, monkeypatch):
+    from sumo_ipl.world.sumo import Sumo
+
+    step, calls = Sumo.step, []
+
+    def failing_step(self):
+        calls.append(1)
+        if len(calls) > 5:
+            raise SimulationError("SUMO failed to step: connection closed by SUMO")
+        return step(self)
+
+    monkeypatch.setattr(Sumo, "step", failing_step)
+    assert main(["run", NET, "--planner", "go", "--human", "constant"]) == 3
+    assert _one_line(capsys) == "sumo-ipl: error: SUMO failed to step: connection closed by SUMO\n"
+
+
+def test_exit_4_when_the_models_are_missing_or_corrupt(tmp_path, capsys):
+    (tmp_path / "none").mkdir()
+    assert main(["run", NET, "--models", str(tmp_path / "none")]) == 4
+    assert "no models for scenario 'intersection'" in _one_line(capsys)
+    shutil.copytree(ROOT / "models", tmp_path / "m")
+    policy = tmp_path / "m" / "intersection.policy.npz"
+    policy.write_bytes(policy.read_bytes()[:1000])
+    assert main(["run", NET, "--models", str(tmp_path / "m")]) == 4
+    assert "does not match the checksum" in _one_line(capsys)
+
+
+def test_exit_5_when_the_trace_cannot_be_written(tmp_path):
+    """A disk that is full (a file size limit): the episode ran, its trace cannot be written; nothing is left."""
+    def full_disk():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4000, 4000))
+
+    res = subprocess.run([sys.executable, "-m", "sumo_ipl", "run", NET, "--planner", "go", "--human", "constant",
+                          "--trace", str(tmp_path / "t.csv")], preexec_fn=full_disk, capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 5, res.stderr
+    assert res.stderr.count("\n") == 1 and res.stderr.startswith("sumo-ipl: error: cannot write") \
+        and "File too large" in res.stderr, res.stderr
+    assert "outcome" in res.stdout and not any(tmp_path.iterdir())
+
+
+def test_exit_130_when_interrupted(capsys, monkeypatch):
+    from sumo_ipl import cosim
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cosim, "run_episode", interrupted)
+    assert main(["run", NET, "--planner", "go", "--human", "constant"]) == 130
+    assert "interrupted" in _one_line(capsys)
+
+
+@pytest.mark.parametrize("error, code", [(InputError, 2), (TraceError, 2), (SimulationError, 3), (VehicleLeft, 3),
+                                         (ModelError, 4), (OutputError, 5)])
+def test_each_kind_of_error_has_its_exit_status(capsys, monkeypatch, error, code):
+    """The mapping itself, for every kind of error in sumo_ipl.errors, whichever command raises it."""
+    from sumo_ipl.cli import run
+
+    def fails(opts):
+        raise error("what went wrong; how to fix it")
+
+    monkeypatch.setattr(run, "run_and_report", fails)
+    assert main(["run", NET]) == code
+    assert _one_line(capsys) == "sumo-ipl: error: what went wrong; how to fix it\n"

@@ -2,7 +2,8 @@
 folders where a study's files belong, SUMO options that make it wait, exit or write elsewhere, traces
 exported against another network, an empty scheduler address, --humans naming the ego or a human
 twice, data that train refuses, a folder made read-only or a disk filling up mid-study. Each ends with
-exit status 2, one line naming the problem and the fix, no traceback and nothing half-written."""
+one line naming the problem and the fix, no traceback and nothing half-written, and exit status 2 (a bad
+input), or 5 when a file could not be written (an output failure, which a study resumes from)."""
 
 from __future__ import annotations
 
@@ -42,11 +43,11 @@ def _files(root: Path) -> dict[Path, bytes]:
     return {p: p.read_bytes() for p in root.rglob("*") if p.is_file()}
 
 
-def _refused(capsys, argv, message, watch: Path | None = None):
+def _refused(capsys, argv, message, watch: Path | None = None, status: int = 2):
     before = _files(watch) if watch else None
     code = main(argv)
     err = capsys.readouterr().err
-    assert code == 2, err
+    assert code == status, err
     assert message in err, err
     assert err.count("\n") == 1 and "Traceback" not in err, err
     if watch:
@@ -71,6 +72,14 @@ def test_scenario_refuses_an_unparsable_route_file(tmp_path, capsys, content):
     routes.write_bytes(content)
     _refused(capsys, ["scenario", NET, "--ego", "r", "--human", "S2C C2N", "--routes", str(routes), "--out",
                       str(tmp_path)], "cannot be read as XML", tmp_path)
+
+
+def test_scenario_refuses_a_route_without_edges(tmp_path, capsys):
+    """A <route> with no edges attribute (found by fuzzing) names no path: one line, not an AttributeError."""
+    routes = tmp_path / "r.rou.xml"
+    routes.write_text('<routes><route id="r"/></routes>')
+    _refused(capsys, ["scenario", NET, "--ego", "r", "--human", "S2C C2N", "--routes", str(routes), "--out",
+                      str(tmp_path)], "names no edges", tmp_path)
 
 
 @pytest.mark.parametrize("option, message", [
@@ -174,7 +183,9 @@ def test_a_folder_where_a_study_file_belongs_is_refused(study, tmp_path, capsys,
 def test_an_output_that_is_a_folder_is_one_line_and_the_records_resume(study, tmp_path, capsys):
     out = tmp_path / "out"
     (out / "report.md").mkdir(parents=True)
-    err = _refused(capsys, ["eval", str(study), "--out", str(out), "--no-progress", "--workers", "1"], "report.md")
+    # (the episodes ran; their report could not be written over the folder: an output failure)
+    err = _refused(capsys, ["eval", str(study), "--out", str(out), "--no-progress", "--workers", "1"], "report.md",
+                   status=5)
     assert "--resume" in err or "run it again" in err
     assert len(read_records(out)) == N_EPISODES
     (out / "report.md").rmdir()
@@ -221,7 +232,7 @@ def test_a_full_disk_stops_the_study_with_one_line_and_resume_completes(study, t
     out = tmp_path / "out"
     proc = _eval(study, out, preexec_fn=_limit_file_size)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 2, err
+    assert proc.returncode == 5, err  # an output failure, not a bad input
     assert err.count("\n") == 1 and "cannot write" in err and "episodes.jsonl" in err and "--resume" in err, err
     partial = read_records(out)  # whole records only (a line the disk cut short is dropped)
     assert 0 < len(partial) < N_EPISODES
@@ -256,7 +267,7 @@ def test_a_folder_made_read_only_mid_study_stops_it_with_one_line_and_resume_com
     for folder in (out, out / "traces"):
         folder.chmod(0o555)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 2, err
+    assert proc.returncode == 5, err  # an output failure (either refusal is raised as one mid-study)
     assert err.count("\n") == 1 and "Traceback" not in err and "--resume" in err, err
     assert "cannot write" in err or "is not writable" in err, err  # (mkstemp failed, or the check before it)
     partial = read_records(out)

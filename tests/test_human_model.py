@@ -158,22 +158,23 @@ def _edit_meta(path, **changes):
     (lambda m: _edit_meta(m / "intersection.safe.json", alpha=-1.0), "'alpha' should be greater than 0"),
     (lambda m: _edit_meta(m / "intersection.safe.json", surprise=1), "'surprise' is not a known key"),
 ])
-def test_bad_model_file_gives_exit_2_and_one_line(tmp_path, capsys, damage, message):
+def test_bad_model_file_gives_exit_4_and_one_line(tmp_path, capsys, damage, message):
+    """A damaged, missing or foreign model file is a model failure (exit status 4), in one line."""
     net = _checkout(tmp_path)
     assert _run(net, capsys)[0] == 0
     damage(tmp_path / "models")
     code, err = _run(net, capsys)
-    assert code == 2 and err.count("\n") == 1 and message in err and "Traceback" not in err
+    assert code == 4 and err.count("\n") == 1 and message in err and "Traceback" not in err
 
 
-def test_corrupt_gp_file_gives_exit_2(tmp_path, capsys):
+def test_corrupt_gp_file_gives_exit_4(tmp_path, capsys):
     net = _checkout(tmp_path)
     meta = tmp_path / "models" / "intersection.gp.json"
     from sumo_ipl.intention.tables import FORMAT_VERSION
 
     meta.write_text(meta.read_text().replace(f'"format_version": {FORMAT_VERSION}', '"format_version": 99'))
     code, err = _run(net, capsys, "gp")
-    assert code == 2 and "format version 99" in err
+    assert code == 4 and "format version 99" in err  # a model failure
 
 
 def test_training_on_a_user_csv_in_the_schema(tiny, tmp_path, capsys):

@@ -174,11 +174,11 @@ def test_missing_models_say_how_to_make_them(tmp_path, capsys):
     (tmp_path / "routes").mkdir()
     assert cli(capsys, "scenario", net, "--ego", "A1B1 B1C1", "--human", "B0B1 B1B2", "--out", tmp_path / "routes")[0] == 0
     code, _, err = cli(capsys, "run", tmp_path / "routes" / "grid.scenario.toml")
-    assert code == 2 and err.count("\n") == 1
+    assert code == 4 and err.count("\n") == 1  # a model failure: the scenario's models are missing
     assert "no models for scenario 'grid'" in err and "sumo-ipl collect --scenarios grid" in err
     assert f"sumo-ipl train --scenarios grid --out {tmp_path / 'models'}" in err
     code, _, err = cli(capsys, "run", tmp_path / "routes" / "grid.scenario.toml", "--models", ROOT / "models")
-    assert code == 2 and "no models for scenario 'grid' in" in err  # another folder, still named
+    assert code == 4 and "no models for scenario 'grid' in" in err  # another folder, still named
 
 
 def test_train_never_replaces_existing_models_unless_told(tmp_path, capsys):
