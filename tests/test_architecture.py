@@ -20,7 +20,7 @@ FLOORS = {
     "humans": 4, "planners": 4,
     "cosim": 5,
     "views": 6, "demos": 6,
-    "study": 7,
+    "study": 7, "envs": 7,
     "cli": 8, "__init__": 8,
     "__main__": 9,
 }

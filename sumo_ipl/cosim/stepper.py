@@ -266,6 +266,15 @@ class EpisodeStepper:
         self.rec.decided({"plan_time_s": plan_time, **chosen.info})
         return chosen
 
+    def hold(self, action: RobotAction) -> None:
+        """Replace the ego's action held for the decision period that starts on this row (call it after
+        the decision, before the period's first :meth:`apply_held`): for a caller that chooses the action
+        itself once it has seen the decision row, e.g. a Gymnasium environment (:mod:`sumo_ipl.envs`)."""
+        self._require_running()
+        self._hold(action)
+        if self._lane_delta:
+            _check_switch(self.scenario, self.planner, self.ego_state.lane_index + self._lane_delta)
+
     def record_row(self, deciding: bool) -> None:
         """Start the trace row of the current state (numbered with the decision it belongs to), with
         SUMO's snapshot of the background cars near the ego."""
