@@ -18,6 +18,7 @@ _API = {
     "run_episode": ("sumo_ipl.cosim", "run_episode"),
     "make_planner": ("sumo_ipl.planners", "make_planner"),
     "make_human": ("sumo_ipl.humans", "make_human"),
+    "attach": ("sumo_ipl.cosim.attach", "attach"),
 }
 __all__ = list(_API)
 

@@ -117,6 +117,51 @@ class Sumo:
         self.step_time_s = 0.0
         self.load_time_s = 0.0
         self.steps = 0
+        self._attached = False  # wraps a simulation the user runs (:meth:`attach`): never loaded or closed here
+
+    @classmethod
+    def attach(cls, api: Any) -> Sumo:
+        """Wrap a simulation the user started and steps: ``api`` is the ``libsumo`` module, the ``traci``
+        module (its current connection) or a ``traci.Connection``. The result reads and controls cars as
+        any Sumo does, but never starts, loads, steps or closes that simulation (:meth:`close` leaves it
+        running; :meth:`load` refuses)."""
+        if api is libsumo:
+            key = "libsumo"
+        else:
+            import traci  # noqa: PLC0415  (only a TraCI user needs the TraCI client)
+            from traci.connection import Connection  # noqa: PLC0415
+
+            if api is traci:
+                key = "traci"
+            elif isinstance(api, Connection):
+                key, api = "traci", _Client(api, traci)
+            else:
+                raise InputError(f"cannot attach to a {type(api).__name__}: give the libsumo module, the traci "
+                                 "module or a traci.Connection (traci.getConnection(label))")
+        try:
+            api.simulation.getTime()
+        except (api.TraCIException, api.FatalTraCIError, RuntimeError):
+            raise SimulationError(f"{key} is running no simulation; start yours ({key}.start([...])) "
+                                  "before attaching to it") from None
+        sim = cls()
+        sim._api, sim._key, sim._attached = api, key, True
+        sim._results = api.vehicle.getSubscriptionResults
+        return sim
+
+    def _refuse_foreign(self, net_file: str) -> None:
+        """Refuse to (re)load over a simulation sumo-ipl did not start: libsumo's one simulation of the
+        process (or TraCI's default connection) run by the user, or an attached one."""
+        if self._attached:
+            raise SimulationError(f"this Sumo is attached to your own simulation, which sumo-ipl never loads "
+                                  f"({net_file} not loaded); use a Sumo() of its own for sumo-ipl's episodes")
+        if Sumo._running[self._key]:
+            return
+        api = self._api
+        loaded = api.simulation.isLoaded() if api is libsumo else api.isLoaded()
+        if loaded:
+            raise SimulationError(f"{self._key} is running a simulation sumo-ipl did not start (at t = "
+                                  f"{api.simulation.getTime():g} s); loading {net_file} would reset it: close "
+                                  f"it first ({self._key}.close()), or attach to it (sumo_ipl.attach)")
 
     def load(self, net_file: str, route_file: str, step_length_s: float, seed: int,
              extra_args: Sequence[str] = ()) -> None:
@@ -139,6 +184,7 @@ class Sumo:
         ]
 
     def _load(self, args: list[str], net_file: str, route_file: str) -> None:
+        self._refuse_foreign(net_file)
         t0 = time.perf_counter()
         try:
             if Sumo._running[self._key]:
@@ -343,7 +389,10 @@ class Sumo:
         return self._api.simulation.getTime()
 
     def close(self) -> None:
-        """Close the simulation (safe to call twice)."""
+        """Close the simulation (safe to call twice); an attached one (:meth:`attach`) is the user's and
+        stays open."""
+        if self._attached:
+            return
         if Sumo._running[self._key]:
             self._api.close()
             Sumo._running[self._key] = False
@@ -385,6 +434,105 @@ class Sumo:
     def color(self, vehicle_id: str) -> tuple[int, int, int, int]:
         """A car's colour (RGBA) as SUMO holds it."""
         return tuple(int(c) for c in self._api.vehicle.getColor(vehicle_id))
+
+    # -- a simulation the user runs (:meth:`attach`) ------------------------------------------------
+
+    def vehicle_ids(self) -> tuple[str, ...]:
+        """The vehicles on the road now."""
+        return tuple(self._api.vehicle.getIDList())
+
+    def arrived_ids(self) -> tuple[str, ...]:
+        """The vehicles that reached the end of their route (or were removed) in the last step."""
+        return tuple(self._api.simulation.getArrivedIDList())
+
+    def step_length_s(self) -> float:
+        """The simulation's step length [s]."""
+        return self._api.simulation.getDeltaT()
+
+    def network_file(self) -> str:
+        """The network file the simulation runs on (its ``--net-file`` option, as given)."""
+        return self._api.simulation.getOption("net-file")
+
+    def car(self, vehicle_id: str) -> CarSpec:
+        """A vehicle on the road as a :class:`CarSpec`: its vType, the rest of its route from the edge it is
+        on (its ``edges``), its lane there (``depart_lane``), footprint and limits (``max_speed_mps``: the
+        lower of its own top speed and what its lane allows it)."""
+        v, t = self._api.vehicle, self.time_s()
+        if vehicle_id not in v.getIDList():
+            raise InputError(f"vehicle {vehicle_id!r} is not on the road at t = {t:g} s; give a vehicle that "
+                             f"has departed and not arrived ({v.getIDCount()} are on the road)")
+        road = v.getRoadID(vehicle_id)
+        if not road or road.startswith(":"):
+            raise InputError(f"vehicle {vehicle_id!r} is inside junction {road or '(teleporting)'} at t = {t:g} s; "
+                             "take it over when it is on an edge (a step earlier or later)")
+        route = v.getRoute(vehicle_id)
+        return CarSpec(vehicle_id, v.getTypeID(vehicle_id), v.getVehicleClass(vehicle_id),
+                       tuple(route[v.getRouteIndex(vehicle_id):]), v.getLaneIndex(vehicle_id),
+                       v.getLength(vehicle_id), v.getWidth(vehicle_id),
+                       min(v.getMaxSpeed(vehicle_id), v.getAllowedSpeed(vehicle_id)), v.getAccel(vehicle_id),
+                       v.getDecel(vehicle_id), v.getEmergencyDecel(vehicle_id))
+
+    def control_modes(self, vehicle_id: str) -> tuple[int, int]:
+        """A car's (speed mode, lane-change mode), to give back on :meth:`release`."""
+        return self._api.vehicle.getSpeedMode(vehicle_id), self._api.vehicle.getLaneChangeMode(vehicle_id)
+
+    def release(self, vehicle_id: str, modes: tuple[int, int], near_radius_m: float | None = None) -> None:
+        """Give a car back to SUMO: its speed and lane-change modes ``modes`` (:meth:`control_modes`), and
+        our subscriptions of it dropped (its context subscription too, with its radius); nothing if it has
+        left the simulation."""
+        v = self._api.vehicle
+        try:
+            v.setSpeedMode(vehicle_id, modes[0])
+            v.setLaneChangeMode(vehicle_id, modes[1])
+        except self._api.TraCIException:
+            return  # gone: nothing to give back
+        self.unwatch(vehicle_id, near_radius_m)
+
+    def unwatch(self, vehicle_id: str, near_radius_m: float | None = None) -> None:
+        """Drop :meth:`watch` (and :meth:`watch_near`, with its radius) of a car still on the road."""
+        v = self._api.vehicle
+        try:
+            v.unsubscribe(vehicle_id)
+            if near_radius_m is not None:
+                v.unsubscribeContext(vehicle_id, tc.CMD_GET_VEHICLE_VARIABLE, near_radius_m)
+        except self._api.TraCIException:
+            pass
+
+    def collisions(self) -> list[Collision]:
+        """The collisions SUMO detected in the last step (whoever stepped it)."""
+        found = self._api.simulation.getCollisions()
+        return [Collision(c.collider, c.victim, c.type, c.lane) for c in found] if found else []
+
+    def listen(self, callback) -> int:
+        """Call ``callback()`` after every ``simulationStep`` of the simulation (a TraCI step listener, which
+        libsumo has too) until it returns False; returns the listener's id for :meth:`stop_listening`."""
+        from traci.step import StepListener  # noqa: PLC0415  (libsumo's listeners are TraCI's)
+
+        class _Listener(StepListener):
+            def step(self, t=0):
+                return bool(callback())
+
+        return self._api.addStepListener(_Listener())
+
+    def stop_listening(self, listener_id: int) -> None:
+        """Remove a :meth:`listen` callback (nothing if it is gone already)."""
+        import warnings  # noqa: PLC0415
+
+        with warnings.catch_warnings():  # (TraCI warns when the listener has removed itself)
+            warnings.simplefilter("ignore")
+            self._api.removeStepListener(listener_id)
+
+
+class _Client:
+    """A ``traci.Connection`` with the exception classes the ``traci`` and ``libsumo`` modules carry (so that
+    :class:`Sumo`'s ``self._api.TraCIException`` means the same for all three)."""
+
+    def __init__(self, connection: Any, traci: Any) -> None:
+        self._connection = connection
+        self.TraCIException, self.FatalTraCIError = traci.TraCIException, traci.FatalTraCIError
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._connection, name)
 
 
 def near_columns(snapshots: Sequence[dict[str, Any]], exclude: Sequence[str]) -> dict[str, np.ndarray]:
