@@ -78,12 +78,14 @@ def ensure_highway_venv(venv: Path) -> Path:
     return python
 
 
-def time_ours(name: str, n: int, seed: int) -> list[float]:
-    """Seconds of each of ``n`` env.step calls of sumo_ipl/<name>-v0 under random actions."""
+def time_ours(name: str, n: int, seed: int) -> tuple[list[float], list[float]]:
+    """Seconds of each of ``n`` env.step calls of sumo_ipl/<name>-v0 under random actions, and of those
+    that ended an episode (they also build the episode's trace and its metrics for ``info``)."""
     env = gymnasium.make(f"sumo_ipl/{name}-v0")
     env.action_space.seed(seed)
     env.reset(seed=seed)
     times: list[float] = []
+    ends: list[float] = []
     episode = 0
     for _ in range(5):  # warm-up
         if any(env.step(env.action_space.sample())[2:4]):
@@ -94,10 +96,11 @@ def time_ours(name: str, n: int, seed: int) -> list[float]:
         _, _, terminated, truncated, _ = env.step(a)
         times.append(time.perf_counter() - t0)
         if terminated or truncated:
+            ends.append(times[-1])
             episode += 1
             env.reset(seed=seed + episode)
     env.close()
-    return times
+    return times, ends
 
 
 def time_highway(python: Path, n: int, seed: int) -> dict:
@@ -129,9 +132,9 @@ def main(argv: list[str] | None = None) -> None:
     python = ensure_highway_venv(args.highway_venv)
     load0 = os.getloadavg()[0]
 
-    rows = {}
+    rows, ends = {}, {}
     for name in SCENARIOS:
-        times = time_ours(name, args.steps, args.seed)
+        times, ends[name] = time_ours(name, args.steps, args.seed)
         env = gymnasium.make(f"sumo_ipl/{name}-v0")
         rows[f"sumo_ipl/{name}-v0"] = summary(times, env.unwrapped.scenario.decision_period_s)
         env.close()
@@ -143,6 +146,8 @@ def main(argv: list[str] | None = None) -> None:
     for label, r in rows.items():
         print(f"{label:<36} {r['median_ms']:>10.3f} {r['p99_ms']:>8.3f} {r['steps_per_s']:>9.0f} "
               f"{r['simulated_s_per_step']:>10.1f} {r['sim_s_per_wall_s']:>12.0f}")
+    print("an episode's last env.step also builds its trace and metrics: median "
+          + ", ".join(f"{n} {1e3 * statistics.median(e):.2f} ms ({len(e)} episodes)" for n, e in ends.items()))
     ours, theirs = rows["sumo_ipl/intersection-v0"], rows[f"highway-env {hw['version']} intersection-v0"]
     ratio_step = theirs["median_ms"] / ours["median_ms"]
     ratio_sim = ours["sim_s_per_wall_s"] / theirs["sim_s_per_wall_s"]

@@ -4,6 +4,9 @@ is run_episode, the reward and the two kinds of end, and the refusals."""
 from __future__ import annotations
 
 import dataclasses
+import re
+import subprocess
+import sys
 import gymnasium
 import numpy as np
 import pandas as pd
@@ -191,3 +194,12 @@ def test_another_env_reloading_sumo_is_refused():
     b.step(0)
     a.close()
     b.close()
+
+
+def test_the_example_of_docs_episodes_runs_and_prints_what_it_says():
+    text = (ROOT / "docs" / "episodes.md").read_text().split("\n## Gymnasium\n", 1)[1]
+    code, printed = re.findall(r"```(?:python)?\n(.*?)```", text, re.S)[:2]
+    assert len(code.strip().splitlines()) <= 20
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout == printed
