@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import shutil
 import subprocess
 import sys
 import gymnasium
@@ -203,3 +204,22 @@ def test_the_example_of_docs_episodes_runs_and_prints_what_it_says():
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert run.returncode == 0, run.stderr
     assert run.stdout == printed
+
+
+GUI_EPISODES = """
+import gymnasium, sumo_ipl.envs
+env = gymnasium.make("sumo_ipl/intersection-v0", render_mode="human", gui_delay_ms=0)
+for seed in (1, 2):  # two episodes: a new sumo-gui each
+    obs, info = env.reset(seed=seed)
+    while not any(env.step(0)[2:4]):
+        pass
+env.close()
+print("ok")
+"""
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run for a display")
+def test_render_mode_human_runs_episodes_in_sumo_gui():
+    run = subprocess.run(["xvfb-run", "-a", sys.executable, "-c", GUI_EPISODES], capture_output=True, text=True,
+                         cwd=ROOT, timeout=300)
+    assert run.returncode == 0 and run.stdout.strip().endswith("ok"), run.stderr[-2000:]

@@ -191,6 +191,8 @@ class IntentionEnv(gymnasium.Env):
                                            sim=self._sim, sumo_args=self._sumo_args)
             self._human_name = opts["human"]
         self._claim()
+        if self.render_mode == "human":  # a new sumo-gui per episode (Sumo reloads through libsumo's
+            self._sim.close()            # simulation.load, which TraCI's client does not have)
         self._stepper.reset(self._seed, setting=opts["setting"], intention=opts["intention"])
         return self._observe(), self._info()
 
