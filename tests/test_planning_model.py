@@ -148,6 +148,7 @@ class _Hold(Planner):
         return Decision(self.action, {})
 
 
+@pytest.mark.sumo
 @pytest.mark.parametrize("net", ["intersection", "lane_merge"])
 def test_one_decision_predicted_by_the_search_is_what_sumo_does(scenarios, net):
     """Issue 17: the search's model is the simulated car. One decision period in SUMO, the robot holding

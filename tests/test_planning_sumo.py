@@ -106,10 +106,8 @@ REAL = [n for n in NAMES if all(p.is_file() for p in model_paths(ROOT / "models"
 @pytest.mark.parametrize("net", ["intersection", "lane_merge", "lane_switch"])
 def test_belief_moves_towards_the_true_intention_of_the_learned_human(net):
     """The issue's criterion with the real tables (issue 3) and the learned human (`--human table`)."""
-    if net not in REAL:
-        pytest.skip(f"models/{net}.policy.npz / .safe.npz not trained yet (run `sumo-ipl train`)")
-    if "table" not in HUMANS:
-        pytest.skip("the learned human driver `--human table` is not registered yet (issue 3)")
+    assert net in REAL, f"models/{net}.policy.npz / .safe.npz are missing: the shipped models must be committed"
+    assert "table" in HUMANS
     sc = scenario.load(ROOT / "networks" / f"{net}.net.xml")
     finals = {"aggressive": [], "conservative": []}
     # (in the safe lane-switch the gap often allows a switch at once: 2 s, too short for a belief)

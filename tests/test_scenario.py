@@ -14,6 +14,7 @@ from sumo_ipl.errors import InputError
 from conftest import NETWORKS, ROOT, SCENARIOS
 
 
+@pytest.mark.sumo
 def test_networks_rebuild_byte_for_byte(tmp_path):
     for name in SCENARIOS:
         for ext in ("nod", "edg", "con"):
@@ -60,6 +61,7 @@ def test_lane_switch_point_is_the_end_of_the_ego_lane(scenarios):
     assert sc.conflict.s_human_m == pytest.approx(lane.getLength())
 
 
+@pytest.mark.sumo
 def test_an_edited_network_moves_the_colliding_point(tmp_path):
     """Shift the minor road and the junction 10 m east in the sources: the point follows."""
     name = "intersection"
@@ -105,6 +107,7 @@ def test_goal_rules(scenarios):
     assert not switch.at_goal(-10.0, switch.ego.depart_lane)
 
 
+@pytest.mark.sumo
 def test_a_route_that_does_not_fit_the_network_is_refused(tmp_path):
     routes = (ROOT / "routes" / "intersection.rou.xml").read_text().replace('edges="W2C C2E"', 'edges="W2C nowhere"')
     bad = tmp_path / "bad.rou.xml"
@@ -129,6 +132,7 @@ def test_contact_zone_entry_from_the_geometry(scenarios):
 TRAFFIC = ROOT / "routes" / "intersection_traffic.scenario.toml"
 
 
+@pytest.mark.sumo
 def test_several_humans_each_meet_the_ego_at_their_own_point():
     sc = scenario.load(NETWORKS / "intersection.net.xml", scenario_file=TRAFFIC)
     first, second = sc.pairs

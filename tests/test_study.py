@@ -110,7 +110,7 @@ def test_killed_study_resumes_to_the_same_table(study_file, tmp_path):
 
 
 def test_dask_cluster_gives_the_local_table(study_file, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # (the test extra installs it: a missing one is a failure, not a skip)
     cfg = load_config(study_file, scenarios=["intersection"])
     run_study(cfg, tmp_path / "local", workers=1, bar=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",

@@ -144,6 +144,7 @@ def test_screening_gives_the_bits_of_testing_every_piece_through_a_bend():
     assert 20 <= np.isfinite(every).sum() < n
 
 
+@pytest.mark.sumo
 def test_the_recorded_tmtc_is_every_piece_tested_row_by_row_on_sumo_traces(scenarios):
     """Real lane-merge episodes (the ego's ramp bends): the TMTC column the co-simulation computed over
     the whole trace at once, screened, equals the TMTC of each row alone with every piece tested, to the bit."""

@@ -130,8 +130,7 @@ def test_rerun_blueprint_shows_the_map_and_the_series(episode, plain_episode, sc
 
 def test_rerun_own_cli_verifies_the_recording(plain_episode, scenarios, tmp_path):
     exe = viz.viewer_executable() or shutil.which("rerun")
-    if exe is None:
-        pytest.skip("the rerun CLI of rerun-sdk is not installed")
+    assert exe is not None, "rerun-sdk, a dependency, installs the rerun CLI; it is missing"
     path = viz.write_rrd(plain_episode.trace, scenarios["lane_switch"], tmp_path / "ep.rrd")
     res = subprocess.run([exe, "rrd", "verify", str(path)], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
