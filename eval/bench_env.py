@@ -122,7 +122,8 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=3000, help="timed env.step calls per scenario of ours (default 3000)")
     ap.add_argument("--highway-steps", type=int, default=300, help="timed env.step calls of HighwayEnv (default 300)")
-    ap.add_argument("--highway-venv", type=Path, default=DEFAULT_VENV, help=f"HighwayEnv's venv (default {DEFAULT_VENV})")
+    ap.add_argument("--highway-venv", type=Path, default=DEFAULT_VENV,
+                    help=f"HighwayEnv's venv, made there if missing (default {DEFAULT_VENV})")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore")

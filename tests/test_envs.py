@@ -57,7 +57,8 @@ def test_the_ids_are_registered_on_import_and_by_module_prefix():
     assert env.unwrapped.scenario.name == "lane_merge" and env.action_space.n == 3
     env.close()
     env = gymnasium.make("sumo_ipl/lane_switch-v0")
-    assert env.action_space.n == 4 and {env.unwrapped.action_index(a) for a in (RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT)} == {3}
+    switches = (RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT)  # either is the env's one switch
+    assert env.action_space.n == 4 and {env.unwrapped.action_index(a) for a in switches} == {3}
     env.close()
 
 

@@ -65,9 +65,10 @@ observations bit for bit; ``reset()`` without a seed draws the episode's seed fr
 random), ``human`` (a driver of :data:`sumo_ipl.humans.HUMANS`); each defaults to the constructor's.
 
 SUMO: libsumo runs one simulation per process, so one env per process (several: a
-``gymnasium.vector.AsyncVectorEnv``, one process each); an env whose SUMO another env (or loading a
-scenario) has reloaded since refuses to step on. ``render_mode="human"`` runs the episode in sumo-gui
-(needs a display; the cars coloured as ``run --gui`` does), otherwise it is refused in one line.
+``gymnasium.vector.AsyncVectorEnv``, one process each); an env whose SUMO another env of the process
+has reloaded since (made or reset) refuses to step on (other code loading SUMO is not seen).
+``render_mode="human"`` runs the episode in sumo-gui, a new one per episode (needs a display; the cars
+coloured as ``run --gui`` does), otherwise it is refused in one line.
 """
 
 from __future__ import annotations
@@ -263,7 +264,7 @@ class IntentionEnv(gymnasium.Env):
         if st is None or st.done:
             raise SimulationError("no episode is running; call reset() first")
         if _OWNER[0] != id(self):
-            raise SimulationError("another sumo_ipl env (or a scenario load) in this process has reloaded SUMO "
+            raise SimulationError("another sumo_ipl env in this process has reloaded SUMO (made or reset) "
                                   "since this episode began; libsumo runs one simulation per process: use one "
                                   "env per process (gymnasium.vector.AsyncVectorEnv) and reset() this one")
         return st
