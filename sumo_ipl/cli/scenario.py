@@ -16,7 +16,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                         description=(
         "Write OUT/NAME.rou.xml, OUT/NAME.scenario.toml and OUT/NAME.sumocfg for NETWORK from the ego's and the "
         "human's paths, after checking that the paths meet (the colliding point from the network's geometry). "
-        "The conflict kind, goal and safe/unsafe ranges follow documented rules (docs/reference.md, 'A scenario from any "
+        "The conflict kind, goal and safe/unsafe ranges follow documented rules (docs/scenarios.md, 'A scenario from any "
         "network'); --safe/--unsafe override single ranges. The scenario is loaded back (SUMO reading the "
         "route file) before anything is written."))
     sc.add_argument("network", help="SUMO network (.net.xml or .net.xml.gz)")
