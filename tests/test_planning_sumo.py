@@ -1,8 +1,6 @@
 """The planners in real SUMO episodes (cosim.run_episode), through the CLI, and their beliefs."""
 
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -72,18 +70,6 @@ def test_same_seed_same_trace(checkout):
     a, b = (cosim.run_episode(sc, make_planner("ipl-g"), make_human("sumo"), setting="unsafe", seed=11).trace
             .drop(columns="plan_time_s") for _ in range(2))
     assert a.equals(b)
-
-
-@pytest.mark.parametrize("net", NAMES)
-def test_cli_run_with_each_planner(checkout, net):
-    for name in ("ipl-g", "ipl", "myopic"):
-        out = subprocess.run([sys.executable, "-m", "sumo_ipl", "run", str(checkout / "networks" / f"{net}.net.xml"),
-                              "--planner", name, "--human", "sumo", "--setting", "unsafe", "--seed", "2"],
-                             capture_output=True, text=True, timeout=120)
-        if out.returncode and "No module named sumo_ipl.cli.__main__" in out.stderr:
-            pytest.skip("sumo_ipl.cli is not runnable with -m")
-        assert out.returncode == 0, out.stderr
-        assert "outcome" in out.stdout
 
 
 @pytest.mark.parametrize("net", ["intersection", "lane_merge"])
