@@ -195,10 +195,19 @@ class Sumo:
             self.load_time_s += time.perf_counter() - t0
         except (self._api.TraCIException, self._api.FatalTraCIError, RuntimeError) as exc:
             # (RuntimeError: libsumo's "unknown exception", e.g. a file that is not XML at all)
-            Sumo._running[self._key] = False
+            self._abandon()
             said = " ".join(str(exc).split())  # SUMO's message may span lines
             raise SimulationError(f"SUMO could not load {net_file} with {route_file}: {said}; "
                                   "check both files with `sumo -n NET -r ROUTES`") from None
+
+    def _abandon(self) -> None:
+        """After a failed start or load: close what is left of our simulation (libsumo may still report one
+        loaded), so that the next load starts afresh instead of taking it for the user's."""
+        try:
+            self._api.close()
+        except (self._api.TraCIException, self._api.FatalTraCIError, RuntimeError):
+            pass  # (nothing was left open)
+        Sumo._running[self._key] = False
 
     def vehicles(self, net_file: str, route_file: str, ids: Sequence[str], max_time_s: float = 3600.0
                  ) -> tuple[dict[str, CarSpec], tuple[str, ...]]:
