@@ -35,6 +35,7 @@ workers = number(int, "workers", 1, 512, "1..512")
 history_length = number(int, "history length", 0, 8, "0..8")
 beta = number(float, "beta", 0.0, math.inf, "0.. (a finite number >= 0)")
 seed = number(int, "seed", 0, 2**31 - 1, "0..2**31-1")
+warmup = number(float, "warm-up", 0.0, 86_400.0, "0..86400 s")
 
 
 def names(text: str) -> list[str]:

@@ -12,6 +12,7 @@ import argparse
 import math
 import shlex
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
 from ..errors import InputError, SimulationError
@@ -19,7 +20,7 @@ from . import options
 
 if TYPE_CHECKING:
     from ..cosim.episode import Episode
-    from ..world.scenario import Scenario
+    from ..world.scenario import Scenario, SumoConfig
     from ..world.sumo import Sumo
 
 
@@ -52,6 +53,8 @@ class RunOptions:
     timing: bool = False
     sumo_args: str | None = None  # as given: split (and refused) where run checks it
     ssm: bool = False
+    begin: float | None = None  # warm-up [s]: the route file's other demand runs this long first (None: 0)
+    load_state: str | None = None  # a state saved by SUMO's --save-state.times to start from
     views: ViewOptions = ViewOptions()
 
     @classmethod
@@ -81,6 +84,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     _add_episode_options(run)
     _add_output_options(run)
     _add_view_options(run)
+    _add_traffic_options(run)
     run.set_defaults(func=cmd_run)
 
 
@@ -126,6 +130,17 @@ def _add_output_options(run: argparse.ArgumentParser) -> None:
                           "minimum (off by default: it costs a SUMO restart per episode)")
 
 
+def _add_traffic_options(run: argparse.ArgumentParser) -> None:
+    """The warm-up: the route file's other demand runs first (docs/episodes.md, "Traffic around the ego")."""
+    run.add_argument("--begin", type=options.warmup, default=None, metavar="S",
+                     help="warm-up [s]: run the route file's other vehicles and flows from 0 to S first, then insert "
+                          "the ego and the humans into that live traffic at their sampled states (default: 0; "
+                          "a .sumocfg's <begin> is taken the same way)")
+    run.add_argument("--load-state", metavar="FILE", dest="load_state",
+                     help="start from a state saved by SUMO (`sumo ... --save-state.times T --save-state.files FILE`), "
+                          "then warm up (--begin) and insert the cars into its traffic")
+
+
 def _add_view_options(run: argparse.ArgumentParser) -> None:
     """A rerun recording, the rerun viewer, sumo-gui."""
     run.add_argument("--rerun", metavar="OUT.rrd", help="write a rerun recording of the episode (open it with `rerun OUT.rrd`)")
@@ -150,13 +165,13 @@ def run_and_report(opts: RunOptions) -> int:
 
     if opts.trace:
         trace_file.check_path(opts.trace)
-    sc = _load_scenario(opts)
+    sc, extra, warmup_s = _traffic(opts, *_load_scenario_and_config(opts))
     planner = make_planner(opts.planner, **({} if opts.beta is None else {"beta": opts.beta}))
     human = make_human(opts.human)
-    simulation = _with_sumo_args(_simulation(opts.views, sc), _split_sumo_args(opts.sumo_args), sc)
+    simulation = _with_sumo_args(_simulation(opts.views, sc), extra, sc)
     ep = cosim.run_episode(sc, planner, human, setting=opts.setting, intention=opts.intention, seed=opts.seed,
                            ssm=opts.ssm, sim=simulation.sumo, sumo_args=simulation.sumo_args,
-                           on_decision=simulation.on_decision)
+                           on_decision=simulation.on_decision, warmup_s=warmup_s)
     if not opts.views.gui:
         simulation.sumo.close()  # SUMO completes its own output files (e.g. --sumo-args "--fcd-output FILE") on close
     _print_summary(opts, ep, sc)
@@ -167,6 +182,108 @@ def run_and_report(opts: RunOptions) -> int:
         simulation.sumo.close()  # (sumo-gui's window stays open until the summary is out)
     _show(opts.views, ep, sc)
     return 0
+
+
+def _load_scenario_and_config(opts: RunOptions) -> tuple[Scenario, SumoConfig | None]:
+    """NETWORK's scenario, or a ``.sumocfg``'s (its network and route file, the scenario description beside
+    it or --scenario) with the configuration read."""
+    from ..world import scenario
+
+    if not scenario.is_sumocfg(opts.network):
+        return _load_scenario(opts), None
+    cfg = scenario.read_sumocfg(opts.network)
+    if opts.routes:
+        raise InputError(f"{opts.network} names its route files itself; leave --routes out (or edit <route-files>)")
+    scenario_file = Path(opts.scenario) if opts.scenario else scenario.sumocfg_scenario(cfg)
+    routes = cfg.routes[0] if len(cfg.routes) == 1 else scenario.scenario_routes(scenario_file)
+    if routes not in cfg.routes:
+        raise InputError(f"{opts.network}'s route files ({', '.join(p.name for p in cfg.routes)}) do not include "
+                         f"{routes.name}, the one of scenario {scenario_file}; add it to <route-files>")
+    sc = scenario.load(cfg.network, routes, scenario_file, models_dir=opts.models, humans=opts.humans)
+    _check_humans(opts.humans, sc)
+    return sc, cfg
+
+
+def _traffic(opts: RunOptions, sc: Scenario, cfg: SumoConfig | None) -> tuple[Scenario, tuple[str, ...], float]:
+    """The scenario (its time limit shortened by an --end), the extra SUMO options and the warm-up [s] from
+    --begin, --load-state, ``--sumo-args`` and a .sumocfg: ``--begin`` is the warm-up, ``--end`` the episode's
+    end (SUMO time: warm-up + time limit), ``--step-length`` must be the scenario's; every clash one line."""
+    from ..cosim.stepper import check_warmup
+    from ..files import check_input
+
+    extra, found = _time_args(_split_sumo_args(opts.sumo_args))
+    given: dict[str, tuple[float, str]] = {}  # option -> (value, where it came from)
+    for key, val in (("begin", opts.begin), ("load-state", opts.load_state)):
+        if val is not None:
+            given[key] = (val, f"--{key}")
+    for key, (val, where) in found.items():
+        if key in given and given[key][0] != val:
+            raise InputError(f"--sumo-args {where} {val} and {given[key][1]} {given[key][0]} disagree; give it once")
+        given.setdefault(key, (val, f"--sumo-args {where}"))
+    if cfg is not None:
+        name = cfg.path.name
+        for key, val in (("begin", cfg.begin_s), ("end", cfg.end_s), ("step-length", cfg.step_length_s)):
+            if val is not None:  # (the command line wins over the configuration, as in SUMO)
+                given.setdefault(key, (val, f"{name}'s <{key}>"))
+        if len(cfg.routes) > 1 or cfg.additional:  # the user's other demand and additionals, as SUMO would load them
+            more = [str(p) for p in (*cfg.routes, *cfg.additional) if p != sc.routes_path.resolve()]
+            extra = ("--additional-files", ",".join(more), *extra)
+    if "step-length" in given and abs(given["step-length"][0] - sc.step_length_s) > 1e-9:
+        val, where = given["step-length"]
+        raise InputError(f"{where} {val:g} s differs from scenario {sc.name}'s step_length_s = {sc.step_length_s:g} s "
+                         f"({sc.scenario_path}); change step_length_s there (decision_period_s a multiple of it), "
+                         "or leave the step length out")
+    warmup_s = check_warmup(given.get("begin", (0.0, ""))[0], sc)
+    if "load-state" in given:
+        check_input(Path(str(given["load-state"][0])), "SUMO state file")
+        extra = ("--load-state", str(given["load-state"][0]), *extra)
+    if "end" in given:
+        end, where = given["end"]
+        if "load-state" in given:
+            raise InputError(f"{where} {end:g} with a loaded state: SUMO's clock starts at the state's time; "
+                             f"give the episode's length as time_limit_s in {sc.scenario_path} instead")
+        limit = end - warmup_s
+        if limit <= 0:
+            raise InputError(f"{where} {end:g} s is not after the warm-up's {warmup_s:g} s; give a later end "
+                             "(the warm-up plus the episode's time limit)")
+        if limit > sc.time_limit_s + 1e-9:
+            raise InputError(f"{where} {end:g} s lies past the end of scenario {sc.name}'s episode (warm-up "
+                             f"{warmup_s:g} s + time_limit_s {sc.time_limit_s:g} s); raise time_limit_s in "
+                             f"{sc.scenario_path}, or give an end of at most {warmup_s + sc.time_limit_s:g} s")
+        if limit < sc.time_limit_s - 1e-9:
+            sc = replace(sc, time_limit_s=limit)
+    return sc, extra, warmup_s
+
+
+#: The SUMO time options ``--sumo-args`` may give, as run's own (see :func:`_traffic`).
+_TIME_ARGS = {"-b": "begin", "--begin": "begin", "-e": "end", "--end": "end", "--step-length": "step-length",
+              "--load-state": "load-state"}
+
+
+def _time_args(extra: tuple[str, ...]) -> tuple[tuple[str, ...], dict[str, tuple[float | str, str]]]:
+    """``extra`` without its time options, and those as {name: (value, the option as given)}."""
+    rest, found, i = [], {}, 0
+    while i < len(extra):
+        opt, _, inline = extra[i].partition("=")
+        key = _TIME_ARGS.get(opt)
+        if key is None:
+            rest.append(extra[i])
+            i += 1
+            continue
+        if inline:
+            text, i = inline, i + 1
+        elif i + 1 < len(extra):
+            text, i = extra[i + 1], i + 2
+        else:
+            raise InputError(f"--sumo-args {opt} needs a value; give e.g. \"{opt} 60\"")
+        if key == "load-state":
+            found[key] = (text, opt)
+            continue
+        try:
+            found[key] = (float(text), opt)
+        except ValueError:
+            raise InputError(f"--sumo-args {opt} {text!r} is not a number of seconds; give e.g. \"{opt} 60\"") from None
+    return tuple(rest), found
 
 
 def _load_scenario(opts: RunOptions) -> Scenario:

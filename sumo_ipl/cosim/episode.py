@@ -24,7 +24,7 @@ __all__ = ["LANE_SWITCH_REQUEST_M", "NEAR_RADIUS_M", "OUTCOMES", "Episode", "epi
 def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, setting: str = "safe",
                 intention: str | Sequence[str] = "random", seed: int = 0, initial: InitialState | None = None,
                 sim: Sumo | None = None, sumo_args: tuple[str, ...] = (), ssm: bool = False,
-                on_decision: OnDecision | None = None) -> Episode:
+                on_decision: OnDecision | None = None, warmup_s: float = 0.0) -> Episode:
     """Run one episode in SUMO and return it.
 
     Every human of the scenario (``Scenario.pairs``) is driven by its own copy of ``human``, with its
@@ -33,11 +33,13 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
     left running for the next episode, as is the one made here when ``sim`` is not given);
     ``sumo_args`` are extra SUMO options; ``ssm`` adds SUMO's own TTC (its SSM device) as the trace
     column ``ssm_ttc_s`` (SUMO is closed after the episode, so that the device writes its output);
-    ``on_decision`` is called after every decision (e.g. to colour the cars in sumo-gui).
+    ``on_decision`` is called after every decision (e.g. to colour the cars in sumo-gui); ``warmup_s``
+    runs the route file's other demand that long before the cars are inserted into it (docs/episodes.md,
+    "Traffic around the ego: warm-up").
     """
     # (the Sumo is passed in, so that closing the stepper leaves it running for the next episode)
     stepper = EpisodeStepper(scenario, planner, human, sim=sim or Sumo(), sumo_args=sumo_args, ssm=ssm,
-                             on_decision=on_decision)
+                             on_decision=on_decision, warmup_s=warmup_s)
     with stepper:
         stepper.reset(seed, setting=setting, intention=intention, initial=initial)
         while not stepper.done:

@@ -119,8 +119,13 @@ class EpisodeStepper:
     """
 
     def __init__(self, scenario: Scenario, planner: Planner, human: HumanDriver, *, sim: Sumo | None = None,
-                 sumo_args: tuple[str, ...] = (), ssm: bool = False, on_decision: OnDecision | None = None):
+                 sumo_args: tuple[str, ...] = (), ssm: bool = False, on_decision: OnDecision | None = None,
+                 warmup_s: float = 0.0):
         self.scenario, self.planner, self.human = scenario, planner, human
+        self.warmup_s = check_warmup(warmup_s, scenario)
+        #: the background cars removed from the ego's or a human's insertion spot after the warm-up
+        self.blockers_removed: tuple[str, ...] = ()
+        self._warm_steps, self._t_insert = 0, 0.0
         self.sim, self._owns_sim = sim or Sumo(), sim is None
         self.sumo_args, self.ssm, self.on_decision = tuple(sumo_args), ssm, on_decision
         self._views = scenario.pairs
@@ -144,12 +149,16 @@ class EpisodeStepper:
     # -- an episode's life -------------------------------------------------------------------------------
 
     def reset(self, seed: int = 0, *, setting: str = "safe", intention: str | Sequence[str] = "random",
-              initial: InitialState | None = None) -> None:
+              initial: InitialState | None = None, warmup_s: float | None = None) -> None:
         """Start an episode: draw its intentions and initial state from ``seed`` (unless ``initial`` is
         given), (re)load SUMO, insert the cars, and take row 0 (the first decision). ``intention`` is one
-        name for every human, ``random`` (each drawn with probability 1/2), or one name per human."""
+        name for every human, ``random`` (each drawn with probability 1/2), or one name per human.
+        ``warmup_s`` (default: the stepper's) runs the route file's other demand that long first, and the
+        cars are inserted into that live traffic (docs/episodes.md, "Traffic around the ego: warm-up")."""
         if self._closed:
             raise SimulationError("this episode stepper is closed; make a new EpisodeStepper")
+        if warmup_s is not None:
+            self.warmup_s = check_warmup(warmup_s, self.scenario)
         self._live, self._episode, self.outcome = False, None, None
         self._release_ssm()
         human_rngs, planner_rng = self._draw_start(seed, setting, intention, initial)
@@ -326,11 +335,22 @@ class EpisodeStepper:
         if self._ssm_dir:
             sumo_args = (*sumo_args, *Sumo.ssm_options(sc.ego.id, self._ssm_file))
         self.sim.load(str(sc.network_path), str(sc.routes_path), sc.step_length_s, seed, sumo_args)
+        self._warm_steps = round(self.warmup_s / sc.step_length_s)
+        if self._warm_steps:  # the user's demand runs first; ours is kept out of it (inserted below)
+            self.sim.warm_up(self._warm_steps, (sc.ego.id, *self._human_ids))
+        self._t_insert = self.sim.time_s()  # (0 but after a warm-up or a loaded --load-state)
 
     def _insert_cars(self) -> None:
         """Insert the ego and the humans at the initial state, step once, check they departed, take control
         of them (the humans only when policy-driven) and watch them (and the background near the ego)."""
         sim, ego = self.sim, self._ego
+        self.blockers_removed = ()
+        if self._t_insert:  # into live traffic (a warm-up, a loaded state): a background car in an insertion spot is removed
+            spots = [(ego, self._pos_r, self.initial.v_R_mps),
+                     *((car, v.depart_pos_m(st)[1], st.v_H_mps) for v, car, st in zip(self._views, self._cars,
+                                                                                     self._states))]
+            self.blockers_removed = tuple(b for car, pos, speed in spots for b in sim.clear_spot(
+                car.edges[0], car.depart_lane, pos, car.length_m, speed, keep=(ego.id, *self._human_ids)))
         sim.insert(ego.id, ego.edges, ego.vtype, ego.depart_lane, self._pos_r, self.initial.v_R_mps)
         for v, car, d, it, st in zip(self._views, self._cars, self._drivers, self.intentions, self._states):
             sim.insert(car.id, car.edges, d.vtype(v, it), car.depart_lane, v.depart_pos_m(st)[1], st.v_H_mps)
@@ -508,8 +528,28 @@ class EpisodeStepper:
             with self._ssm_dir:
                 ttc = self.sim.ssm_ttc(self._ssm_file, ego_id, self._cars[0].id)
             self._ssm_dir = None
-            cols["ssm_ttc_s"] = [ttc.get(round(t, 6), math.nan) for t in cols["time_s"]]
+            t0 = self._t_insert  # (SSM's times are SUMO's: after a warm-up or a loaded state, not the trace's)
+            cols["ssm_ttc_s"] = [ttc.get(round(t + t0, 6) if t0 else round(t, 6), math.nan) for t in cols["time_s"]]
         return pd.DataFrame(cols, copy=False)  # (the arrays are this frame's own)
+
+
+#: The longest warm-up [s] taken (a day of the user's demand).
+MAX_WARMUP_S = 86_400.0
+
+
+def check_warmup(warmup_s: float, scenario: Scenario) -> float:
+    """A warm-up [s] that is a whole number of the scenario's steps in 0..MAX_WARMUP_S (an InputError if not)."""
+    try:
+        w = float(warmup_s)
+    except (TypeError, ValueError):
+        raise InputError(f"warm-up {warmup_s!r} is not a number of seconds; give e.g. --begin 60") from None
+    if not (math.isfinite(w) and 0.0 <= w <= MAX_WARMUP_S):
+        raise InputError(f"warm-up {warmup_s!r} s is out of range 0..{MAX_WARMUP_S:g} s; give e.g. --begin 60")
+    steps = round(w / scenario.step_length_s)
+    if abs(steps * scenario.step_length_s - w) > 1e-6:
+        raise InputError(f"warm-up {w:g} s is not a whole number of scenario {scenario.name}'s "
+                         f"{scenario.step_length_s:g} s steps; give a multiple of {scenario.step_length_s:g} s")
+    return w
 
 
 def _combined(pairs: list[Observation]) -> Observation:

@@ -15,6 +15,9 @@ Format (paths relative to the file; schema :class:`StudyFile`, every key optiona
     # human = "table"                      # the older spelling of a one-element list
     p_conservative = 0.5                   # P(the human is conservative) per run
     keep_traces = false                    # also save every episode's trace in OUT/traces/
+    # warmup_s = 60.0                      # the route files' other demand runs this long before each
+                                           # episode's cars are inserted into it (0..86400 s, whole steps;
+                                           # default 0: an empty network, as before)
 
     [heuristic]
     k = [1, 2, 3, 4]                       # all run; the best k is reported as "heuristic"
@@ -87,6 +90,7 @@ class StudyFile(Strict):
     human: Name | None = None
     p_conservative: Annotated[float, Field(ge=0, le=1)] = 0.5
     keep_traces: bool = False
+    warmup_s: Annotated[float, Field(ge=0, le=86_400, allow_inf_nan=False)] = 0.0
     heuristic: HeuristicSection = HeuristicSection()
     beta: BetaSection = BetaSection()
 
@@ -125,6 +129,7 @@ class StudyConfig:
     scenario_files: dict = field(default_factory=dict)
     models_dir: Path | None = None  # None: each scenario's own models folder
     extra: dict = field(default_factory=dict)
+    warmup_s: float = 0.0  # the route files' other demand runs this long before every episode
 
     @property
     def needs_beta(self) -> bool:
@@ -148,6 +153,8 @@ class StudyConfig:
         d.pop("keep_traces")
         d.pop("extra")
         d.pop("models_dir")  # where the models lie, like where the networks lie, is not a result
+        if not self.warmup_s:  # (absent without a warm-up: earlier studies keep their fingerprint)
+            d.pop("warmup_s")
         if self.scenario_files:  # (absent for named scenarios: earlier studies keep their fingerprint)
             d["scenario_files"] = {sc: hashlib.sha256(f.read_bytes()).hexdigest()
                                    for sc, (f, _) in self.scenario_files.items()}
@@ -159,6 +166,8 @@ class StudyConfig:
         """The config as JSON data; the networks folder relative to ``relative_to`` when given."""
         d = asdict(self)
         d.pop("extra")
+        if not self.warmup_s:
+            d.pop("warmup_s")
 
         def rel(p):
             return os.path.relpath(p, relative_to) if relative_to else str(p)
@@ -213,7 +222,7 @@ def load_config(path: str | Path, *, runs: int | None = None, scenarios: list[st
         p_conservative=f.p_conservative, heuristic_k=tuple(f.heuristic.k),
         beta_sweep=tuple(float(b) for b in f.beta.sweep), beta_sweep_runs=f.beta.sweep_runs,
         beta=None if f.beta.value is None else float(f.beta.value), keep_traces=f.keep_traces,
-        scenario_files=files, models_dir=models_dir,
+        scenario_files=files, models_dir=models_dir, warmup_s=float(f.warmup_s),
     )
     _check(models_dir is None or models_dir.is_dir(), f"{where}: models folder {str(models_dir)!r} does not exist; "
            "fix 'models' (relative to the study file) or train into it (`sumo-ipl train --out DIR`)")

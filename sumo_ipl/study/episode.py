@@ -82,7 +82,8 @@ def run_task(task: Task) -> tuple[dict, dict]:
             sc = _CACHE[key] = scenario_mod.resolve(task.network, models_dir=task.models_dir)
         others = further_intentions(task, len(sc.pairs))
         ep = cosim.run_episode(sc, make_planner(task.planner, **dict(task.params)), make_human(task.human),
-                               setting=task.setting, intention=(task.intention, *others), seed=task.seed, sim=sim)
+                               setting=task.setting, intention=(task.intention, *others), seed=task.seed, sim=sim,
+                               warmup_s=task.warmup_s)
         if others:
             rec["other_intentions"] = list(others)
         m, tr = ep.metrics, ep.trace

@@ -33,6 +33,7 @@ class Task:
     keep_trace_dir: str | None = None
     models_dir: str | None = None  # None: the scenario's own models folder
     p_conservative: float = 0.5  # of every further human (the first's intention is drawn already)
+    warmup_s: float = 0.0  # the route file's other demand runs this long first (the study's warmup_s)
 
     @property
     def key(self) -> str:
@@ -95,4 +96,4 @@ def _task(cfg, out, phase, sc, st, human, label, planner, params, run) -> Task:
     traces = str(Path(out) / "traces") if cfg.keep_traces and out is not None else None
     return Task(phase, sc, cfg.source(sc), st, label, planner, params, run, seed,
                 _intention(u, cfg.p_conservative), human, traces,
-                None if cfg.models_dir is None else str(cfg.models_dir), cfg.p_conservative)
+                None if cfg.models_dir is None else str(cfg.models_dir), cfg.p_conservative, cfg.warmup_s)

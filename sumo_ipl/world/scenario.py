@@ -422,3 +422,93 @@ def _defined_ids(path: Path) -> list[str]:
     ids = [f"{e.id}{'.*' if e.name == 'flow' else ''}"
            for e in sumolib.xml.parse(str(path), ["vehicle", "trip", "flow"]) if e.hasAttribute("id")]
     return sorted(ids)[:20]
+
+
+# -- a SUMO configuration (``run X.sumocfg``) ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SumoConfig:
+    """What sumo-ipl takes from a ``.sumocfg``: its network, route files and additional files (paths
+    resolved against the file), and its time options (None: not set). The rest of its options are
+    SUMO's to apply in plain SUMO; sumo-ipl sets its own (docs/episodes.md, "Traffic around the ego")."""
+
+    path: Path
+    network: Path
+    routes: tuple[Path, ...]
+    additional: tuple[Path, ...] = ()
+    begin_s: float | None = None
+    end_s: float | None = None
+    step_length_s: float | None = None
+
+
+def is_sumocfg(spec: str | Path) -> bool:
+    """Does ``spec`` name a SUMO configuration (``*.sumocfg``)?"""
+    return str(spec).endswith(".sumocfg")
+
+
+def read_sumocfg(path: str | Path) -> SumoConfig:
+    """Read a ``.sumocfg`` (root ``configuration`` or ``sumoConfiguration``; options as
+    ``<net-file value="..."/>`` in any section): its files and time options, or an InputError in one line."""
+    import xml.etree.ElementTree as ET
+
+    path = Path(path)
+    check_input(path, "SUMO configuration")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise InputError(f"SUMO configuration {str(path)!r} is not XML ({exc}); give a file written by "
+                         "`sumo --save-configuration`") from None
+    opts = {el.tag: el.get("value") for section in root for el in section if el.get("value") is not None}
+
+    def files(key: str) -> tuple[Path, ...]:
+        return tuple((path.parent / f.strip()).resolve() for f in (opts.get(key) or "").split(",") if f.strip())
+
+    def seconds(key: str) -> float | None:
+        if opts.get(key) is None:
+            return None
+        try:
+            return float(opts[key])
+        except ValueError:
+            raise InputError(f"{str(path)!r}: <{key} value={opts[key]!r}/> is not a number of seconds "
+                             "(sumo-ipl reads times in seconds); fix it") from None
+
+    net = files("net-file")
+    if len(net) != 1:
+        raise InputError(f"SUMO configuration {str(path)!r} names {len(net)} networks (<net-file>); give it one")
+    routes = files("route-files")
+    if not routes:
+        raise InputError(f"SUMO configuration {str(path)!r} names no route file (<route-files>); add the one "
+                         "with the ego and the human (e.g. from `sumo-ipl scenario`)")
+    return SumoConfig(path, net[0], routes, files("additional-files"), seconds("begin"), seconds("end"),
+                      seconds("step-length"))
+
+
+def sumocfg_scenario(cfg: SumoConfig) -> Path:
+    """The scenario description of a ``.sumocfg``: ``X.scenario.toml`` beside ``X.sumocfg``, else the one
+    scenario file beside it whose routes are one of the configuration's route files; an InputError if none."""
+    own = cfg.path.with_name(cfg.path.name.removesuffix(".sumocfg") + ".scenario.toml")
+    if own.is_file():
+        return own
+    matches = []
+    for candidate in sorted(cfg.path.parent.glob("*.scenario.toml")):
+        try:
+            routes = scenario_routes(candidate)
+        except InputError:
+            continue
+        if routes in cfg.routes:
+            matches.append(candidate)
+    if len(matches) == 1:
+        return matches[0]
+    why = "none of the scenario files beside it uses its route files" if not matches else \
+        f"{len(matches)} scenario files beside it use its route files ({', '.join(m.name for m in matches)})"
+    raise InputError(f"no scenario description for {str(cfg.path)!r}: no {own.name} and {why}; give one with "
+                     "--scenario FILE (write one with `sumo-ipl scenario NET --routes ROUTES`)")
+
+
+def scenario_routes(scenario_file: str | Path) -> Path:
+    """The route file a scenario description names (its ``routes``, default ``NAME.rou.xml`` beside it), resolved."""
+    scenario_file = Path(scenario_file)
+    doc = read_toml(scenario_file, "scenario file")
+    name = scenario_file.name.removesuffix(".scenario.toml").removesuffix(".toml")
+    return (scenario_file.parent / str(doc.get("routes", f"{name}.rou.xml"))).resolve()

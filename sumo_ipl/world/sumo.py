@@ -303,8 +303,59 @@ class Sumo:
             self._api.vehicle.add(vehicle_id, route_id, typeID=vtype, depart="now",
                                 departLane=str(lane), departPos=repr(pos_m), departSpeed=repr(speed_mps))
         except self._api.TraCIException as exc:
+            if vtype not in self._api.vehicletype.getIDList():  # e.g. a --load-state of another simulation
+                raise SimulationError(f"SUMO refused to add {vehicle_id!r}: vType {vtype!r} is not defined in the "
+                                      f"loaded simulation (it has {sorted(self._api.vehicletype.getIDList())[:10]}); "
+                                      "define it in the scenario's route file, or save the state from a "
+                                      "simulation that ran that route file") from None
             raise SimulationError(f"SUMO refused to add {vehicle_id!r} (route {route_id!r}, vType "
                                   f"{vtype!r}): {exc}; check the route file") from None
+
+    def warm_up(self, steps: int, keep_out: Sequence[str]) -> None:
+        """Run the loaded demand for ``steps`` SUMO steps (a warm-up: the route file's other vehicles and
+        flows fill the network) with the vehicles ``keep_out`` (the ego, the humans, which sumo-ipl inserts
+        itself afterwards) taken out of the route file's demand as soon as SUMO loads them."""
+        api, keep = self._api, set(keep_out)
+        v = api.vehicle
+        t0 = time.perf_counter()
+        try:
+            for _ in range(steps):
+                for vid in keep.intersection(v.getLoadedIDList()):
+                    v.remove(vid)
+                api.simulationStep()
+            for vid in keep.intersection(v.getLoadedIDList()):
+                v.remove(vid)
+        except api.TraCIException as exc:
+            raise SimulationError(f"SUMO failed during the warm-up at t = {api.simulation.getTime():g} s: "
+                                  f"{exc}; check the route file with `sumo -n NET -r ROUTES`") from None
+        self.step_time_s += time.perf_counter() - t0
+
+    def clear_spot(self, edge: str, lane: int, pos_m: float, length_m: float, speed_mps: float,
+                   keep: Sequence[str] = ()) -> tuple[str, ...]:
+        """Remove the background cars that block an insertion at (``edge``, ``lane``, ``pos_m`` front bumper)
+        of a car ``length_m`` long at ``speed_mps``: those whose body overlaps it or lies within their minGap
+        of it, and those behind it that could not stop behind it (bumper gap under their speed x 1 s plus the
+        difference of the two braking distances at their decel, plus their minGap). Cars in ``keep`` stay.
+        Returns the ids removed."""
+        v, lane_id = self._api.vehicle, f"{edge}_{lane}"
+        try:
+            on_lane = self._api.lane.getLastStepVehicleIDs(lane_id)
+        except self._api.TraCIException:
+            return ()
+        removed = []
+        back = pos_m - length_m
+        for vid in on_lane:
+            if vid in keep:
+                continue
+            front = v.getLanePosition(vid)
+            gap_ahead = front - v.getLength(vid) - pos_m  # its back bumper ahead of our front
+            gap_behind = back - front  # our back bumper ahead of its front
+            min_gap, speed, decel = v.getMinGap(vid), v.getSpeed(vid), max(v.getDecel(vid), 0.1)
+            need_behind = min_gap + speed * 1.0 + max(0.0, (speed**2 - speed_mps**2) / (2 * decel))
+            if (gap_ahead < min_gap and gap_behind < need_behind):
+                v.remove(vid, tc.REMOVE_VAPORIZED)
+                removed.append(vid)
+        return tuple(removed)
 
     def check_departed(self, *vehicle_ids: str) -> None:
         """Raise unless every car is on the road (``vehicle.add`` can be silently delayed)."""
