@@ -189,3 +189,31 @@ def test_a_study_takes_a_warm_up(tmp_path):
     assert task.warmup_s == 20.0
     rec, _ = run_task(task)
     assert rec["outcome"] in ("goal", "timeout", "collision", "human_left"), rec
+
+
+DEMAND = """<routes>
+    <vType id="bg" vClass="passenger" length="5.00" minGap="2.50" maxSpeed="8.33" sigma="0.5"/>
+    <route id="west_east" edges="W2C C2E"/>
+    <flow id="behind" type="bg" route="west_east" begin="0" end="200" period="4" departSpeed="max"/>
+</routes>
+"""
+
+
+def test_scenario_routes_keeps_the_route_files_demand(tmp_path, capsys):
+    demand = tmp_path / "demand.rou.xml"
+    demand.write_text(DEMAND)
+    code, _, err = cli(capsys, "scenario", NET, "--routes", demand, "--ego", "west_east", "--human", "S2C C2N",
+                       "--name", "x", "--out", tmp_path)
+    assert code == 0, err
+    written = (tmp_path / "x.rou.xml").read_text()
+    assert '<flow id="behind"' in written and '<vType id="bg"' in written and '<route id="west_east"' in written
+    toml = tmp_path / "x.scenario.toml"
+    toml.write_text(toml.read_text().replace('name = "x"\n', 'name = "x"\nmodels = "intersection"\n', 1))
+    code, _, err = cli(capsys, "run", toml, "--begin", "20", "--models", ROOT / "models", "--trace", tmp_path / "t.parquet")
+    assert code == 0, err
+    assert (pd.read_parquet(tmp_path / "t.parquet").nearest_id.str.startswith("behind.")).any()
+    # an id the written file gives its own cars is refused in one line
+    demand.write_text(DEMAND.replace('id="bg"', 'id="ego"').replace('type="bg"', 'type="ego"'))
+    code, _, err = cli(capsys, "scenario", NET, "--routes", demand, "--ego", "west_east", "--human", "S2C C2N",
+                       "--name", "y", "--out", tmp_path)
+    assert code == 2 and "vType 'ego'" in err and "rename it" in err

@@ -54,6 +54,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     ego = mk.route_edges(net, args.ego, "ego", routes)
     human = mk.route_edges(net, args.human, "human", routes)
     made = mk.make(network, ego, human, name, args.ego_lane, args.human_lane, overrides, net=net)
+    made = mk.with_demand(made, routes) if routes else made  # the user's own traffic stays in the route file
     paths = mk.write(made, network, Path(args.out), overwrite=args.overwrite)
     print(f"{name}: {made.conflict} ({made.goal}), ego {' '.join(ego)}, human {' '.join(human)}, colliding point "
           f"{made.point_m[0]:.1f}, {made.point_m[1]:.1f} m")

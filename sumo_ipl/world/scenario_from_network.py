@@ -332,3 +332,40 @@ def _sumocfg_xml(name, sublane) -> str:
     </processing>
 </configuration>
 """
+
+
+#: What a route file's demand is made of (``scenario --routes R`` keeps these elements of R).
+DEMAND_TAGS = ("vType", "vTypeDistribution", "route", "routeDistribution", "vehicle", "trip", "flow", "person",
+               "personFlow", "container", "containerFlow", "interval")
+#: The ids the written route file gives its own elements, per kind.
+OWN_IDS = {"vType": ("ego", "human", "human_aggressive", "human_conservative"),
+           "route": ("ego_route", "human_route"), "vehicle": ("ego", "human")}
+
+
+def with_demand(made: Made, routes: Path) -> Made:
+    """``made`` with the demand of ``routes`` (its vTypes, routes, vehicles, trips, flows, ...) copied into
+    the written route file after the ego and the human: plain SUMO and a warm-up (``run --begin S``) run the
+    user's own traffic around them. An id of R that the written file uses for its own cars is refused."""
+    import dataclasses
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(routes).getroot()
+    except ET.ParseError as exc:
+        raise InputError(f"route file {str(routes)!r} is not XML ({exc}); fix it") from None
+    kept = []
+    for el in root:
+        if el.tag not in DEMAND_TAGS:
+            continue
+        kind = "vehicle" if el.tag in ("vehicle", "trip", "flow") else el.tag
+        if el.get("id") in OWN_IDS.get(kind, ()):
+            raise InputError(f"route file {str(routes)!r} has a {el.tag} {el.get('id')!r}, an id the scenario's "
+                             f"route file gives its own {kind}; rename it in {routes.name} (ids taken: "
+                             f"{', '.join(OWN_IDS[kind])})")
+        el.tail = None
+        kept.append("    " + ET.tostring(el, encoding="unicode").strip())
+    if not kept:
+        return made
+    demand = (f"    <!-- the demand of {routes.name} (SUMO-driven background traffic), copied by sumo-ipl scenario -->\n"
+              + "\n".join(kept) + "\n")
+    return dataclasses.replace(made, routes_xml=made.routes_xml.replace("</routes>\n", demand + "</routes>\n"))
