@@ -124,7 +124,9 @@ def test_cli_export_every_format_next_to_the_trace(tmp_path, capsys):
     assert main(["export", str(src), "--network", str(NETWORKS / "lane_switch.net.xml")]) == 0
     assert main(["export", str(src), "--format", "parquet"]) == 0
     assert main(["export", str(src), "--format", "csv", "-o", str(tmp_path / "copy.csv")]) == 0
-    assert {p.name for p in tmp_path.iterdir()} == {"ep.csv", "ep.fcd.xml", "ep.parquet", "copy.csv"}
+    assert {p.name for p in tmp_path.iterdir()} == {"ep.csv", "ep.csv.json", "ep.fcd.xml", "ep.parquet", "copy.csv",
+                                                     "copy.csv.json"}  # (a CSV's metadata beside it)
+    assert trace_file.read_metadata(tmp_path / "copy.csv") == trace_file.read_metadata(tmp_path / "ep.parquet")
     fcd = _read_fcd(tmp_path / "ep.fcd.xml")
     assert len(fcd) == len(trace_file.load(src))
     assert next(iter(fcd.values()))["human"].type in ("human_aggressive", "human_conservative")
@@ -193,7 +195,7 @@ def _bad_traces(tmp_path: Path) -> dict[str, Path]:
     ("good", ["-o", "{tmp}/dir.fcd.xml"], "is a folder"),
     ("good", ["-o", "{tmp}/good.parquet/x.fcd.xml"], "which is a file, not a folder"),
     ("good", ["-o", "{tmp}/" + "n" * 246 + ".fcd.xml"], "too long for this file system"),
-    ("good", ["--format", "replay"], "a replay needs the trace's network; pass --network NET"),
+    ("good", ["--format", "replay"], "a replay needs the trace's scenario .*; pass --scenario FILE"),
     ("good", ["--format", "replay", "--network", str(NETWORKS / "intersection.net.xml"), "-o", "{tmp}/x.xml"],
      "must end in .sumocfg"),
 ])

@@ -38,17 +38,30 @@ distance to that human's point --, ``intention_human2``, ``a_H_mps2_human2``, ``
 
 ``plan_time_s`` is wall-clock time and differs from run to run; :func:`save` leaves it out unless
 asked (``timing=True``), so that the same seed gives a byte-identical file.
+
+A trace describes itself (docs/formats.md, "Trace metadata"): :func:`describe` gathers what the run knew
+(scenario, its files, seed, setting, planner and its parameters, human, intentions, SUMO and sumo-ipl
+versions) and :func:`save` stores it in the Parquet file's key-value metadata under :data:`META_KEY`, or
+for a CSV in a JSON file beside it (``X.csv`` -> ``X.csv.json``). :func:`read_metadata` reads it back,
+checked (:class:`TraceMeta`); :meth:`TraceMeta.find` resolves its paths, relative to the trace first.
 """
 
 from __future__ import annotations
 
+import json
+import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal, Mapping
 
 import numpy as np
 import pandas as pd
 
 from ..errors import InputError
-from ..files import atomic_write, check_input, check_output
+from ..files import atomic_file, atomic_write, check_input, check_output
+from ..parsing import Strict, parse
+
+if TYPE_CHECKING:
+    from ..world.scenario import Scenario
 
 FORMATS = (".parquet", ".csv")
 TIMING_COLUMNS = ("plan_time_s",)
@@ -56,19 +69,191 @@ TIMING_COLUMNS = ("plan_time_s",)
 EMPTY_TEXT_COLUMNS = ("nearest_id", "collision_with", "collisions_other")
 
 
+#: The Parquet key-value metadata key of a trace's description, and the ``format`` value it holds.
+META_KEY = b"sumo_ipl.trace"
+META_FORMAT = "sumo_ipl.trace/1"
+META_FIX = "write the trace again with `sumo-ipl run --trace`"
+
+
+class TracePath(Strict):
+    """A file the trace names: absolute when written, and relative to the trace's folder."""
+
+    path: str
+    relative: str | None = None
+
+
+class TraceMeta(Strict):
+    """What a trace was run from (docs/formats.md, "Trace metadata")."""
+
+    format: Literal["sumo_ipl.trace/1"]
+    sumo_ipl_version: str
+    sumo_version: str
+    scenario: str
+    scenario_file: TracePath | None = None
+    network: TracePath | None = None
+    routes: TracePath | None = None
+    models: TracePath | None = None
+    ego: str | None = None
+    humans: list[str] = []
+    seed: int | None = None
+    setting: str | None = None
+    planner: str | None = None
+    planner_params: dict[str, Any] = {}
+    human: str | None = None
+    intentions: list[str] = []
+
+    def find(self, key: str, trace_path: str | Path) -> Path | None:
+        """The file ``key`` names (``scenario_file``, ``network``, ``routes``, ``models``): relative to
+        the trace's folder if it is there (the trace moved with its files), else the absolute path if that
+        exists; None when the metadata names none or neither exists."""
+        entry = getattr(self, key)
+        if entry is None:
+            return None
+        here = Path(trace_path).resolve().parent
+        for cand in ([here / entry.relative] if entry.relative else []) + [Path(entry.path)]:
+            if cand.exists():
+                return cand.resolve()
+        return None
+
+
+def _versions() -> tuple[str, str]:
+    from importlib import metadata
+
+    def version(*dists: str) -> str:
+        for d in dists:
+            try:
+                return metadata.version(d)
+            except metadata.PackageNotFoundError:
+                pass
+        return "unknown"
+    return version("sumo-ipl"), version("eclipse-sumo", "libsumo", "sumolib")
+
+
+def describe(sc: Scenario, *, seed: int | None = None, setting: str | None = None, planner: str | None = None,
+             planner_params: Mapping[str, Any] | None = None, human: str | None = None,
+             intentions: tuple[str, ...] | list[str] = ()) -> dict:
+    """The metadata of a trace of ``sc`` (a plain dict, paths absolute; :func:`save` adds the relative ones)."""
+    ours, sumo_v = _versions()
+    files = {"scenario_file": sc.scenario_path, "network": sc.network_path, "routes": sc.routes_path,
+             "models": sc.models_dir}
+    return {"format": META_FORMAT, "sumo_ipl_version": ours, "sumo_version": sumo_v, "scenario": sc.name,
+            **{k: {"path": str(Path(p).resolve())} for k, p in files.items() if p is not None},
+            "ego": sc.ego.id, "humans": [p.human.id for p in sc.pairs], "seed": seed, "setting": setting,
+            "planner": planner, "planner_params": {k: _plain(v) for k, v in dict(planner_params or {}).items()},
+            "human": human, "intentions": list(intentions)}
+
+
+def describe_episode(sc: Scenario, episode, planner: str | None = None,
+                     planner_params: Mapping[str, Any] | None = None) -> dict:
+    """:func:`describe` with what a finished :class:`~sumo_ipl.cosim.stepper.Episode` knows."""
+    return describe(sc, seed=episode.seed, setting=episode.setting, planner=planner or episode.planner,
+                    planner_params=planner_params, human=episode.human,
+                    intentions=tuple(episode.intentions or (episode.intention,)))
+
+
+def _plain(v: Any) -> Any:
+    """A parameter value as JSON holds it (numpy scalars -> Python)."""
+    return v.item() if isinstance(v, np.generic) else v
+
+
+def metadata_path(path: str | Path) -> Path:
+    """Where a CSV trace's metadata lies: ``X.csv`` -> ``X.csv.json``."""
+    path = Path(path)
+    return path.with_name(path.name + ".json")
+
+
+def _placed(meta: Mapping, path: Path) -> bytes:
+    """``meta`` checked, its paths given relative to ``path``'s folder too, as JSON bytes."""
+    meta = dict(meta)
+    folder = path.resolve().parent
+    for key in ("scenario_file", "network", "routes", "models"):
+        entry = meta.get(key)
+        if isinstance(entry, Mapping):
+            entry = dict(entry)
+            try:
+                entry["relative"] = os.path.relpath(entry["path"], folder)
+            except ValueError:  # (another drive)
+                entry.pop("relative", None)
+            meta[key] = entry
+    parse(TraceMeta, meta, "trace metadata", "a bug: report it")
+    return json.dumps(meta, sort_keys=True, allow_nan=False).encode("utf-8")
+
+
 def check_path(path: str | Path) -> Path:
     """Validate a trace path before any work is done: a known extension and an existing folder."""
     return check_output(path, FORMATS, "trace file")
 
 
-def save(trace: pd.DataFrame, path: str | Path, timing: bool = False) -> Path:
-    """Write ``trace`` as Parquet or CSV (by extension), atomically: a failed write leaves nothing."""
+def save(trace: pd.DataFrame, path: str | Path, timing: bool = False, meta: Mapping | TraceMeta | None = None) -> Path:
+    """Write ``trace`` as Parquet or CSV (by extension), atomically: a failed write leaves nothing.
+
+    ``meta`` (:func:`describe`, or a :class:`TraceMeta` read from another trace) goes into the Parquet
+    metadata, or into the CSV's ``X.csv.json`` (both files written or neither); without it a CSV's old
+    ``X.csv.json`` is removed, so that it never describes another trace."""
     path = check_path(path)
     if not timing:
         trace = trace.drop(columns=[c for c in TIMING_COLUMNS if c in trace.columns])
+    if isinstance(meta, TraceMeta):
+        meta = meta.model_dump(mode="json")
+    blob = None if meta is None else _placed(meta, path)
     if path.suffix.lower() == ".parquet":
-        return atomic_write(path, lambda tmp: trace.to_parquet(tmp, index=False))
-    return atomic_write(path, lambda tmp: trace.to_csv(tmp, index=False))
+        if blob is None:
+            return atomic_write(path, lambda tmp: trace.to_parquet(tmp, index=False))
+        return atomic_write(path, lambda tmp: _write_parquet(trace, tmp, blob))
+    side = metadata_path(path)
+    if blob is None:
+        atomic_write(path, lambda tmp: trace.to_csv(tmp, index=False))
+        side.unlink(missing_ok=True)
+        return path
+    with atomic_file(side) as tmp_side:
+        tmp_side.write_bytes(blob + b"\n")
+        atomic_write(path, lambda tmp: trace.to_csv(tmp, index=False))
+    return path
+
+
+def _write_parquet(trace: pd.DataFrame, tmp: Path, blob: bytes) -> None:
+    """As ``trace.to_parquet(tmp, index=False)``, with :data:`META_KEY` added to the file's metadata."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(trace, preserve_index=False)
+    table = table.replace_schema_metadata({**(table.schema.metadata or {}), META_KEY: blob})
+    pq.write_table(table, tmp, compression="snappy")
+
+
+def read_metadata(path: str | Path) -> TraceMeta | None:
+    """The metadata :func:`save` stored with the trace at ``path``; None for a trace without (written
+    before traces described themselves); a one-line InputError when it is damaged or not sumo-ipl's."""
+    path = check_input(path, "trace file")
+    where = f"the metadata of trace file {str(path)!r}"
+    if path.suffix.lower() == ".parquet":
+        import pyarrow.parquet as pq
+
+        try:
+            raw = (pq.read_schema(path).metadata or {}).get(META_KEY)
+        except Exception as exc:
+            raise InputError(f"trace file {str(path)!r} could not be read ({type(exc).__name__}); "
+                             "give a .parquet or .csv written by sumo-ipl") from None
+        where_ = where
+    else:
+        side = metadata_path(path)
+        if not side.exists():
+            return None
+        where_ = f"trace metadata file {str(side)!r}"
+        try:
+            raw = side.read_bytes()
+        except OSError as exc:
+            raise InputError(f"{where_} cannot be read ({exc.strerror}); fix its permissions or remove it") from None
+    if raw is None:
+        return None
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError):
+        raise InputError(f"{where_} is not JSON (damaged); {META_FIX}") from None
+    if not isinstance(data, dict) or data.get("format") != META_FORMAT:
+        got = data.get("format") if isinstance(data, dict) else type(data).__name__
+        raise InputError(f"{where_} is not sumo-ipl's (format {got!r}, expected {META_FORMAT!r}); {META_FIX}")
+    return parse(TraceMeta, data, where_, META_FIX)
 
 
 def load(path: str | Path) -> pd.DataFrame:

@@ -25,6 +25,7 @@ from ..cosim import trace_file
 from ..errors import InputError
 from ..files import atomic_file, check_output
 from ..world.scenario import Scenario
+from ..world.scenario_from_network import sumocfg_body
 from ..world.sumo import COLLISION_OPTIONS, SUBLANE_RESOLUTION_M
 
 CARS = ("ego", "human")
@@ -52,8 +53,10 @@ def default_output(trace_path: str | Path, fmt: str) -> Path:
     return trace_path.with_name(trace_path.name.removesuffix(trace_path.suffix) + _ending(fmt))
 
 
-def export(trace: pd.DataFrame, path: str | Path, fmt: str, scenario: Scenario | None = None) -> Path:
-    """Write ``trace`` to ``path`` as ``fmt`` (fcd, parquet or csv); ``scenario`` refines the FCD."""
+def export(trace: pd.DataFrame, path: str | Path, fmt: str, scenario: Scenario | None = None,
+           meta: trace_file.TraceMeta | None = None) -> Path:
+    """Write ``trace`` to ``path`` as ``fmt`` (fcd, replay, parquet or csv); ``scenario`` refines the FCD;
+    ``meta`` (the trace's metadata) goes with a Parquet or CSV copy."""
     _ending(fmt)
     if fmt == "fcd":
         return to_fcd(trace, path, scenario=scenario)
@@ -62,7 +65,7 @@ def export(trace: pd.DataFrame, path: str | Path, fmt: str, scenario: Scenario |
     path = Path(path)
     if path.suffix.lower() != FORMATS[fmt]:
         raise InputError(f"output {str(path)!r} must end in {FORMATS[fmt]} for --format {fmt}")
-    return trace_file.save(trace, path, timing=True)  # keep every column, plan_time_s included
+    return trace_file.save(trace, path, timing=True, meta=meta)  # keep every column, plan_time_s included
 
 
 def to_fcd(trace: pd.DataFrame, path: str | Path, *, scenario: Scenario | None = None,
@@ -126,7 +129,8 @@ def to_replay(trace: pd.DataFrame, path: str | Path, scenario: Scenario | None) 
     """Write a replay of ``trace`` for plain SUMO: ``path`` (a ``.sumocfg``) plus the FCD file and the
     vType file beside it (:func:`replay_paths`); all three or none."""
     if scenario is None:
-        raise InputError("a replay needs the trace's network; pass --network NET (e.g. networks/intersection.net.xml)")
+        raise InputError("a replay needs the trace's scenario and its metadata names none (an older trace); pass "
+                         "--scenario FILE (e.g. routes/intersection.scenario.toml) or --network NET")
     config, fcd, types = replay_paths(path)
     require_columns(trace, ("time_s",))
     dt = scenario.step_length_s
@@ -146,9 +150,7 @@ def to_replay(trace: pd.DataFrame, path: str | Path, scenario: Scenario | None) 
                  f"<!-- a replay of one sumo-ipl episode ({scenario.name}): `sumo -c {config.name}` or "
                  f"`sumo-gui -c {config.name}` moves the cars along the trace's trajectories ({fcd.name}) "
                  "with SUMO's fcd-replay device -->\n",
-                 '<configuration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
-                 'xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/sumoConfiguration.xsd">\n',
-                 *(f"    <{k} value={quoteattr(v)}/>\n" for k, v in options), "</configuration>\n"]
+                 *sumocfg_body(options)]
         return _atomic_write(config, lines)
     except BaseException:
         for p in written:
@@ -203,7 +205,9 @@ def _vtypes_file(scenario: Scenario) -> list[str]:
 
     types = ET.parse(scenario.routes_path).getroot().iter("vType")
     return ['<?xml version="1.0" encoding="UTF-8"?>\n',
-            f"<!-- the vTypes of {scenario.routes_path.name}, for a replay -->\n<additional>\n",
+            f"<!-- the vTypes of {scenario.routes_path.name}, for a replay -->\n"
+            '<additional xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
+            'xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/additional_file.xsd">\n',
             *(f"    {ET.tostring(vt, encoding='unicode').strip()}\n" for vt in types), "</additional>\n"]
 
 

@@ -101,10 +101,19 @@ def write_png(trace: pd.DataFrame, path: str | Path, title: str = "", dpi: int =
     return path
 
 
-def describe(trace: pd.DataFrame) -> str:
-    """One line about the episode: the human's intention and how and when it ended."""
+def describe(trace: pd.DataFrame, meta=None, scenario=None) -> str:
+    """One line about the episode: the human's intention and how and when it ended; with the trace's
+    metadata (:class:`~sumo_ipl.cosim.trace_file.TraceMeta`) first its scenario, setting, planner, human
+    and seed, with only a ``scenario`` its name."""
     intention = str(trace["intention"].iloc[0]) if "intention" in trace else "?"
-    return f"{intention} human, outcome {outcome(trace)} at t = {trace['time_s'].iloc[-1]:.1f} s"
+    line = f"{intention} human, outcome {outcome(trace)} at t = {trace['time_s'].iloc[-1]:.1f} s"
+    if meta is not None:
+        params = "".join(f" {k}={v}" for k, v in sorted(meta.planner_params.items()))
+        parts = [scenario.name if scenario is not None else meta.scenario, meta.setting and f"setting {meta.setting}",
+                 meta.planner and f"{meta.planner}{params}", meta.human and f"human {meta.human}",
+                 meta.seed is not None and f"seed {meta.seed}"]
+        return ", ".join(p for p in parts if p) + f"; {line}"
+    return f"{scenario.name}: {line}" if scenario is not None else line
 
 
 def _held(trace: pd.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray]:

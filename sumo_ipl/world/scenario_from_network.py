@@ -310,6 +310,32 @@ value = 0.5                 # the paper study's sweep chose 0.5 at the intersect
 """
 
 
+#: The topic (``<input>``, ``<time>``, ...) of each option the written ``.sumocfg`` files hold, as SUMO's
+#: schema (``data/xsd/sumoConfiguration.xsd``) and its ``--save-configuration`` group them; any other
+#: option is a processing one (``collision.*``, ``time-to-teleport``, ``lateral-resolution``).
+SUMOCFG_TOPICS = {"net-file": "input", "route-files": "input", "additional-files": "input",
+                  "begin": "time", "end": "time", "step-length": "time",
+                  "device.fcd-replay.files": "fcd_replay_device"}
+SUMOCFG_ROOT = ('<sumoConfiguration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
+                'xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/sumoConfiguration.xsd">')
+
+
+def sumocfg_body(options) -> list[str]:
+    """The lines of a ``.sumocfg`` from its root on: ``options`` ((name, value) pairs) grouped under their
+    topics in the schema's order (input, time, processing, devices), as SUMO's schema wants them."""
+    from xml.sax.saxutils import quoteattr
+
+    order = ("input", "time", "processing", "fcd_replay_device")
+    groups: dict[str, list[str]] = {t: [] for t in order}
+    for k, v in options:
+        groups[SUMOCFG_TOPICS.get(k, "processing")].append(f"        <{k} value={quoteattr(str(v))}/>\n")
+    lines = [SUMOCFG_ROOT + "\n"]
+    for topic in order:
+        if groups[topic]:
+            lines += [f"    <{topic}>\n", *groups[topic], f"    </{topic}>\n"]
+    return [*lines, "</sumoConfiguration>\n"]
+
+
 def _sumocfg_xml(name, sublane) -> str:
     lateral = f'\n        <lateral-resolution value="{SUBLANE_RESOLUTION_M!r}"/>' if sublane else ""
     collision = "\n".join(f'        <{k} value="{v}"/>' for k, v in COLLISION_OPTIONS)
@@ -317,7 +343,7 @@ def _sumocfg_xml(name, sublane) -> str:
 <!-- {name} for plain SUMO: `sumo -c {name}.sumocfg` or `sumo-gui -c {name}.sumocfg` runs the route file's two
      cars with SUMO's own driver models, at the scenario's step length and with the collision settings
      sumo-ipl uses (docs/episodes.md, "Co-simulation"). Written by `sumo-ipl scenario`. -->
-<configuration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/sumoConfiguration.xsd">
+{SUMOCFG_ROOT}
     <input>
         <net-file value="@NETWORK@"/>
         <route-files value="{name}.rou.xml"/>
@@ -330,7 +356,7 @@ def _sumocfg_xml(name, sublane) -> str:
 {collision}
         <time-to-teleport value="-1"/>{lateral}
     </processing>
-</configuration>
+</sumoConfiguration>
 """
 
 
