@@ -263,3 +263,26 @@ def test_written_sumocfg_files_validate(cross, tmp_path, capsys):
     check_sumocfg(tmp_path / "ls.replay.sumocfg")
     capsys.readouterr()
 
+
+# --- route ids that are also edge ids (sumo-ipl scenario --routes) -------------------------------------
+
+RAMP = SUMO_HOME / "tools" / "game" / "ramp"
+
+
+def test_a_name_that_is_both_an_edge_and_a_route_is_refused_with_the_fix(tmp_path, capsys):
+    args = ["scenario", RAMP / "ramp.net.xml", "--routes", RAMP / "ramp.rou.xml", "--out", tmp_path]
+    code, _, err = cli(capsys, *args, "--ego", "offramp", "--human", "route:onramp")
+    assert code == 2
+    one_line(err, "--ego 'offramp' is both an edge of the network and a route of .*; give --ego route:offramp "
+                  "for the route or --ego \"offramp,\" for the edge")
+    assert list(tmp_path.iterdir()) == []
+    code, out, err = cli(capsys, *args, "--ego", "route:offramp", "--human", "route:onramp", "--name", "r")
+    assert code == 0, err
+    assert "ego gneE2 offramp gneE4" in out
+    code, _, err = cli(capsys, *args, "--ego", "route:nope", "--human", "route:onramp", "--name", "r2")
+    assert code == 2
+    one_line(err, "no route 'nope' in")
+    code, _, err = cli(capsys, "scenario", RAMP / "ramp.net.xml", "--ego", "route:offramp", "--human", "gneE15",
+                       "--out", tmp_path, "--name", "r3")
+    assert code == 2
+    one_line(err, "names a route, and no route file is given; pass --routes FILE")

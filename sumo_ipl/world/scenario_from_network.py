@@ -77,22 +77,37 @@ def parse_ranges(text: str | None, setting: str) -> dict[str, tuple[float, float
     return out
 
 
+#: ``--ego route:ID`` names a route of ``--routes`` whatever the network's edges are called.
+ROUTE_PREFIX = "route:"
+
+
 def route_edges(net: sumolib.net.Net, text: str, role: str, routes: Path | None = None) -> tuple[str, ...]:
     """The edges ``--ego`` / ``--human`` name: edge ids (space- or comma-separated), or the id of a
-    route in ``routes``; consecutive edges must be connected in the network (per sumolib)."""
-    ids = tuple(text.replace(",", " ").split())
-    if len(ids) == 1 and routes is not None and not net.hasEdge(ids[0]):
-        try:
-            named = {r.id: (r.edges or "").split() for r in sumolib.xml.parse(str(routes), "route")
-                     if r.hasAttribute("id")}
-        except (UnicodeDecodeError, ParseError, SAXException, ValueError) as exc:
-            reason = " ".join(str(exc).split()) or type(exc).__name__
-            raise InputError(f"route file {str(routes)!r} cannot be read as XML ({reason}); give a SUMO route "
-                             "file (UTF-8 XML)") from None
-        if ids[0] not in named:
+    route in ``routes``; consecutive edges must be connected in the network (per sumolib).
+
+    Which one a single name means: ``route:ID`` is always the route ``ID``; a text with a separator
+    (``"a b"``, ``"onramp,"``) is always edges; a single bare name is the edge or the route of that name,
+    and one that is both is refused (the fix: ``route:NAME`` or ``"NAME,"``)."""
+    explicit = text.strip().startswith(ROUTE_PREFIX)
+    bare = text.strip().removeprefix(ROUTE_PREFIX) if explicit else text
+    ids = tuple(bare.replace(",", " ").split())
+    single = len(ids) == 1 and (explicit or bare.strip() == ids[0])
+    if explicit and routes is None:
+        raise InputError(f"--{role} {text!r} names a route, and no route file is given; pass --routes FILE "
+                         "or give edge ids")
+    if explicit and not single:
+        raise InputError(f"--{role} {text!r}: {ROUTE_PREFIX} takes one route id (e.g. {ROUTE_PREFIX}ego_route)")
+    if single and routes is not None and (explicit or not net.hasEdge(ids[0]) or _route_ids(routes, ids[0])):
+        named = _route_ids(routes, ids[0])
+        if not explicit and net.hasEdge(ids[0]) and named:
+            raise InputError(f"--{role} {text!r} is both an edge of the network and a route of {str(routes)!r}; "
+                             f"give --{role} {ROUTE_PREFIX}{ids[0]} for the route or --{role} \"{ids[0]},\" "
+                             "for the edge")
+        if not named:
             raise InputError(f"--{role} {text!r} is neither an edge of the network nor a route of "
-                             f"{str(routes)!r}; give edge ids or a route id")
-        ids = tuple(named[ids[0]])
+                             f"{str(routes)!r}; give edge ids or a route id" if not explicit else
+                             f"--{role} {text!r}: no route {ids[0]!r} in {str(routes)!r}; give a route id of it")
+        ids = tuple(named[0])
     if not ids:
         raise InputError(f"--{role} names no edges; give the edges of the {role}'s path, e.g. --{role} \"a b c\"")
     unknown = [e for e in ids if not net.hasEdge(e)]
@@ -107,6 +122,18 @@ def route_edges(net: sumolib.net.Net, text: str, role: str, routes: Path | None 
                 "; no path leads from one to the other"
             raise InputError(f"--{role}: edge {a} does not lead to edge {b} in the network{hint}")
     return ids
+
+
+def _route_ids(routes: Path, route_id: str) -> list[list[str]]:
+    """The edges of the route ``route_id`` in ``routes`` (``[edges]``; ``[]`` when it has none of that id)."""
+    try:
+        named = {r.id: (r.edges or "").split() for r in sumolib.xml.parse(str(routes), "route")
+                 if r.hasAttribute("id")}
+    except (UnicodeDecodeError, ParseError, SAXException, ValueError) as exc:
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise InputError(f"route file {str(routes)!r} cannot be read as XML ({reason}); give a SUMO route "
+                         "file (UTF-8 XML)") from None
+    return [named[route_id]] if route_id in named else []
 
 
 def _first_lane(net, edges, lane_index: int | None, role: str):
