@@ -4,7 +4,7 @@ The ``bash`` blocks are read from README.md and run line by line with bash in a 
 the repository's inputs (networks, routes, models, eval, data) as links, so nothing is written into the
 checkout. Two lines are not run here, with the reason: the setup line's venv creation and install
 (CI runs exactly that on a fresh machine; the ``sumo-ipl run`` it ends with is run), and the test command
-itself. ``sumo-ipl checks`` may answer 1 (a check failed: its result, documented in ``--help``). The Python block is run as a script.
+itself. ``sumo-ipl checks`` may answer 1 (a check failed: its result, documented in ``--help``). Each Python block is run as a script.
 """
 
 from __future__ import annotations
@@ -74,8 +74,12 @@ def test_every_readme_command_runs_as_written(workdir):
     assert "outcome" in res.stdout and (workdir / "merge.png").exists() and (workdir / "study" / "report.md").exists()
 
 
-def test_the_readme_python_example_runs_as_written(workdir):
-    (block,) = _blocks("python")
+@pytest.mark.parametrize("index", range(len(_blocks("python"))))
+def test_the_readme_python_examples_run_as_written(workdir, index):
+    """Each prints an outcome first (the attach example needs the grid the bash block above it makes)."""
+    if not (workdir / "grid.rou.xml").exists():  # (run alone: make what the README's bash lines make)
+        test_every_readme_command_runs_as_written(workdir)
+    block = _blocks("python")[index]
     res = subprocess.run([sys.executable, "-c", block], cwd=workdir, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-3000:]
     assert res.stdout.split()[0] in ("goal", "collision", "timeout", "human_left"), res.stdout
