@@ -21,7 +21,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         "route file) before anything is written."))
     sc.add_argument("network", help="SUMO network (.net.xml or .net.xml.gz)")
     sc.add_argument("--ego", required=True, metavar="EDGES_OR_ROUTE",
-                    help='the ego\'s path: edge ids ("a b c" or a,b,c), or a route id of --routes')
+                    help='the ego\'s path: edge ids ("a b c" or a,b,c), or a route id of --routes (route:ID when an edge '
+                         'has the same id)')
     sc.add_argument("--human", required=True, metavar="EDGES_OR_ROUTE", help="the human's path, likewise")
     sc.add_argument("--routes", help="a route file whose route ids --ego/--human may name")
     sc.add_argument("--ego-lane", type=_lane_index, dest="ego_lane",
