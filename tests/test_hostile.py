@@ -110,7 +110,11 @@ def test_sumo_args_that_make_sumo_wait_exit_or_write_elsewhere_are_refused(tmp_p
     run = subprocess.run([sys.executable, "-m", "sumo_ipl", "run", NET, "--planner", "go", "--human", "constant",
                           f"--sumo-args={args}"], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert run.returncode == 2, run.stderr
-    assert "--sumo-args: " in run.stderr and "leave it out" in run.stderr and run.stderr.count("\n") == 1
+    if args.startswith("--step-length"):  # (named with the scenario's own step length, and where to change it)
+        assert "differs from scenario intersection's step_length_s = 0.1 s" in run.stderr, run.stderr
+    else:
+        assert "--sumo-args: " in run.stderr and "leave it out" in run.stderr, run.stderr
+    assert run.stderr.count("\n") == 1
     assert not any(tmp_path.iterdir())
 
 
