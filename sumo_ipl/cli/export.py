@@ -70,16 +70,17 @@ def cmd_plot(args: argparse.Namespace) -> int:
     meta = trace_file.read_metadata(args.trace)
     sc = trace_scenario(args.trace, meta, None, args.scenario) if args.scenario else None
     df = trace_file.load(args.trace)
-    plot.require_columns(df, plot.COLUMNS)
+    trace_file.require_columns(df, plot.COLUMNS)
     title = args.title or f"{Path(args.trace).name}: {plot.describe(df, meta=meta, scenario=sc)}"
     print(plot.write_png(df, out, title=title))
     return 0
 
 
 def trace_scenario(trace: str | Path, meta, network: str | None, scenario_file: str | None):
-    """The scenario a trace ran on: ``--scenario`` and ``--network`` where given (each replaces what the
-    trace's metadata names), else the files the metadata names (:meth:`TraceMeta.find`); with neither,
-    ``--network``'s scenario file named like it (``../routes/<name>.scenario.toml``), else None."""
+    """The scenario a trace ran on: ``--scenario`` where given; else the files the trace's metadata names
+    (:meth:`TraceMeta.find`), ``--network`` replacing its network file where it is the same network; for
+    another network, or a trace without metadata, ``--network``'s own scenario file
+    (``../routes/<name>.scenario.toml``); else None."""
     from ..world import scenario
 
     found = {}
@@ -92,13 +93,22 @@ def trace_scenario(trace: str | Path, meta, network: str | None, scenario_file: 
     if scenario_file is not None:
         return scenario.load(network, scenario_file=scenario_file)
     if network is not None:
-        if found.get("scenario_file") is None:
-            return scenario.load(network)  # (an old trace: the scenario file named like the network)
+        if found.get("scenario_file") is None or not _same_file(network, found.get("network")):
+            # an old trace, or another network than the trace's: that network's own scenario file (named like
+            # it), against which the trace's lanes and positions are then checked
+            return scenario.load(network)
         return scenario.load(network, found["routes"], found["scenario_file"], models_dir=found["models"])
     if meta is None:
         return None
     net = found["network"] if found["network"] is not None else None
     return scenario.load(net, found["routes"], found["scenario_file"], models_dir=found["models"])
+
+
+def _same_file(a: str | Path, b: str | Path | None) -> bool:
+    try:
+        return b is not None and Path(a).samefile(b)
+    except OSError:
+        return False
 
 
 def _check_output(out: Path, fmt: str) -> None:

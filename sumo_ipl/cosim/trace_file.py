@@ -51,7 +51,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Literal, Mapping
 
 import numpy as np
 import pandas as pd
@@ -285,3 +285,13 @@ def _check_whole(df: pd.DataFrame, path: Path) -> None:
             or tmtc.isna().any()):
         raise InputError(f"{where} is incomplete (cut short, or rows missing or damaged); write it again with "
                          "`sumo-ipl run --trace`")
+
+
+def require_columns(trace: pd.DataFrame, columns: Iterable[str]) -> None:
+    """Raise :class:`InputError` unless ``trace`` has rows and every one of ``columns``."""
+    missing = [c for c in columns if c not in trace.columns]
+    if missing:
+        raise InputError(f"the trace lacks column(s) {', '.join(missing)}; give a trace written by "
+                         "`sumo-ipl run --trace`")
+    if trace.empty:
+        raise InputError("the trace has no rows; give a trace written by `sumo-ipl run --trace`")

@@ -22,6 +22,7 @@ from xml.sax.saxutils import quoteattr
 import pandas as pd
 
 from ..cosim import trace_file
+from ..cosim.trace_file import require_columns
 from ..errors import InputError
 from ..files import atomic_file, check_output
 from ..world.scenario import Scenario
@@ -35,16 +36,6 @@ FORMATS = {"fcd": ".fcd.xml", "replay": ".replay.sumocfg", "parquet": ".parquet"
 #: width: a sublane switch moves it half a lane over before its lane changes).
 OFF_LANE_M = 3.2
 FCD_COLUMNS = ("time_s", *(f"{c}_{q}" for c in CARS for q in ("x_m", "y_m", "angle_deg", "speed_mps", "lane")))
-
-
-def require_columns(trace: pd.DataFrame, columns: Iterable[str]) -> None:
-    """Raise :class:`InputError` unless ``trace`` has rows and every one of ``columns``."""
-    missing = [c for c in columns if c not in trace.columns]
-    if missing:
-        raise InputError(f"the trace lacks column(s) {', '.join(missing)}; give a trace written by "
-                         "`sumo-ipl run --trace`")
-    if trace.empty:
-        raise InputError("the trace has no rows; give a trace written by `sumo-ipl run --trace`")
 
 
 def default_output(trace_path: str | Path, fmt: str) -> Path:

@@ -14,7 +14,7 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .export import require_columns
+from ..cosim.trace_file import require_columns
 from ..files import atomic_file, check_output
 from ..cosim.metrics import NEAR_MISS_THRESHOLD_S
 

@@ -39,7 +39,7 @@ import rerun.blueprint as rrb
 import sumolib
 
 from ..errors import InputError
-from .export import require_columns
+from ..cosim.trace_file import require_columns
 from ..files import atomic_file, check_output
 from .gui import belief_rgba
 from ..cosim.metrics import NEAR_MISS_THRESHOLD_S
