@@ -125,7 +125,7 @@ def test_a_trace_moved_with_its_files_still_resolves(cross, tmp_path, capsys):
     root, _ = cross
     moved = tmp_path / "moved"
     shutil.copytree(root / "mine", moved)
-    shutil.move(root / "mine" / "routes", root / "routes.away")  # the absolute paths no longer exist
+    shutil.move(root / "mine" / "routes", root / "mine" / "routes.away")  # (same depth: its own relative paths hold)
     try:
         meta = trace_file.read_metadata(moved / "ep.parquet")
         assert meta.find("scenario_file", moved / "ep.parquet") == (moved / "routes/cross.scenario.toml").resolve()
@@ -139,10 +139,10 @@ def test_a_trace_moved_with_its_files_still_resolves(cross, tmp_path, capsys):
         assert code == 2
         one_line(err, r"scenario file the trace's metadata names, .* is not found .*pass --scenario FILE")
         code, _, err = cli(capsys, "export", alone, "--format", "replay", "--scenario",
-                           root / "routes.away" / "cross.scenario.toml")
+                           root / "mine" / "routes.away" / "cross.scenario.toml")
         assert code == 0, err
     finally:
-        shutil.move(root / "routes.away", root / "mine" / "routes")
+        shutil.move(root / "mine" / "routes.away", root / "mine" / "routes")
 
 
 def test_an_old_trace_takes_scenario(cross, tmp_path, capsys):
