@@ -9,6 +9,7 @@ import subprocess
 from pathlib import Path
 
 import pandas as pd
+import pyarrow.parquet as pq
 import pytest
 import sumo as sumo_pkg
 
@@ -217,3 +218,16 @@ def test_scenario_routes_keeps_the_route_files_demand(tmp_path, capsys):
     code, _, err = cli(capsys, "scenario", NET, "--routes", demand, "--ego", "west_east", "--human", "S2C C2N",
                        "--name", "y", "--out", tmp_path)
     assert code == 2 and "vType 'ego'" in err and "rename it" in err
+
+
+def test_a_warmed_up_trace_says_so_in_its_metadata(tmp_path):
+    """The warm-up is part of what a trace was run from; without one the metadata has no such key."""
+    from sumo_ipl.cosim import trace_file
+
+    traffic = str(TRAFFIC)
+    for begin, expected in ((["--begin", "10"], 10.0), ([], None)):
+        path = tmp_path / f"t{len(begin)}.parquet"
+        assert main(["run", traffic, "--planner", "go", "--human", "constant", "--trace", str(path), *begin]) == 0
+        raw = pq.read_schema(path).metadata[b"sumo_ipl.trace"]
+        assert (b'"warmup_s"' in raw) == (expected is not None)
+        assert trace_file.read_metadata(path).warmup_s == (expected or 0.0)

@@ -176,7 +176,8 @@ def run_and_report(opts: RunOptions) -> int:
         simulation.sumo.close()  # SUMO completes its own output files (e.g. --sumo-args "--fcd-output FILE") on close
     _print_summary(opts, ep, sc)
     if opts.trace:
-        meta = trace_file.describe_episode(sc, ep, opts.planner, {} if opts.beta is None else {"beta": opts.beta})
+        meta = trace_file.describe_episode(sc, ep, opts.planner, {} if opts.beta is None else {"beta": opts.beta},
+                                           warmup_s)
         path = trace_file.save(ep.trace, opts.trace, timing=opts.timing, meta=meta)
         print(f"  trace      {path} ({len(ep.trace)} rows, one per SUMO step)")
     if opts.views.gui:

@@ -101,6 +101,7 @@ class TraceMeta(Strict):
     planner_params: dict[str, Any] = {}
     human: str | None = None
     intentions: list[str] = []
+    warmup_s: float = 0.0  # the user's demand ran this long before the cars were inserted (written when > 0)
 
     def find(self, key: str, trace_path: str | Path) -> Path | None:
         """The file ``key`` names (``scenario_file``, ``network``, ``routes``, ``models``): relative to
@@ -144,11 +145,13 @@ def describe(sc: Scenario, *, seed: int | None = None, setting: str | None = Non
 
 
 def describe_episode(sc: Scenario, episode, planner: str | None = None,
-                     planner_params: Mapping[str, Any] | None = None) -> dict:
-    """:func:`describe` with what a finished :class:`~sumo_ipl.cosim.stepper.Episode` knows."""
-    return describe(sc, seed=episode.seed, setting=episode.setting, planner=planner or episode.planner,
+                     planner_params: Mapping[str, Any] | None = None, warmup_s: float = 0.0) -> dict:
+    """:func:`describe` with what a finished :class:`~sumo_ipl.cosim.stepper.Episode` knows, and the
+    warm-up it started after (``warmup_s``, kept out of the metadata at 0 so earlier traces stay as they were)."""
+    meta = describe(sc, seed=episode.seed, setting=episode.setting, planner=planner or episode.planner,
                     planner_params=planner_params, human=episode.human,
                     intentions=tuple(episode.intentions or (episode.intention,)))
+    return {**meta, "warmup_s": float(warmup_s)} if warmup_s else meta
 
 
 def _plain(v: Any) -> Any:
