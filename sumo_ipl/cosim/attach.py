@@ -47,7 +47,7 @@ from ..planners.base import Planner
 from ..planners.registry import PLANNERS, make_planner
 from ..world import geometry, track
 from ..world.scenario import SETTINGS, InitialState, Scenario, Setting, _read_net, _zones
-from ..world.scenario_from_network import CROSSING_CLEARANCE_M
+from ..world.scenario_from_network import goal_clearance_m, paths_merge
 from ..world.state import INTENTIONS
 from ..world.sumo import Sumo
 from . import metrics
@@ -116,9 +116,9 @@ def scenario_of(connection: Any, ego: str, humans: Sequence[str], *, models: str
     net = _net(str(net_file.resolve()), net_file.stat().st_mtime_ns)
     e, cars = sim.car(ego), [sim.car(h) for h in humans]
     ego_path = geometry.route_path(net, list(e.edges), e.depart_lane)
+    ego_lane = net.getEdge(e.edges[0]).getLanes()[e.depart_lane]
     pairs = []
     for h in cars:
-        ego_lane = net.getEdge(e.edges[0]).getLanes()[e.depart_lane]
         if e.edges[0] == h.edges[0] and e.depart_lane != h.depart_lane and not ego_lane.getOutgoing():
             raise InputError(f"the ego {ego!r} is in a lane that drops beside the human {h.id!r} (a lane_end "
                              "conflict), which attach does not drive yet; take over a pair whose paths cross or merge")
@@ -128,13 +128,12 @@ def scenario_of(connection: Any, ego: str, humans: Sequence[str], *, models: str
         except InputError:
             raise InputError(f"the paths of the ego {ego!r} and the human {h.id!r} never meet on the rest of "
                              "their routes; choose a human whose route crosses or joins the ego's") from None
-        merge = bool({ln for ln in ego_path.lane_ids if not ln.startswith(":")} & set(path.lane_ids))
-        pairs.append((h, path, conflict, merge))
+        pairs.append((h, path, conflict))
     first = pairs[0]
-    merge = first[3]
+    merge = paths_merge(ego_path, first[1])
     sc = Scenario(
         name=name, network_path=net_file, routes_path=Path(), conflict_kind="path_crossing",
-        goal="past_conflict", goal_clearance_m=0.0 if merge else CROSSING_CLEARANCE_M, step_length_s=dt,
+        goal="past_conflict", goal_clearance_m=goal_clearance_m(ego_path, first[1]), step_length_s=dt,
         decision_period_s=decision_period_s, time_limit_s=time_limit_s, ego=e, human=first[0],
         human_vtype=first[0].vtype, human_sumo_vtypes={i: first[0].vtype for i in INTENTIONS},
         settings={}, ego_path=ego_path, human_path=first[1], conflict=first[2],
@@ -145,7 +144,7 @@ def scenario_of(connection: Any, ego: str, humans: Sequence[str], *, models: str
     views = [sc, *(dataclasses.replace(sc, human=h, human_vtype=h.vtype, human_path=path, conflict=conflict,
                                        human_sumo_vtypes={i: h.vtype for i in INTENTIONS}, others=(),
                                        tracks=(sc.tracks[0], track.track(net, path)))
-                   for h, path, conflict, _ in pairs[1:])]
+                   for h, path, conflict in pairs[1:])]
     views = [_with_state(_zones(v), sim) for v in views]
     return dataclasses.replace(views[0], others=tuple(views[1:]))
 

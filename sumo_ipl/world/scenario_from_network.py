@@ -187,6 +187,17 @@ def _into_room(raw: tuple[float, float], room: tuple[float, float]) -> tuple[flo
     return math.ceil(max(lo, room[0]) * 10 - 1e-6) / 10, math.floor(min(hi, room[1]) * 10 + 1e-6) / 10
 
 
+def paths_merge(ego_path, human_path) -> bool:
+    """Do the two paths share a lane outside the junctions (a merge), rather than cross?"""
+    return bool({ln for ln in ego_path.lane_ids if not ln.startswith(":")} & set(human_path.lane_ids))
+
+
+def goal_clearance_m(ego_path, human_path) -> float:
+    """How far past the colliding point the ego's goal lies: at the point of a merge (the cars then share
+    a lane), CROSSING_CLEARANCE_M past a crossing."""
+    return 0.0 if paths_merge(ego_path, human_path) else CROSSING_CLEARANCE_M
+
+
 def make(network: Path, ego_edges: tuple[str, ...], human_edges: tuple[str, ...], name: str,
          ego_lane: int | None = None, human_lane: int | None = None,
          overrides: dict[str, dict[str, tuple[float, float]]] | None = None, net=None) -> Made:
@@ -204,8 +215,7 @@ def make(network: Path, ego_edges: tuple[str, ...], human_edges: tuple[str, ...]
     ego_path = geometry.route_path(net, list(ego_edges), ego_lane)
     human_path = geometry.route_path(net, list(human_edges), human_lane)
     conflict = geometry.CONFLICT_KINDS[kind](net, ego_path, human_path)  # raises when the paths never meet
-    merge = bool({ln for ln in ego_path.lane_ids if not ln.startswith(":")} & set(human_path.lane_ids))
-    goal, clearance = ("in_human_lane", 0.0) if lane_drop else ("past_conflict", 0.0 if merge else CROSSING_CLEARANCE_M)
+    goal, clearance = ("in_human_lane", 0.0) if lane_drop else ("past_conflict", goal_clearance_m(ego_path, human_path))
     room = {}
     for car, s_conf, lane in (("R", conflict.s_ego_m, e_lane), ("H", conflict.s_human_m, h_lane)):
         if s_conf <= CAR_LENGTH_M:
