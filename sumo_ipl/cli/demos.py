@@ -235,10 +235,10 @@ def _value_check(scenarios: dict, models: Path, human: str, runs: int, seed: int
     """Check (c) and the gate by episodes (``checks --value RUNS``); returns the scenarios failing the gate."""
     from tqdm import tqdm
 
-    from ..study.value import PLANNERS, report, value_of_information
+    from ..study.value import COMPARED, report, value_of_information
 
     results = []
-    with tqdm(total=len(scenarios) * 2 * len(PLANNERS) * runs, desc="(c) value of information",
+    with tqdm(total=len(scenarios) * 2 * len(COMPARED) * runs, desc="(c) value of information",
               unit="episode", file=sys.stderr, disable=not sys.stderr.isatty()) as bar:
         for sc in scenarios.values():
             results += value_of_information(sc, models, human, runs, seed=seed, progress=bar)

@@ -45,7 +45,6 @@ from .paired import mean_ci
 
 #: The planners check (c) and the gate compare (the module docstring), in the order they run.
 COMPARED = ("myopic", "oracle-myopic", "prior-myopic", "yield", "oracle-rule")
-PLANNERS = COMPARED  # the name the CLI counts them by
 VPI_TARGET_S = 1.5
 STAKE_MIN_S = 1.0
 SHARE_MIN = 0.8
