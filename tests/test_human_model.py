@@ -336,3 +336,33 @@ def test_held_out_log_loss_of_the_shipped_table_lies_between_its_references(name
     assert (r["n"] > 100).all()
     assert (r["floor"] < r["table"]).all() and (r["table"] < r["marginal"]).all()
     assert r["table"].mean() < r["blind"].mean()
+
+
+def test_the_past_table_is_taught_by_humans_past_the_point_only():
+    """issue 17: the rows where the robot has passed but the human, before the point, still brakes to
+    yield do not teach the past table (taught by them, a slow table human past the merge point went on
+    braking and stopped for good); a speed bin no passed human drove in is the least-squares line of the
+    passed humans' a_H on v_H at the bin's speed."""
+    from sumo_ipl.demos.train import past_table
+
+    bins = Bins()
+    rng = np.random.default_rng(0)
+    v = rng.uniform(6, 8.3, 400)
+    passed = pd.DataFrame({"d_H_m": -rng.uniform(1, 40, 400), "d_R_m": rng.uniform(5, 30, 400),
+                           "v_H_mps": v, "a_H_mps2": 1.2 - 0.15 * v + rng.normal(0, 0.1, 400)})
+    yielding = pd.DataFrame({"d_H_m": rng.uniform(10, 20, 50), "d_R_m": -rng.uniform(0, 4, 50),
+                             "v_H_mps": rng.uniform(0, 4.5, 50), "a_H_mps2": rng.normal(-1.0, 0.2, 50)})
+    mean, std = past_table(pd.concat([passed, yielding]), bins)
+    assert mean[2] == pytest.approx(passed["a_H_mps2"].mean())
+    c1, c0 = np.polyfit(passed["v_H_mps"], passed["a_H_mps2"], 1)
+    assert mean[:2] == pytest.approx([c0 + c1 * 0.5, c0 + c1 * 3.0])  # at the bins' midpoints, 0.5 and 3 m/s
+    assert mean[0] > mean[1] > 0.4  # speeding up, not braking as the yielding rows would have it
+    assert np.all(std >= 0.5)  # (the GP's noise floor)
+
+
+def test_a_slow_table_human_past_the_point_is_not_predicted_to_stay_stopped():
+    """On the shipped models, the past table at every speed gives accelerating at least the chance of
+    braking (the demonstrated humans drive on past the point), so a stopped table human moves off."""
+    for name in ("intersection", "lane_merge", "lane_switch"):
+        table = load_policy(ROOT / "models" / f"{name}.policy.npz")
+        assert np.all(table.past_probs[:, 2] >= table.past_probs[:, 0]), (name, table.past_probs)

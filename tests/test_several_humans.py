@@ -154,3 +154,25 @@ def test_a_collision_between_two_humans_is_recorded_with_both_ids(platoon, sim):
     assert len(hits) >= 1 and hits.index[0] == 1
     assert set(hits.iloc[0].split(">")) == {"human", "human2"}
     assert not ep.trace["collision"].any() and ep.outcome != "collision" and len(ep.trace) > 2
+
+
+@pytest.mark.parametrize("setting", ["safe", "unsafe"])
+def test_the_ego_follows_a_human_it_merges_behind(setting, sim):
+    """issue 17: once a human has passed its conflict it is a car ahead like any other, the ego's leader
+    (before, the intention model's, never a leader); yield keeps a safe gap behind it. Before, yield merged
+    behind the last human of the dense merge at full acceleration and drove into it (5 of 40 safe runs
+    against the table)."""
+    sc = scenario.load(NETWORKS / "lane_merge.net.xml", scenario_file=DENSE)
+    followed = 0
+    for seed in range(12):
+        stepper = cosim.EpisodeStepper(sc, make_planner("yield"), make_human("table"), sim=sim)
+        with stepper:
+            stepper.reset(seed, setting=setting)
+            while not stepper.done:
+                passed = [v.human_passed(*d) for v, d in zip(sc.pairs, stepper.distances)]
+                if not any(passed):
+                    assert stepper.leader is None  # no background here: a human before its conflict
+                followed += stepper.leader is not None
+                stepper.step()
+            assert stepper.outcome != "collision", (seed, stepper.episode().trace["collision_with"].iloc[-1])
+    assert followed > 0

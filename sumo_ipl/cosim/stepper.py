@@ -133,6 +133,7 @@ class EpisodeStepper:
         self._ego = scenario.ego
         self._cars = [v.human for v in self._views]
         self._human_ids = tuple(c.id for c in self._cars)  # the cars the planner's intention model is about
+        self._human_index = {h: i for i, h in enumerate(self._human_ids)}
         self._roles = [human_role(i) for i in range(len(self._views))]
         self._dt = scenario.step_length_s
         self._spd = scenario.steps_per_decision
@@ -439,12 +440,17 @@ class EpisodeStepper:
         return True
 
     def _read_leader(self, deciding: bool) -> None:
-        """The car ahead of the ego (background traffic; a human is the intention model's, not a leader):
-        read for the observation, and on every row for a gap-keeping planner."""
+        """The car ahead of the ego on its route: background traffic, or a human once it has passed its
+        conflict (before, the human is the intention model's business, not a leader; after, it is a car
+        ahead like any other, e.g. the one the ego merged behind). Read for the observation, and on every
+        row for a gap-keeping planner."""
         self.leader = None
-        if self._background and (deciding or self._keeps_gap):
+        if deciding or self._keeps_gap:
             found = self.sim.leader(self._ego.id, LEADER_LOOKAHEAD_M)
-            if found is not None and found[0] not in self._human_ids:
+            if found is None:
+                return
+            i = self._human_index.get(found[0])
+            if i is None or self._views[i].human_passed(*self.distances[i]):
                 self.leader = (found[1], self.sim.speed_mps(found[0]))
 
     def _read_human_leaders(self) -> None:

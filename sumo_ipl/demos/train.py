@@ -105,15 +105,33 @@ def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[lis
 
 
 def past_table(df: pd.DataFrame, bins: Bins) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and std of a_H [m/s^2] per human speed bin over the rows (of the training interactions)
-    with a car past the point, both intentions pooled (the interaction is over); a bin without rows
-    takes all past rows' figures."""
-    past = df[is_past(df["d_H_m"].to_numpy(float), df["d_R_m"].to_numpy(float))]
-    a = past["a_H_mps2"].to_numpy(float)
-    v = bins.speed_bin(past["v_H_mps"].to_numpy(float))
-    all_mean, all_std = (float(a.mean()), float(a.std())) if len(a) else (0.0, 1.0)
-    mean = np.array([a[v == i].mean() if np.sum(v == i) >= 5 else all_mean for i in range(bins.n_speed)])
-    std = np.array([a[v == i].std() if np.sum(v == i) >= 5 else all_std for i in range(bins.n_speed)])
+    """Mean and std of a_H [m/s^2] per human speed bin once the human is past the point (its front
+    beyond it: it drives on, the interaction over), both intentions pooled, over the rows of the training
+    interactions.
+
+    A speed bin with fewer than 5 such rows is extrapolated: the least-squares line a_H = c0 + c1 v_H of
+    all the passed humans' rows at the bin's representative speed (:func:`cells.bin_points`), with the
+    line's residual std. The demonstrated humans never drove slowly past the point (they pass at 5.9-8.3
+    m/s in the shipped data, and the slower they are, the harder they speed up: +0.55 m/s^2 below 6.5 m/s,
+    -0.08 above 8.1 in the lane merge), so a slow bin has no rows, and a slow human past the point is
+    predicted to speed up as the line says, not to stop.
+
+    The past table also predicts a human the robot has passed while it is still before the point, but
+    those rows (the last decision or two of an interaction the robot won, the human still braking to
+    yield) do not teach it. Taught by them, a slow human past the point went on braking (P(decelerate)
+    0.85 below 1 m/s in the lane merge), so a table human that slowed there stopped for good and held up
+    every car behind it (issue 17)."""
+    past = df[df["d_H_m"].to_numpy(float) < 0]
+    a, v_mps = past["a_H_mps2"].to_numpy(float), past["v_H_mps"].to_numpy(float)
+    v = bins.speed_bin(v_mps)
+    counts = np.bincount(v, minlength=bins.n_speed) if len(v) else np.zeros(bins.n_speed, int)
+    if len(a) < 5 or np.ptp(v_mps) == 0:  # (too few passed humans for a line: the widest prior)
+        return np.zeros(bins.n_speed), np.ones(bins.n_speed)
+    c1, c0 = np.polyfit(v_mps, a, 1)
+    line_std = float(np.std(a - (c0 + c1 * v_mps)))
+    at = cells.bin_points(v_mps, bins.speed_mps, lower_open=False)
+    mean = np.array([a[v == i].mean() if counts[i] >= 5 else c0 + c1 * at[i] for i in range(bins.n_speed)])
+    std = np.array([a[v == i].std() if counts[i] >= 5 else line_std for i in range(bins.n_speed)])
     return mean, np.maximum(std, PAST_STD_FLOOR_MPS2)
 
 

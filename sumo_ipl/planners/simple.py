@@ -39,6 +39,7 @@ class YieldPlanner(_RulePlanner):
     """Wait until every human has passed, then go."""
 
     name = "yield"
+    keeps_gap = True  # it goes after the humans: behind the last of them, as a driver follows a car ahead
 
     def plan(self, obs: Observation) -> Decision:
         return Decision(self._go(obs) if all(o.human_passed for o in obs.pairs) else self._wait(obs))
@@ -60,6 +61,7 @@ class HeuristicPlanner(_RulePlanner):
     """
 
     name = "heuristic"
+    keeps_gap = True  # (as yield: a go behind a human that has passed follows it)
     LOOKAHEAD_S = 3.0
     PROBE_LATERAL_M = 0.2
 
