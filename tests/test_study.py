@@ -308,3 +308,34 @@ def test_report_sections_pair_the_same_runs_with_the_documented_signs():
     assert cells[2] == "1.00, 1.50" and cells[3] == "0.75, 0.50"
     assert cells[4].startswith("-1 (")  # one run only myopic knew, none only ipl-g
     assert cells[5].startswith("-1.00 (")  # where both knew, ipl-g knew 1 s sooner
+
+
+def test_a_finding_where_the_gate_does_not_pass_is_not_testable_here():
+    """issue 17, item 3: a cell with a stake under 1 s, or failing the gate, has its findings reported as
+    "not testable here" with the reason, never as "holds" or "does not hold"; a cell that passes keeps its
+    verdict."""
+    from sumo_ipl.study.report import _finding, _gates
+    from sumo_ipl.study.summary import episodes_frame
+
+    def rec(scenario, planner, run, t_goal, outcome="goal"):
+        return {**_rec(planner, run, t_goal, [0.5]), "key": f"{scenario}/{planner}/{run}", "scenario": scenario,
+                "outcome": outcome, "collision": outcome == "collision"}
+
+    recs = []
+    for run in range(4):  # "big": stake 10 s, oracle-myopic realises all of it; "small": stake 0.5 s
+        for sc, costs in (("big", {"yield": 20, "oracle-rule": 10, "oracle-myopic": 9, "myopic": 9}),
+                          ("small", {"yield": 10, "oracle-rule": 9.5, "oracle-myopic": 9, "myopic": 9})):
+            recs += [rec(sc, p, run, t) for p, t in costs.items()]
+    recs.append(rec("crash", "yield", 0, 20.0))  # "crash": oracle-myopic collides in a safe setting
+    recs += [rec("crash", p, 0, t) for p, t in (("oracle-rule", 10.0), ("myopic", 9.0))]
+    recs.append(rec("crash", "oracle-myopic", 0, math.nan, outcome="collision"))
+    df = episodes_frame(recs)
+    cells = [("big", "h"), ("small", "h"), ("crash", "h")]
+    gates = _gates(df, cells)
+    assert [gates[c, "safe"][2] for c in cells][:2] == ["pass", "not testable: stake 0.50 s < 1 s"]
+    rows = _finding("f", [(c, True, "evidence") for c in cells], ["h"], "safe", gates)
+    assert rows[4] == "| big | **holds** | evidence |"
+    assert rows[5] == "| small | not testable here (stake 0.50 s < 1 s) | evidence |"
+    assert rows[6] == "| crash | not testable here (gate FAIL: oracle-myopic collides 1 times, yield 0) | evidence |"
+    assert _finding("f", [(c, True, "e") for c in cells], ["h"], "unsafe", gates)[4:7] == [
+        "| big | **holds** | e |", "| small | **holds** | e |", "| crash | **holds** | e |"]  # no unsafe cell ran

@@ -81,11 +81,17 @@ def _header(df: pd.DataFrame, humans: list[str], meta: dict) -> list[str]:
             f"signed-rank for time cost (T(goal), a failure counting as the time limit); alpha = {ALPHA}.", ""]
 
 
-def _finding(title: str, rows: list[tuple[tuple[str, str], bool | None, str]], humans: list[str]) -> list[str]:
-    """One finding's section: a (task, verdict, evidence) row per cell."""
+def _finding(title: str, rows: list[tuple[tuple[str, str], bool | None, str]], humans: list[str],
+             setting: str, gates: dict) -> list[str]:
+    """One finding's section: a (task, verdict, evidence) row per cell. A cell whose adequacy gate in the
+    finding's ``setting`` did not pass (``gates``, from :func:`_gates`) is "not testable here", with the
+    gate's reason, whatever its evidence says (docs/human_model.md, "The adequacy gate")."""
     lines = [f"## {title}", "", "| task | verdict | evidence |", "|---|---|---|"]
     for cell, ok, ev in rows:
-        lines.append(f"| {_task(cell, humans)} | {_verdict(ok)} | {ev} |")
+        verdict = gates.get((cell, setting), (None, None, "pass"))[2]
+        reason = verdict.removeprefix("not testable: ") if verdict.startswith("not testable") else f"gate {verdict}"
+        shown = _verdict(ok) if verdict == "pass" else f"not testable here ({reason})"
+        lines.append(f"| {_task(cell, humans)} | {shown} | {ev} |")
     return lines + [""]
 
 
@@ -168,19 +174,20 @@ def report(records: list[dict], table: pd.DataFrame, meta: dict) -> str:
     humans = list(dict.fromkeys(table.human)) if len(table) else []
     cells = [(sc, h) for sc in dict.fromkeys(table.scenario) for h in humans] if len(table) else []
     have = set(table.planner) if len(table) else set()
+    gates = _gates(df, cells) if {"yield", "oracle-rule", "oracle-myopic", "myopic"} <= have else {}
     lines = _header(df, humans, meta)
     lines += _finding("Safe to explore: IPL and IPL-G reach the goal faster than myopic and heuristic",
-                      _safe_exploration_is_faster(df, cells, have), humans)
+                      _safe_exploration_is_faster(df, cells, have), humans, "safe", gates)
     lines += _finding("Safe to explore: near-miss rate below 0.02 for all planners",
-                      _safe_near_misses_are_rare(table, cells, have), humans)
+                      _safe_near_misses_are_rare(table, cells, have), humans, "safe", gates)
     lines += _finding("Unsafe to explore: IPL is fastest, with many near-misses (above 0.35 at the intersection)",
-                      _unsafe_ipl_is_fastest(df, table, cells, have), humans)
+                      _unsafe_ipl_is_fastest(df, table, cells, have), humans, "unsafe", gates)
     lines += _finding("Unsafe to explore: IPL-G has significantly fewer near-misses than IPL",
-                      _unsafe_guidance_avoids_near_misses(df, table, cells, have), humans)
+                      _unsafe_guidance_avoids_near_misses(df, table, cells, have), humans, "unsafe", gates)
     lines += _finding("Unsafe to explore: heuristic-2 has many near-misses (above daily traffic, or twice IPL-G's)",
-                      _unsafe_heuristic_2_near_misses(table, cells, have, meta), humans)
-    if {"yield", "oracle-rule", "oracle-myopic"} <= have:
-        lines += adequacy_gate(df, cells, humans)
+                      _unsafe_heuristic_2_near_misses(table, cells, have, meta), humans, "unsafe", gates)
+    if gates:
+        lines += adequacy_gate(gates, humans)
     if {"myopic", "oracle-myopic"} <= have:
         lines += value_of_information(df, cells, humans)
     learners = [p for p in ("myopic", "ipl", "ipl-g") if p in have]
@@ -206,23 +213,13 @@ def _ci_text(d) -> str:
     return "–" if len(d) < 2 else f"{m:.2f} ({m - half:.2f} to {m + half:.2f})"
 
 
-def adequacy_gate(df: pd.DataFrame, cells: list[tuple[str, str]], humans: list[str]) -> list[str]:
-    """The gate of docs/human_model.md per cell (:func:`sumo_ipl.study.value.gate`): the world's stake
-    cost(yield) - cost(oracle-rule), the share of it oracle-myopic realises, its collisions against
-    yield's; cost = T(goal), a run that does not reach the goal counted as its time limit."""
-    from .value import SHARE_MIN, STAKE_MIN_S, gate
+def _gates(df: pd.DataFrame, cells: list[tuple[str, str]]) -> dict:
+    """The gate of docs/human_model.md per (cell, setting) (:func:`sumo_ipl.study.value.gate`): (each of
+    yield, oracle-rule, oracle-myopic and myopic's mean cost [s], their collisions, the verdict); cost =
+    T(goal), a run that does not reach the goal counted as its time limit. A cell without all four is left out."""
+    from .value import gate
 
-    lines = ["## The adequacy gate: the world's stake and the oracle's share", "",
-             "Written down before the study (docs/human_model.md, \"The adequacy gate\"). cost = T(goal), a run "
-             "that does not reach the goal counted as the time limit; stake = cost(yield) − cost(oracle-rule) "
-             "(oracle-rule claims while every human not held behind a conservative one is conservative, and waits "
-             "for an aggressive one); where the stake "
-             f"is at least {STAKE_MIN_S:g} s oracle-myopic must realise {SHARE_MIN:.0%} of it, "
-             "(cost(yield) − cost(oracle-myopic)) / stake, and it may collide no more often than yield (never "
-             "when safe). A cell that is not testable or fails has its findings about exploration read as "
-             "\"not testable here\".", "",
-             "| task | setting | cost yield / oracle-rule / oracle-myopic / myopic [s] | stake [s] | share | "
-             "collisions oracle-myopic / yield | gate |", "|---|---|---|---|---|---|---|"]
+    out = {}
     for cell in cells:
         for st in ("safe", "unsafe"):
             cost, col = {}, {}
@@ -232,14 +229,34 @@ def adequacy_gate(df: pd.DataFrame, cells: list[tuple[str, str]], humans: list[s
                     break
                 t = np.where(rows.outcome == "goal", rows.t_goal_s.astype(float), rows.time_limit_s.astype(float))
                 cost[p], col[p] = float(np.mean(t)), int((rows.outcome == "collision").sum())
-            if len(cost) < 4:
-                continue
-            stake = cost["yield"] - cost["oracle-rule"]
-            share = (cost["yield"] - cost["oracle-myopic"]) / stake if stake > 0 else math.nan
-            lines.append(f"| {_task(cell, humans)} | {st} | {cost['yield']:.2f} / {cost['oracle-rule']:.2f} / "
-                         f"{cost['oracle-myopic']:.2f} / {cost['myopic']:.2f} | {stake:.2f} | "
-                         f"{'–' if math.isnan(share) else f'{share:.0%}'} | {col['oracle-myopic']} / {col['yield']} | "
-                         f"{gate(st, cost, col)} |")
+            if len(cost) == 4:
+                out[cell, st] = (cost, col, gate(st, cost, col))
+    return out
+
+
+def adequacy_gate(gates: dict, humans: list[str]) -> list[str]:
+    """The report's section of the gate (:func:`_gates`): the world's stake cost(yield) - cost(oracle-rule),
+    the share of it oracle-myopic realises, its collisions against yield's, the verdict."""
+    from .value import SHARE_MIN, STAKE_MIN_S
+
+    lines = ["## The adequacy gate: the world's stake and the oracle's share", "",
+             "Written down before the study (docs/human_model.md, \"The adequacy gate\"). cost = T(goal), a run "
+             "that does not reach the goal counted as the time limit; stake = cost(yield) − cost(oracle-rule) "
+             "(oracle-rule claims while every human not held behind a conservative one is conservative, and waits "
+             "for an aggressive one); where the stake "
+             f"is at least {STAKE_MIN_S:g} s oracle-myopic must realise {SHARE_MIN:.0%} of it, "
+             "(cost(yield) − cost(oracle-myopic)) / stake, and it may collide no more often than yield (never "
+             "when safe). A cell that is not testable or fails has its findings about exploration shown as "
+             "\"not testable here\" above.", "",
+             "| task | setting | cost yield / oracle-rule / oracle-myopic / myopic [s] | stake [s] | share | "
+             "collisions oracle-myopic / yield | gate |", "|---|---|---|---|---|---|---|"]
+    for (cell, st), (cost, col, verdict) in gates.items():
+        stake = cost["yield"] - cost["oracle-rule"]
+        share = (cost["yield"] - cost["oracle-myopic"]) / stake if stake > 0 else math.nan
+        lines.append(f"| {_task(cell, humans)} | {st} | {cost['yield']:.2f} / {cost['oracle-rule']:.2f} / "
+                     f"{cost['oracle-myopic']:.2f} / {cost['myopic']:.2f} | {stake:.2f} | "
+                     f"{'–' if math.isnan(share) else f'{share:.0%}'} | {col['oracle-myopic']} / {col['yield']} | "
+                     f"{verdict} |")
     return lines + [""]
 
 
