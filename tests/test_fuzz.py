@@ -358,3 +358,16 @@ def test_fuzzed_export_arguments(a_trace, tmp_path_factory, data):
     if "-o" not in argv:
         argv += ["-o", str(tmp / "x.fcd.xml")]
     _runs_or_refuses_writing_nothing(argv, tmp)
+
+
+@pytest.mark.parametrize("tail", [b"\xc2", b"\n    <vehicle id=\"late\"/>\n"], ids=["a cut UTF-8 byte", "an element"])
+def test_a_route_file_with_bytes_after_its_root_is_one_line(tmp_path, tail):
+    """Found by the fuzzing above: SUMO runs a route file with a cut UTF-8 byte after ``</routes>`` that
+    Python's XML reader cannot read; ``run`` said so with a traceback (a UnicodeDecodeError; a ParseError
+    in another draw), now in one line (an element after the root SUMO refuses itself, in one line too)."""
+    routes = tmp_path / "r.rou.xml"
+    routes.write_bytes(ROUTES + tail)
+    code, err = _run(["run", str(NETWORKS / "intersection.net.xml"), "--routes", str(routes), "--planner", "go",
+                      "--human", "constant", "--scenario", str(ROOT / "routes" / "intersection.scenario.toml")])
+    _one_line_exit_2(code, err)
+    assert "r.rou.xml" in err

@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
+from xml.etree.ElementTree import ParseError
+from xml.sax import SAXException
 
 import numpy as np
 import sumolib
@@ -346,7 +348,7 @@ def _check_ranges_fit(sc: Scenario, net) -> None:
 
 def _vtype_max_speeds(routes: Path) -> dict[str, float]:
     """The maxSpeed [m/s] of each vType of a route file that sets one."""
-    return {t.id: float(t.maxSpeed) for t in sumolib.xml.parse(str(routes), "vType")
+    return {t.id: float(t.maxSpeed) for t in route_elements(routes, "vType")
             if t.hasAttribute("id") and t.hasAttribute("maxSpeed")}
 
 
@@ -380,12 +382,12 @@ def _with_humans(doc: ScenarioFile, routes_path: Path, where: str, humans) -> Sc
     if doc.conflict != "path_crossing":
         raise InputError(f"further humans need a path_crossing scenario; {where} is {doc.conflict}")
     if humans == "auto":
-        ids = [e.id for e in sumolib.xml.parse(str(routes_path), "vehicle") if e.hasAttribute("id")]
+        ids = [e.id for e in route_elements(routes_path, "vehicle") if e.hasAttribute("id")]
     else:
         ids = [h for h in ((humans.split(",") if isinstance(humans, str) else humans)) if h]
         if not ids:
             raise InputError("--humans names no vehicle; give ID,ID or auto")
-        known = {e.id for e in sumolib.xml.parse(str(routes_path), ["vehicle", "trip"]) if e.hasAttribute("id")}
+        known = {e.id for e in route_elements(routes_path, ["vehicle", "trip"]) if e.hasAttribute("id")}
         unknown = [i for i in ids if i not in known]
         if unknown:
             raise InputError(f"--humans: {unknown[0]!r} is not a vehicle of route file {str(routes_path)!r} "
@@ -466,14 +468,29 @@ def _cars(network: Path, routes_path: Path, wanted: list[tuple[str, str]], where
     return cars, types
 
 
+def route_elements(path: Path, names: str | list[str]) -> list:
+    """The elements ``names`` of a route file (sumolib), or a one-line InputError if Python's XML reader
+    cannot read all of it (SUMO may have run a file with bytes after its root element that it cannot)."""
+    try:
+        return list(sumolib.xml.parse(str(path), names))
+    except (UnicodeDecodeError, ParseError, SAXException, ValueError) as exc:
+        raise unreadable_route_file(path, exc) from None
+
+
+def unreadable_route_file(path: Path, exc: Exception) -> InputError:
+    reason = " ".join(str(exc).split()) or type(exc).__name__
+    return InputError(f"route file {str(path)!r} cannot be read as XML ({reason}); give a SUMO route "
+                      "file (UTF-8 XML)")
+
+
 def _flow_ids(path: Path) -> list[str]:
-    return [e.id for e in sumolib.xml.parse(str(path), "flow") if e.hasAttribute("id")]
+    return [e.id for e in route_elements(path, "flow") if e.hasAttribute("id")]
 
 
 def _defined_ids(path: Path) -> list[str]:
     """Ids of the vehicles, trips and flows (``FLOW.*``) a route file defines (for messages)."""
     ids = [f"{e.id}{'.*' if e.name == 'flow' else ''}"
-           for e in sumolib.xml.parse(str(path), ["vehicle", "trip", "flow"]) if e.hasAttribute("id")]
+           for e in route_elements(path, ["vehicle", "trip", "flow"]) if e.hasAttribute("id")]
     return sorted(ids)[:20]
 
 

@@ -23,14 +23,13 @@ from dataclasses import dataclass
 from pathlib import Path
 import xml.etree.ElementTree as ET
 from xml.etree.ElementTree import ParseError
-from xml.sax import SAXException
 
 import sumolib
 
 from . import geometry
 from ..errors import InputError
 from ..files import atomic_text, check_output_in
-from .scenario import STATE_KEYS, SETTINGS, _read_net, load
+from .scenario import STATE_KEYS, SETTINGS, _read_net, load, route_elements, unreadable_route_file
 from .sumo import COLLISION_OPTIONS, SUBLANE_RESOLUTION_M
 
 #: (low, high) per setting: speeds as fractions of v_lim, distances as seconds at v_lim (docs/scenarios.md).
@@ -134,26 +133,16 @@ def check_route_file(routes: Path) -> Path:
         with sumolib.miscutils.openz(str(routes), "rb") as f:
             root = next((elem.tag.rsplit("}", 1)[-1] for _, elem in ET.iterparse(f, events=("start",))), None)
     except (UnicodeDecodeError, ParseError, ValueError, OSError, EOFError) as exc:
-        raise _unreadable(routes, exc) from None
+        raise unreadable_route_file(routes, exc) from None
     if root != "routes":
         raise InputError(f"{str(routes)!r} is not a SUMO route file: its root element is <{root}>, not <routes>"
                          " (a network or a .sumocfg?); give the route file")
     return routes
 
 
-def _unreadable(routes: Path, exc: Exception) -> InputError:
-    reason = " ".join(str(exc).split()) or type(exc).__name__
-    return InputError(f"route file {str(routes)!r} cannot be read as XML ({reason}); give a SUMO route "
-                      "file (UTF-8 XML)")
-
-
 def _route_ids(routes: Path, route_id: str) -> list[list[str]]:
     """The edges of the route ``route_id`` in ``routes`` (``[edges]``; ``[]`` when it has none of that id)."""
-    try:
-        named = {r.id: (r.edges or "").split() for r in sumolib.xml.parse(str(routes), "route")
-                 if r.hasAttribute("id")}
-    except (UnicodeDecodeError, ParseError, SAXException, ValueError) as exc:
-        raise _unreadable(routes, exc) from None
+    named = {r.id: (r.edges or "").split() for r in route_elements(routes, "route") if r.hasAttribute("id")}
     return [named[route_id]] if route_id in named else []
 
 
