@@ -371,3 +371,31 @@ def test_a_route_file_with_bytes_after_its_root_is_one_line(tmp_path, tail):
                       "--human", "constant", "--scenario", str(ROOT / "routes" / "intersection.scenario.toml")])
     _one_line_exit_2(code, err)
     assert "r.rou.xml" in err
+
+
+def test_export_with_a_nul_in_the_network_name_is_one_line(a_trace, tmp_path):
+    """Found by the export fuzzing above (400 examples): ``--network`` with a NUL was a ValueError traceback."""
+    code, err = _run(["export", str(a_trace), "--network=a\0.net.xml", "-o", str(tmp_path / "x.fcd.xml")])
+    _one_line_exit_2(code, err)
+    assert "NUL" in err and not any(tmp_path.iterdir())
+
+
+def test_a_route_file_in_an_unknown_encoding_is_one_line(tmp_path):
+    """Found by the route-file fuzzing (400 examples): ``encoding="aTF-8"`` was a LookupError traceback."""
+    routes = tmp_path / "r.rou.xml"
+    routes.write_bytes(ROUTES.replace(b'encoding="UTF-8"', b'encoding="aTF-8"', 1))
+    for argv in (["run", str(NETWORKS / "intersection.net.xml"), "--routes", str(routes), "--planner", "go",
+                  "--human", "constant", "--scenario", str(ROOT / "routes" / "intersection.scenario.toml")],
+                 ["scenario", str(NETWORKS / "intersection.net.xml"), "--ego", "ego_route", "--human", "S2C C2N",
+                  "--routes", str(routes), "--out", str(tmp_path), "--name", "fz"]):
+        code, err = _run(argv)
+        _one_line_exit_2(code, err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.rou.xml"]
+
+
+def test_sumo_args_that_sumo_echoes_in_bytes_that_are_not_utf8_are_one_line():
+    """Found by the run-argument fuzzing (400 examples): ``--sumo-args=-\\x80`` made SUMO echo the option in
+    bytes that are not UTF-8, and reading its error was a UnicodeDecodeError traceback."""
+    code, err = _run(["run", str(NETWORKS / "intersection.net.xml"), "--sumo-args=-\x80"])
+    _one_line_exit_2(code, err)
+    assert "SUMO refused" in err

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import InputError
+from ..files import check_input
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -93,6 +94,7 @@ def trace_scenario(trace: str | Path, meta, network: str | None, scenario_file: 
     if scenario_file is not None:
         return scenario.load(network, scenario_file=scenario_file)
     if network is not None:
+        check_input(network, "network file")  # (a missing or unnamable --network in one line, before comparing)
         if found.get("scenario_file") is None or not _same_file(network, found.get("network")):
             # an old trace, or another network than the trace's: that network's own scenario file (named like
             # it), against which the trace's lanes and positions are then checked

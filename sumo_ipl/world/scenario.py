@@ -473,7 +473,7 @@ def route_elements(path: Path, names: str | list[str]) -> list:
     cannot read all of it (SUMO may have run a file with bytes after its root element that it cannot)."""
     try:
         return list(sumolib.xml.parse(str(path), names))
-    except (UnicodeDecodeError, ParseError, SAXException, ValueError) as exc:
+    except (UnicodeDecodeError, ParseError, SAXException, ValueError, LookupError) as exc:  # (an unknown encoding)
         raise unreadable_route_file(path, exc) from None
 
 

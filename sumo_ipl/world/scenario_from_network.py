@@ -132,7 +132,7 @@ def check_route_file(routes: Path) -> Path:
     try:
         with sumolib.miscutils.openz(str(routes), "rb") as f:
             root = next((elem.tag.rsplit("}", 1)[-1] for _, elem in ET.iterparse(f, events=("start",))), None)
-    except (UnicodeDecodeError, ParseError, ValueError, OSError, EOFError) as exc:
+    except (UnicodeDecodeError, ParseError, ValueError, LookupError, OSError, EOFError) as exc:
         raise unreadable_route_file(routes, exc) from None
     if root != "routes":
         raise InputError(f"{str(routes)!r} is not a SUMO route file: its root element is <{root}>, not <routes>"

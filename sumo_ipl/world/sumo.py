@@ -257,7 +257,7 @@ class Sumo:
         cmd = [self._sumo_binary(), "-n", net_file, "-r", route_file, "--end", "0", "--no-step-log",
                "--no-warnings", "--duration-log.disable"]
         try:
-            run = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+            run = subprocess.run(cmd, capture_output=True, text=True, errors="replace", timeout=120)
         except subprocess.TimeoutExpired:
             raise InputError(f"SUMO took over 120 s to load {net_file} with {route_file}; check both files with "
                              "`sumo -n NET -r ROUTES`") from None
@@ -309,7 +309,8 @@ class Sumo:
         with tempfile.TemporaryDirectory(prefix="sumo-ipl-options-") as tmp:
             cmd = [self._sumo_binary(), "-n", net_file, "-r", route_file, *extra_args,
                    "--save-configuration", str(Path(tmp) / "check.sumocfg")]
-            run = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+            run = subprocess.run(cmd, capture_output=True, text=True, errors="replace", timeout=60)  # (SUMO
+            # may echo an option in bytes that are not UTF-8)
         if run.returncode != 0:
             first = next((ln.strip().rstrip(":") for ln in run.stderr.splitlines() if ln.strip()),
                          f"exit status {run.returncode}")
