@@ -139,6 +139,8 @@ def check_output_dir(path: str | Path, what: str) -> Path:
 
 def check_input(path: str | Path, what: str) -> Path:
     """``path`` if it is a readable file; else a one-line InputError naming the problem."""
+    if not str(path).strip():  # (before Path(), which makes "" the current folder)
+        raise InputError(f"the {what} name is empty; give its path")
     path = Path(path)
     _encoded(path, what)
     st = _stat(path, what)
