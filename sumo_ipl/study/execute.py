@@ -106,7 +106,7 @@ def _processes(tasks: list[Task], workers: int, timeout_s: float, notify: Notify
             left = max(0.0, min(deadlines) - time.monotonic()) if deadlines else None
             seen = set(wait([w.conn for w in pool] + [w.proc.sentinel for w in pool], left))
             for i, w in enumerate(pool):
-                why = None
+                why, hung = None, False
                 if w.conn in seen or w.proc.sentinel in seen:
                     msg = w.receive()
                     if msg is None:
@@ -123,6 +123,7 @@ def _processes(tasks: list[Task], workers: int, timeout_s: float, notify: Notify
                 elif w.job and time.monotonic() >= w.deadline:
                     why = f"it ran past the per-episode time limit of {timeout_s:g} s (its worker was killed, {{}})"
                 elif not w.ready and time.monotonic() >= w.deadline:
+                    hung = True
                     why = (f"a worker was not ready {start_s:g} s after it started (killed, {{}}); a fresh one "
                            "takes its place")
                 if why is None:
@@ -133,7 +134,7 @@ def _processes(tasks: list[Task], workers: int, timeout_s: float, notify: Notify
                     if unready_deaths >= STARTS_WITHOUT_READY:
                         raise SimulationError(f"{unready_deaths} worker processes in a row died or hung while "
                                               f"starting ({how}); run with --workers 1 to see why")
-                    if w.job is None and why.startswith("a worker was not ready"):
+                    if hung and w.job is None:
                         notify(why.format(how))
                 pool[i] = _Worker.start(ctx, start_s)
                 if w.job:

@@ -249,13 +249,12 @@ def _read_files(network: str | Path | None, routes: str | Path | None, scenario_
                 humans: "str | Sequence[str] | None") -> _Files:
     """Find and check the files of :func:`load` and parse the description (its further humans replaced
     by ``humans`` when given)."""
-    for given, what in ((network, "network file"), (scenario_file, "scenario file")):
-        if given is not None and not str(given).strip():
-            raise InputError(f"the {what} name is empty; give its path")
+    if scenario_file is not None and not str(scenario_file).strip():  # ("" would mean the default file)
+        raise InputError("the scenario file name is empty; give its path")
     if network is None and scenario_file is None:
         raise InputError("give a network or a scenario file")
     if network is not None:
-        check_input(Path(network), "network file")
+        check_input(network, "network file")  # (an empty name too)
     scenario_path = Path(scenario_file) if scenario_file else default_scenario_path(Path(network))
     if not scenario_file and not scenario_path.exists():
         raise InputError(f"no scenario description {str(scenario_path)!r} for network {Path(network).name}; "

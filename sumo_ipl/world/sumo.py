@@ -309,8 +309,8 @@ class Sumo:
         with tempfile.TemporaryDirectory(prefix="sumo-ipl-options-") as tmp:
             cmd = [self._sumo_binary(), "-n", net_file, "-r", route_file, *extra_args,
                    "--save-configuration", str(Path(tmp) / "check.sumocfg")]
-            run = subprocess.run(cmd, capture_output=True, text=True, errors="replace", timeout=60)  # (SUMO
-            # may echo an option in bytes that are not UTF-8)
+            # (errors="replace": SUMO may echo an option in bytes that are not UTF-8)
+            run = subprocess.run(cmd, capture_output=True, text=True, errors="replace", timeout=60)
         if run.returncode != 0:
             first = next((ln.strip().rstrip(":") for ln in run.stderr.splitlines() if ln.strip()),
                          f"exit status {run.returncode}")
