@@ -87,3 +87,15 @@ def test_truncated_parquet_is_refused(demos, tmp_path):
     path.write_bytes(path.read_bytes()[:500])
     with pytest.raises(InputError, match="could not be read"):
         schema.read(path)
+
+
+def test_a_stream_is_recorded_like_any_scenario():
+    """Demonstrations in a stream (the platoon) come from the same command: the careful expert waits for
+    every human it has not passed, so it never collides with one, and the rows (the first human's) end
+    where that human left the network while the ego still waited for the others (before, its resting row
+    gave a_H of -16 m/s^2 and the file was refused)."""
+    sc = scenario.load(None, scenario_file=ROOT / "routes" / "intersection_platoon.scenario.toml")
+    df, meta = collect_scenario(sc, n_participants=3, runs=4, seed=0)
+    schema.validate(df)
+    assert meta["outcomes"] == {"goal": 3 * 4 * 2}
+    assert df["a_H_mps2"].abs().max() < 5.0

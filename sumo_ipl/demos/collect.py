@@ -28,12 +28,17 @@ SCENARIOS = ("intersection", "lane_merge", "lane_switch")
 
 
 def episode_rows(ep: cosim.Episode, scenario: Scenario) -> pd.DataFrame:
-    """The demonstration rows of one episode: every decision with at least one step after it.
+    """The demonstration rows of one episode: every decision with at least one step after it, while the
+    human is on the network.
 
     The accelerations are (v(t + period) - v(t)) / period; where the episode ended inside the last
-    period (the goal reached, a collision), over what remains of it (at least one SUMO step).
+    period (the goal reached, a collision), over what remains of it (at least one SUMO step). A human
+    that has passed its conflict may leave the network while the ego still waits for others of a stream;
+    its trace row then rests where it left, so the rows end at its last step on the network.
     """
     tr = ep.trace.set_index("step")
+    if tr["human_left"].any():
+        tr = tr.loc[:tr.index[tr["human_left"].to_numpy(bool)][0] - 1]
     spd, last = scenario.steps_per_decision, int(tr.index.max())
     steps = [s for s in tr.index if s % spd == 0 and s < last]
     ends = [min(s + spd, last) for s in steps]
