@@ -43,11 +43,15 @@ def make(sc, name="ipl-g", beta=1.0):
 
 @pytest.mark.parametrize("name", ["myopic", "ipl", "ipl-g"])
 def test_one_human_is_the_n_equals_one_case(one, name):
-    """The same human twice: min R is R, so myopic's Q is unchanged and the bonus counts twice."""
+    """The same human twice: min R is R, so myopic's Q is unchanged and the bonus counts twice. (Each
+    human's search also keeps the ego out of the other's crossing while that one is in it, at its speed;
+    so the twin stands, before its zone or past it, where it never comes.)"""
     rng = np.random.default_rng(3)
     single, double = make(one, name), make(with_humans(one, 2), name)
+    cm = single.humans_[0].model.cm
     for _ in range(30):
-        state = (rng.uniform(-5, 40), rng.uniform(1, 40), rng.uniform(0, 8), rng.uniform(0, 8))
+        d_h = rng.choice([rng.uniform(cm.human_front_m, 40), rng.uniform(-20, -cm.human_back_m)])
+        state = (d_h, rng.uniform(1, 40), 0.0 if d_h > 0 else rng.uniform(0, 8), rng.uniform(0, 8))
         o1 = view(one, *state)
         o2 = view(one, *state, others=[view(one, *state)])
         q1, x1 = single.q_values(o1)
@@ -120,10 +124,9 @@ def test_a_shared_belief_is_moved_by_every_human(one):
         IntentionPlanner(policy=POLICY, beta=0.0, oracle=True, shared_belief=True)
 
 
-def test_a_wait_that_stands_in_the_way_of_a_human_who_cannot_stop_is_no_safe_wait(one):
+def test_a_wait_that_stands_in_the_way_of_another_human_is_no_safe_wait(one):
     """Waiting for the first human 3.2 m past the second's lane would leave the ego standing in the
-    second's crossing: no safe wait when that human comes before the ego can leave, a safe one when
-    it can still stop (then it stops for the car in its way)."""
+    second's crossing: no safe wait when that human comes before the ego can leave."""
     from sumo_ipl.planners.model import ConflictModel, Reward, leaf_value
     cm = ConflictModel.from_scenario(one)
     blocked = cm.blocking([cm], [3.2])
@@ -134,9 +137,52 @@ def test_a_wait_that_stands_in_the_way_of_a_human_who_cannot_stop_is_no_safe_wai
     alone = float(leaf_value(cm, *args))
     assert alone > -100  # a safe wait
     assert float(leaf_value(blocked, *args, (np.array(1.0),))) == -Reward().collision  # the second comes first
-    assert float(leaf_value(blocked, *args, (np.array(np.inf),))) == alone  # it can stop: a safe wait
+    assert float(leaf_value(blocked, *args, (np.array(np.inf),))) == alone  # it never comes: a safe wait
+
+
+def test_another_humans_zone_window_has_no_it_would_stop_exemption(one):
+    """When another human is in its crossing, at its speed: a policy-driven human does not stop for the
+    ego, so one 30 m away at 5 m/s comes in about 6 s (it could stop; it will not)."""
     p = make(with_humans(one, 2), "myopic")
-    far = view(one, 30.0, 20.0, 5.0, 5.0)
-    assert p._arrival_s(far, p.humans_[0].model.cm, one.human.decel_mps2) == np.inf  # 30 m at 5 m/s: it can stop
-    near = view(one, 4.0, 20.0, 6.0, 5.0)
-    assert 0 < p._arrival_s(near, p.humans_[0].model.cm, one.human.decel_mps2) < 1
+    cm = p.humans_[0].model.cm
+    enter, leave = p._zone_window_s(view(one, 30.0, 20.0, 5.0, 5.0), cm)
+    assert enter == pytest.approx((30.0 - cm.human_front_m) / 5.0) and leave == pytest.approx((30.0 + cm.human_back_m) / 5.0)
+    assert p._zone_window_s(view(one, 4.0, 20.0, 0.0, 5.0), cm) == (np.inf, np.inf)  # standing before its zone
+    assert p._zone_window_s(view(one, 0.5, 20.0, 0.0, 5.0), cm) == (0.0, np.inf)  # standing in it
+    assert p._zone_window_s(view(one, -cm.human_back_m - 0.1, 20.0, 6.0, 5.0), cm) == (np.inf, np.inf)  # out
+
+
+def test_another_human_who_never_comes_changes_nothing_in_the_search(one):
+    """Searched with the other human's window never open, a pair's search is the search alone."""
+    from sumo_ipl.planners.search import search
+    p, alone = make(with_humans(one, 2), "ipl-g"), make(one, "ipl-g")
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        args = ([rng.uniform(-5, 40)], [rng.uniform(1, 40)], [rng.uniform(0, 8)], [rng.uniform(0, 8)], [(0, 0)])
+        belief = np.array([p.humans_[0].belief.probs])
+        a = search(alone._batch((0,)), belief, *args)
+        b = search(p._batch((0,)), belief, *args, block_windows_s=[[(np.inf, np.inf)]])
+        np.testing.assert_array_equal(a.q_speed, b.q_speed)
+        np.testing.assert_array_equal(a.bonus_value_speed, b.bonus_value_speed)
+
+
+def test_every_level_of_the_search_keeps_out_of_another_humans_crossing(one):
+    """Two humans whose crossings lie 10 m apart on the ego's path. The first human's own search, with
+    the second never coming, values accelerating; when the second will be in its crossing just as the
+    ego gets there (inside the tree's horizon, before the leaf), accelerating is a collision in the first
+    human's search too, while braking (stopping before that crossing) is not."""
+    from sumo_ipl.planners.search import PairModels, search
+    p = make(with_humans(one, 2), "myopic")
+    h = p.humans_[0]
+    cm = h.model.cm.blocking([h.model.cm], [10.0])  # the second's point 10 m before the first's
+    model = PairModels.of([dataclasses.replace(h.model, cm=cm)])
+    lo, hi = float(cm.block_lo_m[0]), float(cm.block_hi_m[0])
+    # braking now from 18 m at 6 m/s stops before it; after half a second of accelerating it no longer can
+    assert 0 < lo < hi < 18.0 - 6.0 * 6.0 / (2 * 4.5) and 18.0 - 3.3 - 7.3 * 7.3 / (2 * 4.5) < hi
+    args = ([40.0], [18.0], [6.0], [6.0], [(0, 0)])
+    belief = np.array([h.belief.probs])
+    free = search(model, belief, *args, block_windows_s=[[(np.inf, np.inf)]])
+    assert free.q_speed[0, 0] > -100  # accelerate: the first human is 34 m off its zone
+    # going, the ego's front is in the second's crossing within about 1 s, while the second is there
+    busy = search(model, belief, *args, block_windows_s=[[(0.5, 3.0)]])
+    assert busy.q_speed[0, 0] < -100 < busy.q_speed[0, 2]

@@ -270,9 +270,9 @@ class IntentionPlanner(Planner):
         views = [obs.pairs[i] for i in idx]
         hs = [self.humans_[i] for i in idx]
         blocks = None
-        if hs[0].model.cm.block_lo_m:  # when every other human comes to its zone (constant speed)
-            come = [self._arrival_s(o, h.model.cm, h.scenario.human.decel_mps2) for o, h in zip(obs.pairs, self.humans_)]
-            blocks = [[c for j, c in enumerate(come) if j != i] for i in idx]
+        if hs[0].model.cm.block_lo_m:  # when every other human is in its zone (constant speed)
+            windows = [self._zone_window_s(o, h.model.cm) for o, h in zip(obs.pairs, self.humans_)]
+            blocks = [[w for j, w in enumerate(windows) if j != i] for i in idx]
         return search(self._batch(idx), np.array([h.belief.probs for h in hs]),
                       [o.d_h_m for o in views], [o.d_r_m for o in views], [o.v_h_mps for o in views],
                       [o.v_r_mps for o in views],
@@ -280,14 +280,16 @@ class IntentionPlanner(Planner):
                       switch_time_left_s(obs.ego_lateral_m), obs.leader_gap_m, obs.leader_speed_mps, blocks)
 
     @staticmethod
-    def _arrival_s(o: Observation, cm: ConflictModel, decel_mps2: float) -> float:
-        """When the human of view ``o`` enters its crossing zone at its current speed [s]; inf when it is
-        past it, or can still stop before it braking at ``decel_mps2`` (its vType's decel: a driver stops
-        for a car standing in its way, only one that no longer can is put at risk by it)."""
-        gap = o.d_h_m - cm.human_front_m
-        if o.d_h_m + cm.human_back_m <= 0 or o.v_h_mps * o.v_h_mps / (2 * decel_mps2) < gap:
-            return np.inf
-        return 0.0 if gap <= 0 else gap / o.v_h_mps
+    def _zone_window_s(o: Observation, cm: ConflictModel) -> tuple[float, float]:
+        """When the human of view ``o`` is in its crossing zone at its current speed, (enter, leave) [s]
+        from now: (inf, inf) once it has left it or while it stands before it, (0, inf) while it stands in
+        it. A policy-driven human does not stop for a car standing in its way (it keeps a gap to its
+        leader only, never to the ego), so there is no "it would stop" exemption."""
+        if o.d_h_m + cm.human_back_m <= 0:
+            return np.inf, np.inf
+        if o.v_h_mps < 1e-3:
+            return (0.0, np.inf) if o.d_h_m < cm.human_front_m else (np.inf, np.inf)
+        return max(o.d_h_m - cm.human_front_m, 0.0) / o.v_h_mps, (o.d_h_m + cm.human_back_m) / o.v_h_mps
 
     def plan(self, obs: Observation) -> Decision:
         self.observe(obs)

@@ -356,6 +356,25 @@ def _events(model: PairModels, dr_t, dh_t):
     return col, (first_goal < steps)[:, :, None] & ~col
 
 
+def _blocked(model: PairModels, dr_t, t0_s: float, windows_s) -> np.ndarray:
+    """Several humans at a crossing: does the ego's front, over a level starting ``t0_s`` after the root,
+    stand in another human's crossing (``ConflictModel.block_lo_m`` < d_R < ``block_hi_m``) while that
+    human is in it (``windows_s`` (P, K, 2): enter and leave, constant speed from the root)? Per robot
+    child (P, n_r*3), up to the step the goal is reached. Every level checks it, not only the leaf, so that
+    the search for one human never plans a continuation (a brake, a gap) that drives into another."""
+    cm = model.cm_joint
+    n_p, n_r, _, steps = dr_t.shape
+    drf = dr_t.reshape(n_p, n_r * 3, steps)
+    t = t0_s + cm.dt_s * np.arange(1, steps + 1)  # after each step, as the co-simulation checks
+    live = np.arange(steps) <= _count(drf > cm.goal_d_r_m)[..., None]
+    w = np.asarray(windows_s, dtype=float)
+    hit = np.zeros(drf.shape[:2], dtype=bool)
+    for k, (lo, hi) in enumerate(zip(cm.block_lo_m, cm.block_hi_m)):
+        there = (t >= w[:, k, :1]) & (t < w[:, k, 1:])  # (P, steps)
+        hit |= ((drf > lo) & (drf < hi) & there[:, None, :] & live).any(axis=-1)
+    return hit
+
+
 def _child_histories(ix: TableIndex, rp, hp, vr, vh, vr_t, vh_t, m: int, spd: int, period: float):
     """History-code parts of the children, robot (P, n_r*3) and human (P, n_h*3): one (a_R, a_H) digit
     per decision of the level, each the class of the speed change over that decision."""
@@ -380,7 +399,8 @@ def _switch_values(model: PairModels, dr, vr, dh, vh, t_sw: float):
     return np.where(bad, -rw.collision, value_of_arrival(t_sw, rw, gamma, model.cm.period_s))
 
 
-def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leader_speed_mps: float):
+def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leader_speed_mps: float,
+            block_windows_s=None):
     """Expand the tree level by level from each pair's ``root`` (d_R, v_R, robot history part, d_H, v_H,
     human history part, each (P, 1)); return the levels (root first), the horizon's states (d_R, v_R, d_H,
     v_H) and the nodes per pair. A level holds what backing up needs: the mean model's class
@@ -391,7 +411,8 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
     [r, h] per pair: the robot's state depends on r only and the human's on h only, so motion is
     integrated for 3^k robot and 3^k human states and only the cell index, the collision test and the
     values are joint. ``lead_d``: the leader's rear bumper as a distance to each pair's point (P, 1) at the
-    root (None: no leader), moving at ``leader_speed_mps``.
+    root (None: no leader), moving at ``leader_speed_mps``. ``block_windows_s`` (P, K, 2): when each other
+    human is in its zone (:func:`_blocked`).
     """
     cm, ix, cfg = model.cm, model.index, model.config
     gamma, beta, rw = cfg.gamma, model.beta, model.reward
@@ -416,6 +437,9 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
         vr_t, dr_t, vh_t, dh_t = _motion(vr, dr, vh, dh, steps, model, leader)
         t_level += steps * cm.dt_s
         col, goal = _events(model, dr_t, dh_t)
+        if block_windows_s is not None and cm.kind == CROSSING:
+            hit = _blocked(model, dr_t, t_level - steps * cm.dt_s, block_windows_s)[:, :, None]
+            col, goal = col | hit, goal & ~hit
         time_cost = -rw.time_cost_per_s * period * sum(gamma ** j for j in range(m))
         r = time_cost + rw.goal * goal - rw.collision * col  # (P, R, H)
         child_alive = np.repeat(np.repeat(alive, 3, axis=1), 3, axis=2) & ~(goal | col)
@@ -435,15 +459,15 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
     return levels, (dr, vr, dh, vh), nodes
 
 
-def _leaf_estimate(model: PairModels, levels, leaves, block_arrival_s):
+def _leaf_estimate(model: PairModels, levels, leaves, block_windows_s):
     """V at the horizon's nodes (P, n_r, n_h): the r_R-only leaf estimate (no bonus; it leaves the leader
-    out), the other humans' zones (``block_arrival_s``) counted from the horizon on."""
+    out), the other humans' zones (their entry in ``block_windows_s``) counted from the horizon on."""
     dr, vr, dh, vh = leaves
     blocks = ()
-    if block_arrival_s is not None:  # from the horizon on (the levels expanded): one (P, 1, 1) per zone
+    if block_windows_s is not None:  # from the horizon on (the levels expanded): one (P, 1, 1) per zone
         horizon_s = model.cm.period_s * sum(lv["m"] for lv in levels)
-        blocks = tuple(np.asarray(block_arrival_s, float)[:, k, None, None] - horizon_s
-                       for k in range(np.shape(block_arrival_s)[1]))
+        blocks = tuple(np.asarray(block_windows_s, float)[:, k, 0, None, None] - horizon_s
+                       for k in range(np.shape(block_windows_s)[1]))
     return leaf_value(model.cm_joint, dh[:, None, :], dr[:, :, None], vh[:, None, :], vr[:, :, None], model.reward,
                       model.config.gamma, blocks)
 
@@ -485,7 +509,7 @@ def _back_up(levels, v_next, beta: float):
 
 def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_parts,
            switch_left_s: float = SWITCH_TIME_S, leader_gap_m: float = np.inf,
-           leader_speed_mps: float = 0.0, block_arrival_s=None) -> SearchResult:
+           leader_speed_mps: float = 0.0, block_windows_s=None) -> SearchResult:
     """Solve the mean MDP of each pair's belief from each pair's state by level-by-level expectimax:
     :func:`_expand` the tree, take the :func:`_leaf_estimate` at its horizon, :func:`_back_up` to the root.
 
@@ -499,9 +523,10 @@ def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_pa
     as the co-simulation applies it): every action is "at most this acceleration". The leaf estimate
     leaves the leader out (it is optimistic about the time to the goal behind a slow car).
 
-    ``block_arrival_s`` (P, K), with several humans: per pair, when (from now, constant speed) each of
-    the other humans enters its zone (``ConflictModel.block_lo_m``): the leaf estimate's wait must not
-    stand in a zone whose human comes first (:func:`~.model.leaf_value`).
+    ``block_windows_s`` (P, K, 2), with several humans: per pair, when (from now, constant speed) each of
+    the other humans enters and leaves its zone (``ConflictModel.block_lo_m``): at a crossing every level
+    counts the ego's front in that zone meanwhile as a collision (:func:`_blocked`), and the leaf
+    estimate's wait must not stand in a zone whose human comes first (:func:`~.model.leaf_value`).
     """
     belief = np.asarray(belief, dtype=float)
     hist = np.asarray(history_parts, dtype=np.int64)
@@ -510,9 +535,9 @@ def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_pa
     n_p = root[0].shape[0]
     # the leader's rear bumper as a distance to each pair's point, moving at its speed
     lead_d = np.asarray(d_r, float)[:, None] - leader_gap_m if np.isfinite(leader_gap_m) else None
-    levels, leaves, nodes = _expand(model, belief, root, switch_left_s, lead_d, leader_speed_mps)
+    levels, leaves, nodes = _expand(model, belief, root, switch_left_s, lead_d, leader_speed_mps, block_windows_s)
     beta = model.beta
-    q, bq, r_b_a = _back_up(levels, _leaf_estimate(model, levels, leaves, block_arrival_s), beta)
+    q, bq, r_b_a = _back_up(levels, _leaf_estimate(model, levels, leaves, block_windows_s), beta)
     q0 = q[:, 0, 0]
     bq0 = bq[:, 0, 0] if beta else np.zeros_like(q0)
     r_b0 = r_b_a[:, 0, 0] if beta else np.zeros((n_p, 3))
