@@ -66,7 +66,8 @@ def search_of(planner, obs, idx):
                   [o.d_h_m for o in views], [o.d_r_m for o in views], [o.v_h_mps for o in views],
                   [o.v_r_mps for o in views],
                   [h.index.history_parts(h.policy.bins.padded_history(o.history)) for h, o in zip(hs, views)],
-                  switch_time_left_s(obs.ego_lateral_m), obs.leader_gap_m, obs.leader_speed_mps)
+                  switch_time_left_s(obs.ego_lateral_m), obs.leader_gap_m, obs.leader_speed_mps,
+                  planner.block_windows(obs, tuple(idx)))
 
 
 @pytest.mark.parametrize("name", NAMES)

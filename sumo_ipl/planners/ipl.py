@@ -269,15 +269,20 @@ class IntentionPlanner(Planner):
         """One :func:`~.search.search` of the pairs ``idx`` (one batch) at ``obs``."""
         views = [obs.pairs[i] for i in idx]
         hs = [self.humans_[i] for i in idx]
-        blocks = None
-        if hs[0].model.cm.block_lo_m:  # when every other human is in its zone (constant speed)
-            windows = [self._zone_window_s(o, h.model.cm) for o, h in zip(obs.pairs, self.humans_)]
-            blocks = [[w for j, w in enumerate(windows) if j != i] for i in idx]
         return search(self._batch(idx), np.array([h.belief.probs for h in hs]),
                       [o.d_h_m for o in views], [o.d_r_m for o in views], [o.v_h_mps for o in views],
                       [o.v_r_mps for o in views],
                       [h.index.history_parts(h.policy.bins.padded_history(o.history)) for h, o in zip(hs, views)],
-                      switch_time_left_s(obs.ego_lateral_m), obs.leader_gap_m, obs.leader_speed_mps, blocks)
+                      switch_time_left_s(obs.ego_lateral_m), obs.leader_gap_m, obs.leader_speed_mps,
+                      self.block_windows(obs, idx))
+
+    def block_windows(self, obs: Observation, idx: tuple[int, ...]):
+        """For the search of each pair of ``idx``: when every other human is in its zone (enter, leave)
+        [s] from now, at its current speed (:meth:`_zone_window_s`); None with one human (or in lane-switch)."""
+        if not self.humans_[idx[0]].model.cm.block_lo_m:
+            return None
+        windows = [self._zone_window_s(o, h.model.cm) for o, h in zip(obs.pairs, self.humans_)]
+        return [[w for j, w in enumerate(windows) if j != i] for i in idx]
 
     @staticmethod
     def _zone_window_s(o: Observation, cm: ConflictModel) -> tuple[float, float]:

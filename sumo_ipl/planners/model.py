@@ -115,9 +115,10 @@ class ConflictModel:
     dt_s: float
     steps_per_decision: int
     #: Several humans: the other humans' crossing zones along the ego's path, in this pair's d_R
-    #: (lo < d_R < hi for the ego's front); a wait that stops the ego inside one blocks that human, and
-    #: the leaf estimate does not count it as a safe wait if that human comes before the ego, waiting
-    #: for this pair's human, can leave the zone again (:func:`leaf_value`). Empty with one human.
+    #: (lo < d_R < hi for the ego's front). At a crossing every level of the search counts the ego's
+    #: front in one while its human is there as a collision (``search._blocked``), and the leaf estimate
+    #: does not count a wait that stops the ego inside one as safe if that human comes before the ego,
+    #: waiting for this pair's human, can leave the zone again (:func:`leaf_value`). Empty with one human.
     block_lo_m: tuple = ()
     block_hi_m: tuple = ()
 
