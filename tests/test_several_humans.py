@@ -176,3 +176,34 @@ def test_the_ego_follows_a_human_it_merges_behind(setting, sim):
                 stepper.step()
             assert stepper.outcome != "collision", (seed, stepper.episode().trace["collision_with"].iloc[-1])
     assert followed > 0
+
+
+class _MergeThenStop(make_planner("go").__class__):
+    """Accelerates towards the merge, brakes from 8 m before the point (a decision of it) and stands with its front past it,
+    short of its goal: a car that merged just ahead of a faster human and then has to stop (a queue ahead)."""
+
+    name = "merge-then-stop"
+
+    def plan(self, obs):
+        from sumo_ipl.planners.base import Decision
+        from sumo_ipl.world.state import RobotAction
+        return Decision(RobotAction.ACCELERATE if obs.d_r_m > 8.0 else RobotAction.DECELERATE)
+
+
+@pytest.mark.parametrize("human", ["constant", "table", "participant"])
+def test_a_human_never_drives_into_the_ego_that_merged_ahead_of_it(human, sim):
+    """Once the ego's front has passed a human's point it is a car ahead like any other, that human's
+    leader (before, the intention model's business, never a leader). Before, a policy-driven human behind
+    drove into an ego that had merged ahead of it and slowed (the dense merge, IPL-G against the table: a
+    rear-end collision with the ego 5 m past the point); now it stops behind. The constant human never
+    brakes by itself: only the leader's gap does."""
+    sc = scenario.load(NETWORKS / "lane_merge.net.xml")
+    assert sc.merges and not scenario.load(NETWORKS / "intersection.net.xml").merges
+    start = scenario.InitialState(d_R_m=22.0, v_R_mps=7.0, d_H_m=40.0, v_H_mps=8.0)  # the ego merges first
+    for seed in range(2):
+        ep = cosim.run_episode(sc, _MergeThenStop(), make_human(human), initial=start, seed=seed, sim=sim)
+        tr = ep.trace
+        behind = tr[(tr["d_R_m"] < 0) & (tr["d_H_m"] > tr["d_R_m"])]  # the ego past the point, the human behind
+        assert ep.outcome == "timeout" and tr["ego_speed_mps"].iloc[-1] == 0.0, (human, seed, ep.outcome)
+        assert tr["d_R_m"].iloc[-1] < 0 and not tr["collision"].any()
+        assert ((behind["d_H_m"] - behind["d_R_m"] - sc.ego.length_m) > 0.5).all()  # bumper gap [m]

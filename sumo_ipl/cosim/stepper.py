@@ -397,8 +397,9 @@ class EpisodeStepper:
         self.human_leaders: list[tuple[float, float] | None] = [None] * n
         self._keeps_gap = self.planner.keeps_gap
         # a policy-driven human keeps a safe gap behind the car ahead (another human or background traffic;
-        # the ego is the intention model's business), as the ego does: possible only with other cars around
-        self._humans_follow = self.human.external and (n > 1 or self._background)
+        # the ego only once it has passed that human's point: before, the ego is the intention model's
+        # business), as the ego does: possible only with other cars around, or where the paths merge
+        self._humans_follow = self.human.external and (n > 1 or self._background or any(v.merges for v in self._views))
 
     # -- a step's parts -----------------------------------------------------------------------------
 
@@ -454,10 +455,12 @@ class EpisodeStepper:
                 self.leader = (found[1], self.sim.speed_mps(found[0]))
 
     def _read_human_leaders(self) -> None:
-        """The car ahead of each policy-driven human still in the network (never the ego), else None."""
+        """The car ahead of each policy-driven human still in the network, else None: another human or
+        background traffic, or the ego once the ego's front has passed that human's point (it merged ahead:
+        a car ahead like any other, as a passed human is for the ego), never the ego before."""
         follow, sim, ego_id = self._humans_follow, self.sim, self._ego.id
-        self.human_leaders = [_leader(sim, car.id, ego_id) if follow and not away else None
-                              for car, away in zip(self._cars, self._gone)]
+        self.human_leaders = [_leader(sim, car.id, ego_id, d_r < 0) if follow and not away else None
+                              for car, away, (_, d_r) in zip(self._cars, self._gone, self.distances)]
 
     def _close_period(self) -> None:
         """The realised mean accelerations (a_R, a_H) of the period just ended join each human's h_t^k;
@@ -564,11 +567,12 @@ def _combined(pairs: list[Observation]) -> Observation:
     return dataclasses.replace(pairs[0], others=tuple(pairs[1:])) if len(pairs) > 1 else pairs[0]
 
 
-def _leader(sim: Sumo, vehicle_id: str, ego_id: str) -> tuple[float, float] | None:
+def _leader(sim: Sumo, vehicle_id: str, ego_id: str, ego_passed: bool) -> tuple[float, float] | None:
     """(bumper gap [m], speed [m/s]) of the car ahead of a human on its route within LEADER_LOOKAHEAD_M,
-    unless that is the ego (whose interaction with the human is the intention model's); else None."""
+    unless that is the ego before it has passed the human's point (until then its interaction with the
+    human is the intention model's); else None."""
     found = sim.leader(vehicle_id, LEADER_LOOKAHEAD_M)
-    if found is None or found[0] == ego_id:
+    if found is None or (found[0] == ego_id and not ego_passed):
         return None
     return found[1], sim.speed_mps(found[0])
 

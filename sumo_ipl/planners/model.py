@@ -125,11 +125,7 @@ class ConflictModel:
     @classmethod
     def from_scenario(cls, sc: Scenario, cross_margin_m: float = CROSS_MARGIN_M,
                       gap_margin_m: float = GAP_MARGIN_M) -> "ConflictModel":
-        if sc.lane_switch:
-            kind = LANE_SWITCH
-        else:
-            shared = {l for l in sc.ego_path.lane_ids if not l.startswith(":")} & set(sc.human_path.lane_ids)
-            kind = MERGE if shared else CROSSING
+        kind = LANE_SWITCH if sc.lane_switch else MERGE if sc.merges else CROSSING
         e, h = sc.ego, sc.human
         # Where a front can first touch the other car: at a right-angle crossing half the other's width
         # before the point; at a merge metres before the lanes join, where the converging lanes come

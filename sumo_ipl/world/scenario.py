@@ -129,6 +129,13 @@ class Scenario:
         return self.goal == "in_human_lane"
 
     @property
+    def merges(self) -> bool:
+        """Do the paths join (a lane of the human's path is one of the ego's, junctions aside)? Then past the
+        point both cars drive on one lane, one behind the other."""
+        return not self.lane_switch and bool({l for l in self.ego_path.lane_ids if not l.startswith(":")}
+                                                 & set(self.human_path.lane_ids))
+
+    @property
     def target_lane_index(self) -> int:
         """Lane index the ego must reach (lane-switch); its start lane elsewhere."""
         return self.human.depart_lane if self.lane_switch else self.ego.depart_lane
