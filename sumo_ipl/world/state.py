@@ -77,8 +77,9 @@ class Observation:
     #: ``LEADER_LOOKAHEAD_M``.
     leader_gap_m: float = math.inf
     leader_speed_mps: float = 0.0
-    #: The car ahead of this view's *human* on its route (another human or background traffic, never the
-    #: ego), as for the ego: a human held back by it is not showing its intention.
+    #: The car ahead of this view's *human* on its route (another human, background traffic, or the ego once
+    #: the ego's front has passed this human's point; never the ego before), as for the ego: a human held
+    #: back by it is not showing its intention.
     human_leader_gap_m: float = math.inf
     human_leader_speed_mps: float = 0.0
 
