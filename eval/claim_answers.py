@@ -4,7 +4,7 @@
                                  [--scenarios intersection routes/intersection_platoon.scenario.toml ...]
 
 Per scenario and human model, ``runs`` runs (seeds 1, 3, 5, ...; the first human conservative, every
-further human's intention drawn as in ``sumo-ipl checks --value``) of ``oracle-rule``, which claims
+further human's intention drawn as in ``sumo-ipl checks --value``, ``paired_intentions``) of ``oracle-rule``, which claims
 against a conservative human it thinks can still yield: the share of runs in which the ego reached its goal
 and passed the first human's point before that human did (the claim was answered), and the median over the
 runs of the first human's hardest braking [m/s^2] (per SUMO step). A learned model that brakes more gently
@@ -22,8 +22,8 @@ import numpy as np
 from sumo_ipl import cosim
 from sumo_ipl.humans import make_human
 from sumo_ipl.planners import make_planner
+from sumo_ipl.study.value import paired_intentions
 from sumo_ipl.world import scenario
-from sumo_ipl.world.state import INTENTIONS
 from sumo_ipl.world.sumo import Sumo
 
 
@@ -42,10 +42,9 @@ def main() -> int:
         sc = scenario.load(None, scenario_file=path) if path.endswith(".toml") else scenario.load(path)
         for human in args.humans:
             answered, hardest = 0, []
-            for r in range(1, 2 * args.runs, 2):  # the odd seeds: the first human conservative, as in checks
-                others = tuple(INTENTIONS[int(i)] for i in np.random.default_rng([r, 17]).integers(2, size=len(sc.others)))
+            for r in range(1, 2 * args.runs, 2):  # the odd runs: the first human conservative, as in checks
                 ep = cosim.run_episode(sc, make_planner("oracle-rule"), make_human(human), setting=args.setting,
-                                       intention=("conservative", *others), seed=r, sim=sim)
+                                       intention=paired_intentions(r, r, len(sc.others)), seed=r, sim=sim)
                 tr = ep.trace
                 ego_past, human_past = tr.loc[tr["d_R_m"] < 0, "time_s"], tr.loc[tr["d_H_m"] < 0, "time_s"]
                 answered += ep.outcome == "goal" and (human_past.empty or ego_past.min() < human_past.min())

@@ -114,6 +114,14 @@ class ValueResult:
         return not self.gate.startswith("FAIL")
 
 
+def paired_intentions(seed: int, run: int, n_others: int) -> tuple[str, ...]:
+    """Every human's intention in run ``run`` (seed ``seed``) of the check: the first human alternates,
+    aggressive on even runs; every further human's is its own, drawn with p = 0.5 from the seed (as in a
+    study), so a stream is never all of one intention by construction."""
+    others = np.random.default_rng([seed, 17]).integers(2, size=n_others)
+    return (("aggressive", "conservative")[run % 2], *(INTENTIONS[int(i)] for i in others))
+
+
 def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "participant", runs: int = 40,
                          seed: int = 0, settings: tuple[str, ...] = ("safe", "unsafe"), sim: Sumo | None = None,
                          progress=None) -> list[ValueResult]:
@@ -125,16 +133,13 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
         cost = {p: np.full(runs, sc.time_limit_s) for p in COMPARED}
         collisions = dict.fromkeys(COMPARED, 0)
         first = 0
-        # the first human alternates; every further human's intention is its own, drawn with p = 0.5 from the
-        # run's seed (as in a study), so a stream is never all of one intention by construction
-        intentions = [("aggressive", "conservative")[r % 2] for r in range(runs)]
-        others = [tuple(INTENTIONS[int(i)] for i in np.random.default_rng([seed + r, 17]).integers(2, size=len(sc.others)))
-                  for r in range(runs)]
+        drawn = [paired_intentions(seed + r, r, len(sc.others)) for r in range(runs)]
+        intentions = [d[0] for d in drawn]
         for name in COMPARED:
             kw = {"models_dir": models_dir} if REGISTERED.has(name, "needs_models") else {}
             for r in range(runs):
                 ep = cosim.run_episode(sc, make_planner(name, **kw), make_human(human),
-                                       setting=setting, intention=(intentions[r], *others[r]), seed=seed + r, sim=sim)
+                                       setting=setting, intention=drawn[r], seed=seed + r, sim=sim)
                 if ep.outcome == "goal":
                     t[name][r] = cost[name][r] = ep.metrics.t_goal_s
                 collisions[name] += int(ep.outcome == "collision")
