@@ -8,6 +8,7 @@ import contextlib
 import json
 import os
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -98,19 +99,40 @@ k = [2]
 """  # 300 episodes, ~8 s on one core
 
 
+def _retries_done(out, notices: list[str]) -> bool:
+    """Has every episode that the study announced it is running again (its stderr lines so far) been
+    recorded?"""
+    again = {m.group(1) for line in list(notices) if (m := re.search(r"episode (\S+): .*running it again", line))}
+    if not again:
+        return True
+    try:
+        return again <= {r["key"] for r in read_records(out)}
+    except Exception:  # the file is being appended to
+        return False
+
+
 def test_chaos_a_worker_killed_every_few_seconds_costs_nothing(tmp_path):
     """300 episodes on 2 workers, a worker SIGKILLed every 1.5 s (the third time both, then a pause
     for their successors to start): every episode recorded once, no errors, and the summary and
-    report byte-identical to an undisturbed run."""
+    report byte-identical to an undisturbed run. A kill waits until every episode being run again has
+    been recorded: an episode is retried once, so a kill landing on its retry would (by design) record
+    an error, and on a loaded machine a successor can take longer to start than the time between kills."""
     study = tmp_path / "chaos.toml"
     study.write_text(CHAOS)
     base = tmp_path / "base"
     write_outputs(run_study(load_config(study), base, workers=1, bar=False), base)
     out = tmp_path / "out"
     proc = _eval(study, out, "--workers", "2")
+    notices: list[str] = []
+    readers = [threading.Thread(target=lambda: notices.extend(proc.stderr), daemon=True),
+               threading.Thread(target=proc.stdout.read, daemon=True)]  # (so that no pipe fills up)
+    for r in readers:
+        r.start()
     rng, kills, rounds = random.Random(0), 0, 0
     while proc.poll() is None:
         time.sleep(4.0 if rounds == 3 else 1.5)  # (after both: time for the retries on their successors)
+        while proc.poll() is None and not _retries_done(out, notices):
+            time.sleep(0.1)
         rounds += 1
         workers = live_workers(proc.pid)
         for w in workers if rounds == 3 else rng.sample(workers, min(1, len(workers))):
@@ -119,7 +141,10 @@ def test_chaos_a_worker_killed_every_few_seconds_costs_nothing(tmp_path):
             except psutil.Error:
                 continue
             kills += 1
-    _, err = proc.communicate(timeout=60)
+    proc.wait(timeout=60)
+    for r in readers:
+        r.join(timeout=60)
+    err = "".join(notices)
     assert proc.returncode == 0, err
     recs = read_records(out)
     keys = [r["key"] for r in recs]
