@@ -6,13 +6,16 @@ co-simulation times each ``plan`` call; belief update included). From the decisi
 a sample of states (with the belief the planner held there) is drawn, and the planner's choice is
 compared with that of the same planner searching much deeper (default: 7 one-decision levels, 3.5 s,
 729 times the leaves of the default 4 levels). A different choice counts as agreeing only on an exact tie
-in the reference's Q (``TIE_RTOL``). With ``--humans 1,2,4`` it also times a decision with N humans,
+in the reference's Q (``TIE_RTOL``). ``--also LEVELS`` (repeatable) puts other budgets beside the default,
+each with its agreement and its median time per decision on the same states: how agreement grows with
+depth, and what it costs. With ``--humans 1,2,4`` it also times a decision with N humans,
 one belief each: every sampled state gets N - 1 further humans (the pair views of the same conflict),
 each with the human part -- d_H, v_H and the human's history -- of another sampled decision, and the
 planner decides there from fresh beliefs (belief update and search, as in an episode). Ends with one
 line of ``key=value`` figures.
 
     python eval/bench_planner.py [--states 100] [--episodes 6] [--planner ipl-g] [--humans 1,2,4]
+                                 [--also 1,1,1,1,1 --also 1,1,1,1,1,1]
 
 One core: run it alone (``taskset -c 0`` to pin it); numpy's thread pools are limited to one thread.
 """
@@ -75,6 +78,11 @@ def sample_states(sc, planner_name, human_name, episodes, sim):
     return np.array(times), states
 
 
+def _agrees(a, r, q_ref) -> bool:
+    """Does choice ``a`` agree with the reference's ``r``: the same, or an exact tie in its Q?"""
+    return a is r or q_ref[r] - q_ref[a] <= TIE_RTOL * max(1.0, abs(q_ref[r]))
+
+
 def choice(planner: IntentionPlanner, obs, belief):
     planner.belief_.probs = belief.copy()
     q, _ = planner.q_values(obs)
@@ -120,27 +128,30 @@ def main(argv=None) -> int:
     ap.add_argument("--planner", default="ipl-g", choices=("ipl-g", "ipl", "myopic"))
     ap.add_argument("--human", default="table" if "table" in HUMANS else "sumo")
     ap.add_argument("--reference", type=_levels, default=(1,) * 7, help="levels of the reference search")
-    ap.add_argument("--also", type=_levels, default=(1, 1, 2, 2), help="another budget to compare")
+    ap.add_argument("--also", type=_levels, action="append",
+                    help="another budget to compare (repeatable; default 1,1,2,2)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--scenarios", default=",".join(NAMES))
     ap.add_argument("--humans", default="", help="also time decisions with these numbers of humans, e.g. 1,2,4")
     args = ap.parse_args(argv)
+    args.also = args.also or [(1, 1, 2, 2)]
 
     sim = Sumo()
     rng = np.random.default_rng(args.seed)
     default = SearchConfig()
     figures: dict[str, str] = {}
-    all_times, all_agree, all_agree_also, all_humans = [], [], [], {}
+    all_times, all_agree, all_humans = [], [], {}
+    all_also = {b: ([], []) for b in args.also}  # per budget: agreement, time per state [s]
     for name in args.scenarios.split(","):
         sc = scenario.load(ROOT / "networks" / f"{name}.net.xml")
         times, states = sample_states(sc, args.planner, args.human, args.episodes, sim)
         pick = rng.choice(len(states), size=min(args.states, len(states)), replace=False)
         base = PLANNERS[args.planner]()
         ref = PLANNERS[args.planner](config=SearchConfig(level_decisions=args.reference))
-        also = PLANNERS[args.planner](config=SearchConfig(level_decisions=args.also))
-        for p in (base, ref, also):
+        also = {b: PLANNERS[args.planner](config=SearchConfig(level_decisions=b)) for b in args.also}
+        for p in (base, ref, *also.values()):
             p.reset(sc, np.random.default_rng(0))
-        agree, agree_also, regret, ref_s = [], [], [], []
+        agree, agree_also, also_s, regret, ref_s = [], {b: [] for b in args.also}, {b: [] for b in args.also}, [], []
         for i in pick:
             obs, belief, taken = states[i]
             a, _ = choice(base, obs, belief)
@@ -148,15 +159,20 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             r, q_ref = choice(ref, obs, belief)
             ref_s.append(time.perf_counter() - t0)
-            b, _ = choice(also, obs, belief)
-            agree.append(a is r or q_ref[r] - q_ref[a] <= TIE_RTOL * max(1.0, abs(q_ref[r])))
-            agree_also.append(b is r)
+            agree.append(_agrees(a, r, q_ref))
+            for b, p in also.items():
+                t0 = time.perf_counter()
+                c, _ = choice(p, obs, belief)
+                also_s[b].append(time.perf_counter() - t0)
+                agree_also[b].append(_agrees(c, r, q_ref))
             regret.append(q_ref[r] - q_ref[a])
-        agree, agree_also = np.array(agree), np.array(agree_also)
+        agree = np.array(agree)
+        also_text = ", ".join(f"levels {b}: {np.mean(agree_also[b]):.1%} at {np.median(also_s[b]) * 1e3:.1f} ms"
+                              for b in args.also)
         med, p99 = np.median(times) * 1e3, np.percentile(times, 99) * 1e3
         print(f"{name}: {len(times)} decisions in {4 * args.episodes} episodes; plan time median {med:.2f} ms, "
               f"p99 {p99:.2f} ms, max {times.max() * 1e3:.2f} ms; agreement with levels {args.reference} "
-              f"on {len(pick)} states: {agree.mean():.1%} (levels {args.also}: {agree_also.mean():.1%}); "
+              f"on {len(pick)} states: {agree.mean():.1%} ({also_text}); "
               f"mean regret {np.mean(regret):.3f} (max {np.max(regret):.3f}) in reference Q; "
               f"reference {np.median(ref_s) * 1e3:.0f} ms/state", flush=True)
         figures |= {f"{name}_median_ms": f"{med:.2f}", f"{name}_p99_ms": f"{p99:.2f}",
@@ -169,13 +185,20 @@ def main(argv=None) -> int:
             all_humans.setdefault(n, []).append(med_n)
         all_times.append(times)
         all_agree.append(agree)
-        all_agree_also.append(agree_also)
-    times, agree, agree_also = np.concatenate(all_times), np.concatenate(all_agree), np.concatenate(all_agree_also)
+        for b in args.also:
+            all_also[b][0].extend(agree_also[b])
+            all_also[b][1].extend(also_s[b])
+    times, agree = np.concatenate(all_times), np.concatenate(all_agree)
+    also_figures = {}
+    for b, (ag, ts) in all_also.items():
+        name = "-".join(map(str, b))
+        also_figures |= {f"agreement_levels_{name}": f"{np.mean(ag):.3f}",
+                         f"levels_{name}_median_ms": f"{np.median(ts) * 1e3:.2f}"}
     figures = {"planner": args.planner, "levels": "-".join(map(str, default.level_decisions)),
                "median_ms": f"{np.median(times) * 1e3:.2f}", "p99_ms": f"{np.percentile(times, 99) * 1e3:.2f}",
                **{f"humans{n}_median_ms": f"{np.median(v) * 1e3:.2f}" for n, v in all_humans.items()},
-               "agreement": f"{agree.mean():.3f}", "agreement_levels_" + "-".join(map(str, args.also)):
-               f"{agree_also.mean():.3f}", "decisions": str(times.size), "states": str(agree.size), **figures}
+               "agreement": f"{agree.mean():.3f}", **also_figures, "decisions": str(times.size),
+               "states": str(agree.size), **figures}
     print(" ".join(f"{k}={v}" for k, v in figures.items()))
     return 0
 
