@@ -185,6 +185,30 @@ def test_no_plan_drives_into_a_certain_collision(scenarios):
         assert planner(sc, name).plan(obs(sc, 3.0, 6.0, 5.0, 4.0)).action is RobotAction.DECELERATE
 
 
+def test_a_doomed_decision_clears_a_crossing_it_cannot_stop_before_unless_the_human_is_in_it(scenarios):
+    """Where every action collides in the model and the ego can no longer stop before the zone, the
+    discounted collision cost prefers the action that collides later, braking. The planner instead keeps
+    both cars in the zone for the shorter time: it clears the crossing ahead of a human about to enter
+    (the study's traffic intersection, run 98, where braking was hit and going got through), and it
+    brakes for a human already in the zone."""
+    sc = scenarios["intersection"]
+    p = PLANNERS["ipl"]()  # the shipped tables
+    p.reset(sc, np.random.default_rng(0))
+    cm = p.humans_[0].model.cm
+    ahead, inside = obs(sc, 9.74, 3.67, 7.44, 8.33), obs(sc, 0.0, 3.5, 4.0, 5.0)  # human to enter / in it
+    for o in (ahead, inside):
+        q, _ = p.q_values(o)
+        assert max(q.values()) < -0.5 * p.reward.collision  # doomed in the model
+        assert max(q, key=q.get) is RobotAction.DECELERATE  # the discounted cost alone brakes
+        assert o.v_r_mps ** 2 / (2 * cm.ego_decel_mps2) > o.d_r_m - cm.ego_front_m  # too late to stop
+    assert p.plan(ahead).action is RobotAction.ACCELERATE
+    assert p.plan(inside).action is RobotAction.DECELERATE
+    # a state with a safe action is the search's alone
+    free = obs(sc, 30.0, 20.0, 3.0, 5.0)
+    q_free, _ = p.q_values(free)
+    assert p.plan(free).action is max(q_free, key=q_free.get)
+
+
 def test_missing_or_corrupt_models_name_the_fix(scenarios, tmp_path):
     sc = scenarios["intersection"]
     with pytest.raises(ModelError, match="sumo-ipl train"):

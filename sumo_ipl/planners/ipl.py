@@ -40,7 +40,7 @@ from ..world.scenario import Scenario
 from ..world.state import SPEED_ACTIONS, Observation, RobotAction, follow_accel_cap_mps2, human_column
 from .base import Decision, Planner
 from .belief import IntentionBelief, observed_likelihood
-from .model import ConflictModel, Reward, switch_time_left_s
+from .model import CROSSING, ConflictModel, Reward, crossing_overlap_s, switch_time_left_s
 from .search import PairModels, SearchConfig, SearchModel, TableIndex, batchable, search
 
 #: Bonus weight beta of eqs. (4)/(5). The paper picks it by a sweep for the best IPL result; 10 already
@@ -48,6 +48,9 @@ from .search import PairModels, SearchConfig, SearchModel, TableIndex, batchable
 DEFAULT_BETA = 1.0
 
 _SWITCHES = (RobotAction.SWITCH_LEFT, RobotAction.SWITCH_RIGHT)
+#: A decision is doomed when even its best action's Q is at most this share of -collision: a collision
+#: more likely than not in the model whatever the ego does (the other rewards are tens at most).
+DOOMED_Q = -0.5
 
 
 @dataclass
@@ -296,11 +299,28 @@ class IntentionPlanner(Planner):
             return (0.0, np.inf) if o.d_h_m < cm.human_front_m else (np.inf, np.inf)
         return max(o.d_h_m - cm.human_front_m, 0.0) / o.v_h_mps, (o.d_h_m + cm.human_back_m) / o.v_h_mps
 
+    def _doomed(self, obs: Observation) -> RobotAction | None:
+        """Every action is more likely than not a collision in the model (Q <= DOOMED_Q * collision): at a
+        crossing the ego can no longer stop before, accelerate or brake, whichever keeps both cars in the
+        zones for less time (:func:`~.model.crossing_overlap_s`, summed over the humans still to pass; a
+        tie goes). The discounted collision cost alone would always brake, which collides a decision
+        later and so scores better (docs/planners.md, "A doomed decision"). None elsewhere."""
+        pairs = [(self.humans_[i].model.cm, obs.pairs[i]) for i in self._constraining(obs)]
+        if any(cm.kind != CROSSING for cm, _ in pairs) or all(
+                o.d_r_m <= -cm.ego_back_m or o.v_r_mps ** 2 / (2 * cm.ego_decel_mps2) < o.d_r_m - cm.ego_front_m
+                for cm, o in pairs):
+            return None
+        go, brake = (sum(float(crossing_overlap_s(cm, o.d_h_m, o.d_r_m, o.v_h_mps, o.v_r_mps, accelerate))
+                         for cm, o in pairs) for accelerate in (True, False))
+        return RobotAction.ACCELERATE if go <= brake else RobotAction.DECELERATE
+
     def plan(self, obs: Observation) -> Decision:
         self.observe(obs)
         q, extra = self.q_values(obs)
         acts = self.actions()
         best = max(acts, key=lambda a: q[a])  # first of the maximal ones in action order: deterministic
+        if q[best] <= DOOMED_Q * self.reward.collision:
+            best = self._doomed(obs) or best
         col = acts.index(best)
         (belief, p_g), *further = [
             (h.belief.p("conservative"), float(h.guide[int(h.index.state_code(o.d_h_m, o.d_r_m, o.v_h_mps, o.v_r_mps)), col]))

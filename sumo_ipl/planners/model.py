@@ -266,6 +266,32 @@ def travel_time_s(v0_mps: np.ndarray, dist_m: np.ndarray, accel_mps2: float, v_m
     return np.where(s <= s_acc, t1, t_acc + (s - s_acc) / v_max_mps)
 
 
+def _braking_time_s(v0_mps, dist_m, decel_mps2):
+    """Time to cover ``dist_m`` from ``v0`` braking at ``decel_mps2`` > 0 (inf where the car stops first)."""
+    v0, s = np.asarray(v0_mps, dtype=float), np.maximum(dist_m, 0.0)
+    disc = v0 * v0 - 2 * decel_mps2 * s
+    with np.errstate(invalid="ignore"):
+        return np.where(disc >= 0, (v0 - np.sqrt(np.maximum(disc, 0.0))) / decel_mps2, np.inf)
+
+
+def crossing_overlap_s(cm: ConflictModel, d_h, d_r, v_h, v_r, accelerate: bool):
+    """A crossing, the human at constant speed and the ego accelerating (to its top speed) or braking (to a
+    stop) from now on: for how long are both in the zone [s]? (0: they miss each other; inf: the ego stops
+    inside while the human is there for good.) The yardstick of a doomed decision
+    (:meth:`~sumo_ipl.planners.ipl.IntentionPlanner.plan`)."""
+    d_h, d_r, v_r = (np.asarray(x, dtype=float) for x in (d_h, d_r, v_r))
+    t_h_in, t_h_out = _const_speed_time(d_h - cm.human_front_m, v_h), _const_speed_time(d_h + cm.human_back_m, v_h)
+
+    def reach(s):  # when the ego's front has covered s [m]
+        return (travel_time_s(v_r, s, cm.ego_accel_mps2, cm.ego_max_speed_mps) if accelerate
+                else _braking_time_s(v_r, s, cm.ego_decel_mps2))
+
+    t_in, t_out = reach(d_r - cm.ego_front_m), reach(d_r + cm.ego_back_m)
+    with np.errstate(invalid="ignore"):  # (inf - inf: never both in: no overlap)
+        overlap = np.minimum(t_out, t_h_out) - np.maximum(t_in, t_h_in)
+    return np.where(np.isnan(overlap), 0.0, np.maximum(overlap, 0.0))
+
+
 def value_of_arrival(t_s: np.ndarray, reward: Reward, gamma: float, period_s: float) -> np.ndarray:
     """The discounted r_R of paying the time cost until ``t_s`` (inf: never) and then reaching the goal."""
     n = np.asarray(t_s, dtype=float) / period_s
