@@ -86,8 +86,7 @@ def _agrees(a, r, q_ref) -> bool:
 def choice(planner: IntentionPlanner, obs, belief):
     planner.belief_.probs = belief.copy()
     q, _ = planner.q_values(obs)
-    best = max(planner.actions(), key=lambda a: q[a])
-    return best, q
+    return planner.choose(obs, q), q
 
 
 def with_others(obs, donors):

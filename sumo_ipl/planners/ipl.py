@@ -314,14 +314,19 @@ class IntentionPlanner(Planner):
                          for cm, o in pairs) for accelerate in (True, False))
         return RobotAction.ACCELERATE if go <= brake else RobotAction.DECELERATE
 
+    def choose(self, obs: Observation, q: dict[RobotAction, float]) -> RobotAction:
+        """The action :meth:`plan` takes given Q (:meth:`q_values`): the first of the maximal ones in action
+        order (deterministic), or in a doomed decision :meth:`_doomed`'s."""
+        best = max(self.actions(), key=lambda a: q[a])
+        if q[best] <= DOOMED_Q * self.reward.collision:
+            best = self._doomed(obs) or best
+        return best
+
     def plan(self, obs: Observation) -> Decision:
         self.observe(obs)
         q, extra = self.q_values(obs)
-        acts = self.actions()
-        best = max(acts, key=lambda a: q[a])  # first of the maximal ones in action order: deterministic
-        if q[best] <= DOOMED_Q * self.reward.collision:
-            best = self._doomed(obs) or best
-        col = acts.index(best)
+        best = self.choose(obs, q)
+        col = self.actions().index(best)
         (belief, p_g), *further = [
             (h.belief.p("conservative"), float(h.guide[int(h.index.state_code(o.d_h_m, o.d_r_m, o.v_h_mps, o.v_r_mps)), col]))
             for h, o in zip(self.humans_, obs.pairs)]
