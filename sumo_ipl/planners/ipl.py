@@ -40,7 +40,7 @@ from ..world.scenario import Scenario
 from ..world.state import SPEED_ACTIONS, Observation, RobotAction, follow_accel_cap_mps2, human_column
 from .base import Decision, Planner
 from .belief import IntentionBelief, observed_likelihood
-from .model import CROSSING, ConflictModel, Reward, crossing_overlap_s, switch_time_left_s
+from .model import CROSSING, ConflictModel, Reward, crossing_overlap_s, stops_before_zone, switch_time_left_s
 from .search import PairModels, SearchConfig, SearchModel, TableIndex, batchable, search
 
 #: Bonus weight beta of eqs. (4)/(5). The paper picks it by a sweep for the best IPL result; 10 already
@@ -307,8 +307,7 @@ class IntentionPlanner(Planner):
         later and so scores better (docs/planners.md, "A doomed decision"). None elsewhere."""
         pairs = [(self.humans_[i].model.cm, obs.pairs[i]) for i in self._constraining(obs)]
         if any(cm.kind != CROSSING for cm, _ in pairs) or all(
-                o.d_r_m <= -cm.ego_back_m or o.v_r_mps ** 2 / (2 * cm.ego_decel_mps2) < o.d_r_m - cm.ego_front_m
-                for cm, o in pairs):
+                o.d_r_m <= -cm.ego_back_m or stops_before_zone(cm, o.d_r_m, o.v_r_mps) for cm, o in pairs):
             return None
         go, brake = (sum(float(crossing_overlap_s(cm, o.d_h_m, o.d_r_m, o.v_h_mps, o.v_r_mps, accelerate))
                          for cm, o in pairs) for accelerate in (True, False))

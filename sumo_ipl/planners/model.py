@@ -266,6 +266,11 @@ def travel_time_s(v0_mps: np.ndarray, dist_m: np.ndarray, accel_mps2: float, v_m
     return np.where(s <= s_acc, t1, t_acc + (s - s_acc) / v_max_mps)
 
 
+def stops_before_zone(cm: ConflictModel, d_r, v_r):
+    """Can the ego, braking at its vType's decel, still stop before the conflict zone?"""
+    return v_r * v_r / (2 * cm.ego_decel_mps2) < d_r - cm.ego_front_m
+
+
 def _braking_time_s(v0_mps, dist_m, decel_mps2):
     """Time to cover ``dist_m`` from ``v0`` braking at ``decel_mps2`` > 0 (inf where the car stops first)."""
     v0, s = np.asarray(v0_mps, dtype=float), np.maximum(dist_m, 0.0)
@@ -330,7 +335,7 @@ def leaf_value(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gamma: flo
     else:  # a crossing: the ego out of the zone before the human comes, or in it after the human left
         t_out = np.minimum(travel_time_s(v_r, d_r + cm.ego_back_m, acc, vmax), t_goal)
         go_ok = ~((t_in < t_h_out) & (t_h_in < t_out))
-    wait_ok = v_r * v_r / (2 * dec) < d_r - cm.ego_front_m  # can still stop before the zone
+    wait_ok = stops_before_zone(cm, d_r, v_r)
     if cm.block_lo_m:  # several humans: a wait that stands in another human's crossing (block_arrival_s)
         stop = d_r - v_r * v_r / (2 * dec)
         for lo, hi, come in zip(cm.block_lo_m, cm.block_hi_m, block_arrival_s):
