@@ -121,3 +121,21 @@ def test_oracle_rule_waits_for_a_human_it_braked_for_instead_of_going_and_brakin
     passed = ep.trace.groupby("decision")["d_H_m"].first() < -sc.human.length_m
     before = acts[~passed].tolist()
     assert before[0] == "decelerate" and set(before) == {"decelerate"}, before  # it waits, and only waits
+
+
+def test_heuristic_go_waits_for_a_human_it_braked_for(scenarios):
+    """Heuristic-k's go shares the rule above (a run of the study, the unsafe intersection): heuristic-1 saw
+    the conservative participant slow down and went, braked for it at 1.5 s, went again at 2.0 s while the
+    participant, reading the braking as the robot giving way, went too, and they collided. Now the go,
+    once it has braked, waits for the human to pass."""
+    sc = scenarios["intersection"]
+    h = make_planner("heuristic", k=1)
+    ep = cosim.run_episode(sc, h, make_human("participant"), setting="unsafe", intention="conservative",
+                           seed=1152768324)
+    assert ep.outcome == "goal", ep.outcome
+    assert h.go and h.waiting == {0}
+    acts = ep.trace.groupby("decision")["action_R"].first()
+    passed = ep.trace.groupby("decision")["d_H_m"].first() < -sc.human.length_m
+    go = acts[~passed].tolist()[1:]  # after the one decision of exploration
+    braked = go.index("decelerate")
+    assert "accelerate" in go[:braked] and set(go[braked:]) == {"decelerate"}, go  # went, then only waits

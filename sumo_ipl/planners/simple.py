@@ -53,8 +53,12 @@ class HeuristicPlanner(_RulePlanner):
     when k >= 2: the human needs a reaction time to answer) below the decelerate bin edge.
     A go never drives into a conflict that is not free: crossing and merging, it brakes (emergency)
     when keeping on accelerating would meet the human within ``LOOKAHEAD_S`` (the human keeping its
-    last acceleration), and once it can no longer stop before the conflict it clears it instead of braking; in lane-switch it switches only into a gap that the closing speed leaves open
+    last acceleration), and once it can no longer stop before the conflict it clears it instead of
+    braking; in lane-switch it switches only into a gap that the closing speed leaves open
     (:meth:`~sumo_ipl.planners.model.ConflictModel.switch_collides`) and holds its speed until then.
+    Once the go has braked for a human, it waits for that human until it has passed, as oracle-rule does:
+    going and braking by turns is what a person cannot answer (it reads the braking as the robot giving
+    way and goes, and the next go meets it).
     With several humans it goes if every human that has not passed slowed down, waits until all have
     passed otherwise, and its emergency braking and clearing look at every human's conflict.
     """
@@ -73,6 +77,7 @@ class HeuristicPlanner(_RulePlanner):
         self.cm = self.cms[0]
         self.start = None  # (time, every human's speed) at the first decision
         self.go = None  # decided once, after the exploration
+        self.waiting: set[int] = set()  # the humans a go has braked for: it waits for them now
 
     def plan(self, obs: Observation) -> Decision:
         # "slowed down" is measured from the second decision on when k >= 2: over the first period the
@@ -88,8 +93,17 @@ class HeuristicPlanner(_RulePlanner):
                                          for o, v0 in zip(obs.pairs, self.start[1]) if not o.human_passed)
             self.go = bool(slowed)
         if self.go or passed:
-            return Decision(self._safe_go(obs), {"exploring": 0.0})
+            return Decision(self._waiting_go(obs), {"exploring": 0.0})
         return Decision(self._wait(obs), {"exploring": 0.0})
+
+    def _waiting_go(self, obs: Observation) -> RobotAction:
+        """The safe go, which from its first braking for a human on waits for that human to pass."""
+        if any(not obs.pairs[i].human_passed for i in self.waiting):
+            return self._wait(obs)
+        action = self._safe_go(obs)
+        if action is RobotAction.DECELERATE and not self.scenario.lane_switch:  # braked for the humans it meets
+            self.waiting.update(i for i, (o, cm) in enumerate(zip(obs.pairs, self.cms)) if self._meets(o, cm))
+        return action
 
     def _explore(self, obs: Observation) -> RobotAction:
         """Crossing and merging: accelerate (brake in an emergency). Lane-switch: start to move over,
@@ -192,7 +206,6 @@ class OracleRulePlanner(HeuristicPlanner):
     def reset(self, scenario, rng) -> None:
         super().reset(scenario, rng)
         self.intentions = None
-        self.waiting: set[int] = set()  # the humans it has braked for in a safe go: it waits for them now
 
     def reveal(self, *intentions: str) -> None:
         self.intentions = intentions
