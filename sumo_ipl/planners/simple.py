@@ -55,7 +55,8 @@ class HeuristicPlanner(_RulePlanner):
     when keeping on accelerating would meet the human within ``LOOKAHEAD_S`` (the human keeping its
     last acceleration), and once it can no longer stop before the conflict it clears it instead of
     braking; in lane-switch it switches only into a gap that the closing speed leaves open
-    (:meth:`~sumo_ipl.planners.model.ConflictModel.switch_collides`) and holds its speed until then.
+    (:meth:`~sumo_ipl.planners.model.ConflictModel.switch_collides`) and holds its speed until then,
+    braking in time to stop before its lane ends (its probe too).
     Once the go has braked for a human, it waits for that human until it has passed, as oracle-rule does:
     going and braking by turns is what a person cannot answer (it reads the braking as the robot giving
     way and goes, and the next go meets it).
@@ -110,6 +111,8 @@ class HeuristicPlanner(_RulePlanner):
         while it is less than ``PROBE_LATERAL_M`` over (with SUMO's lateral inertia it peaks near 0.8 m; the
         footprints touch at about 1.4 m), then back."""
         if self.scenario.lane_switch:
+            if self._lane_end_near(obs):
+                return RobotAction.DECELERATE
             return self._go(obs) if obs.ego_lateral_m < self.PROBE_LATERAL_M else RobotAction.KEEP
         return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
 
@@ -117,11 +120,18 @@ class HeuristicPlanner(_RulePlanner):
         if self.scenario.lane_switch:
             t_switch = switch_time_left_s(obs.ego_lateral_m)
             if self.cm.switch_collides(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, t_switch):
-                return RobotAction.KEEP  # no gap yet: hold (and move back to the lane's centre)
+                # no gap yet: hold (and move back to the lane's centre), braking in time for the lane's end
+                return RobotAction.DECELERATE if self._lane_end_near(obs) else RobotAction.KEEP
             if not switch_has_room(obs.d_r_m, obs.v_r_mps, t_switch):
                 return RobotAction.DECELERATE  # no room left to finish before the lane ends: slow down
             return self._go(obs)
         return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
+
+    def _lane_end_near(self, obs: Observation) -> bool:
+        """Lane-switch: would the ego, holding its speed for one more decision, no longer stop before its lane
+        ends at its vType's decel? (The co-simulation stops a car at the end of its lane, at any speed.)"""
+        v = obs.v_r_mps
+        return obs.d_r_m - v * self.scenario.decision_period_s < v * v / (2 * self.scenario.ego.decel_mps2)
 
     def _can_stop(self, obs: Observation) -> bool:
         """Can the ego, braking, still stop before the conflict zone of every human it has not passed?"""
