@@ -97,13 +97,15 @@ class HeuristicPlanner(_RulePlanner):
             return Decision(self._waiting_go(obs), {"exploring": 0.0})
         return Decision(self._wait(obs), {"exploring": 0.0})
 
-    def _waiting_go(self, obs: Observation) -> RobotAction:
-        """The safe go, which from its first braking for a human on waits for that human to pass."""
+    def _waiting_go(self, obs: Observation, braked_for: list[int] | None = None) -> RobotAction:
+        """The safe go, which once it brakes (crossing and merging) waits for the humans it braked for until
+        they have passed: ``braked_for``, by default the humans it would meet."""
         if any(not obs.pairs[i].human_passed for i in self.waiting):
             return self._wait(obs)
         action = self._safe_go(obs)
-        if action is RobotAction.DECELERATE and not self.scenario.lane_switch:  # braked for the humans it meets
-            self.waiting.update(i for i, (o, cm) in enumerate(zip(obs.pairs, self.cms)) if self._meets(o, cm))
+        if action is RobotAction.DECELERATE and not self.scenario.lane_switch:
+            self.waiting.update(braked_for if braked_for is not None else
+                                (i for i, (o, cm) in enumerate(zip(obs.pairs, self.cms)) if self._meets(o, cm)))
         return action
 
     def _explore(self, obs: Observation) -> RobotAction:
@@ -235,12 +237,7 @@ class OracleRulePlanner(HeuristicPlanner):
         cannot = [i for i in free if not self._can_yield(obs.pairs[i], self.scenario.pairs[i])]
         if free and not cannot:
             return Decision(RobotAction.ACCELERATE)  # claim: every free human gives way
-        if self.waiting.intersection(free):
-            return Decision(self._wait(obs))
-        action = self._safe_go(obs)
-        if action is RobotAction.DECELERATE:  # braked for the free humans that cannot yield: wait for them
-            self.waiting.update(cannot)
-        return Decision(action)
+        return Decision(self._waiting_go(obs, cannot))  # once it brakes, it waits for those that cannot yield
 
     def _free_humans(self, obs: Observation) -> list[int]:
         """The humans not yet passed that no conservative human, not yet passed, drives ahead of on the
