@@ -141,14 +141,17 @@ def test_heuristic_go_waits_for_a_human_it_braked_for(scenarios):
     assert "accelerate" in go[:braked] and set(go[braked:]) == {"decelerate"}, go  # went, then only waits
 
 
-def test_rule_planners_brake_in_time_for_the_lane_end(scenarios):
+@pytest.mark.parametrize("planner, params, intention, seed", [("oracle-rule", {}, "conservative", 1293234369),
+                                                              ("heuristic", {"k": 2}, "random", 1000)])
+def test_rule_planners_brake_in_time_for_the_lane_end(scenarios, planner, params, intention, seed):
     """The co-simulation stops a car at the end of its lane at any speed (world/state.py, euler_step). Holding
     its speed while there was no gap, oracle-rule reached the lane end at 6.5 m/s in this unsafe lane-switch
     run of the study and stopped there at up to 33 m/s^2 (15 of 40 unsafe runs braked harder than the
-    vType's emergencyDecel of 9 m/s^2 so). Its lane-switch go and probe now brake in time, within the decel."""
+    vType's emergencyDecel of 9 m/s^2 so; heuristic-2 1 of 40, this one, at 40 m/s^2, its human drawn
+    aggressive). The rules' lane-switch go and probe now brake in time, within the decel."""
     sc = scenarios["lane_switch"]
-    ep = cosim.run_episode(sc, make_planner("oracle-rule"), make_human("participant"), setting="unsafe",
-                           intention="conservative", seed=1293234369)
+    ep = cosim.run_episode(sc, make_planner(planner, **params), make_human("participant"), setting="unsafe",
+                           intention=intention, seed=seed)
     assert ep.outcome == "goal", ep.outcome
     decel = -np.diff(ep.trace.ego_speed_mps.to_numpy()) / sc.step_length_s
     assert decel.max() <= sc.ego.decel_mps2 + 1e-6, decel.max()
