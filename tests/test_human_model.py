@@ -103,10 +103,9 @@ SHIPPED = ["intersection", "lane_merge", "lane_switch", "intersection_platoon", 
 
 
 def _shipped(name):
-    """A shipped task: the paper's three by their networks, the streams by their scenario files."""
-    if name in ("intersection", "lane_merge", "lane_switch"):
-        return scenario.load(ROOT / "networks" / f"{name}.net.xml")
-    return scenario.load(None, scenario_file=ROOT / "routes" / f"{name}.scenario.toml")
+    """A shipped task: the paper's three by their names, the streams by their scenario files."""
+    spec = name if name in ("intersection", "lane_merge", "lane_switch") else ROOT / "routes" / f"{name}.scenario.toml"
+    return scenario.resolve(spec, networks_dir=ROOT / "networks")
 
 
 @pytest.mark.parametrize("scenario_name", SHIPPED)
