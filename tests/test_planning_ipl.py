@@ -400,6 +400,21 @@ def test_oracle_rule_in_a_stream_looks_at_the_humans_that_are_free():
     assert first(held, 8.0, 8.0) is RobotAction.DECELERATE  # it cannot stop: the ego must not go first
 
 
+@pytest.mark.sumo  # scenario.load reads the cars' vTypes through SUMO
+def test_oracle_rule_counts_a_standing_human_as_able_to_start():
+    """A human standing before its zone may start until it has seen a claim (a participant facing a robot
+    that stands sees a lag it accepts; a table human draws its class), so the rule claims against it only
+    where it could still stop after starting in the worst case. It had taken any standing human before the
+    zone for a waiting one: in the study's safe platoon (run 64, against the table) it claimed from standing
+    6.3 m before the point against a head standing 0.2 m before its zone, which started, and they collided."""
+    sc = scenario.load(None, scenario_file=NETS.parent / "routes" / "intersection_platoon.scenario.toml")
+    pair = sc.pairs[0]
+    p = make_planner("oracle-rule")
+    p.reset(sc, np.random.default_rng(0))
+    assert not p._can_yield(obs(pair, pair.human_zone_entry_m + 0.2, 6.3, 0.0, 0.0), pair)
+    assert p._can_yield(obs(pair, pair.human_zone_entry_m + 12.0, 6.3, 0.0, 0.0), pair)
+
+
 def test_oracle_rules_worst_case_is_the_participants(scenarios):
     """oracle-rule's assumptions of a conservative human (planners may not import humans: the floors) are the
     population's bounds: the slowest answer to a claim, the top free acceleration, the gentlest hardest

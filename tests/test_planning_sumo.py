@@ -123,6 +123,17 @@ def test_oracle_rule_waits_for_a_human_it_braked_for_instead_of_going_and_brakin
     assert before[0] == "decelerate" and set(before) == {"decelerate"}, before  # it waits, and only waits
 
 
+def test_oracle_rule_does_not_claim_against_a_human_standing_at_its_zone():
+    """The study's one oracle-rule collision (the safe platoon against the table, run 64): ego and stream
+    stood, the head 0.2 m before its zone; the rule claimed, taking the standing head for a waiting one,
+    the head drew "accelerate" and they collided at 10 s. Now a human that could start and not stop again
+    is one the rule's safe go brakes for, and waits for once it has."""
+    sc = scenario.load(None, scenario_file=ROOT / "routes" / "intersection_platoon.scenario.toml")
+    ep = cosim.run_episode(sc, make_planner("oracle-rule"), make_human("table"), setting="safe",
+                           intention="conservative", seed=1436826853)
+    assert ep.outcome == "goal", ep.outcome
+
+
 def test_heuristic_go_waits_for_a_human_it_braked_for(scenarios):
     """Heuristic-k's go shares the rule above (a run of the study, the unsafe intersection): heuristic-1 saw
     the conservative participant slow down and went, braked for it at 1.5 s, went again at 2.0 s while the

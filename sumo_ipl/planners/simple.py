@@ -252,9 +252,9 @@ class OracleRulePlanner(HeuristicPlanner):
 
     def _can_yield(self, o: Observation, pair) -> bool:
         """Can a human still stop before its conflict zone for a claim made now, in the worst case (it
-        notices late, accelerating meanwhile, and brakes gently)? One that cannot, goes."""
-        if o.v_h_mps < 0.1:
-            return o.d_h_m > pair.human_zone_entry_m  # standing before the zone: it is waiting already
+        notices late, accelerating meanwhile, and brakes gently)? One that cannot, goes. A human standing
+        before the zone is no exception: until it has seen the claim it may start (a participant facing a
+        robot that stands or brakes sees a lag it accepts), so one standing near the zone cannot yield."""
         room_m = o.d_h_m - pair.human_zone_entry_m - self.STOP_BEFORE_M
         if room_m <= 0:
             return False  # at (or in) the zone already
