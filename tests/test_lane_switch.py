@@ -63,6 +63,12 @@ def test_the_remaining_switch_time_is_sumos(scenarios, before):
     resumed = p.seen[len(before):]
     err = [switch_sumo_s(o.ego_lateral_m, o.ego_lateral_speed_mps) - (t_goal - o.time_s) for o in resumed]
     assert max(abs(e) for e in err) <= sc.step_length_s + 1e-9, err
+    # the planners' lateral speed is in the trace: its offset's change over one step (formats.md)
+    rows = ep.trace.set_index("time_s")["ego_lateral_m"]
+    for o in p.seen[1:]:
+        if o.time_s < t_goal:
+            assert o.ego_lateral_speed_mps == pytest.approx(
+                (rows[o.time_s] - rows[round(o.time_s - sc.step_length_s, 9)]) / sc.step_length_s, abs=1e-9)
     if before:  # the car moved back when the switch resumed: the constant-speed rule is far too hopeful
         o = resumed[0]
         assert o.ego_lateral_speed_mps < 0 and switch_time_left_s(o.ego_lateral_m) < t_goal - o.time_s - 0.5
