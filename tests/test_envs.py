@@ -62,6 +62,22 @@ def test_the_ids_are_registered_on_import_and_by_module_prefix():
     env.close()
 
 
+def test_a_lane_switch_shows_the_egos_lateral_speed():
+    """What is left of a switch depends on how fast the ego moves over (SUMO's lateral inertia), as for the
+    planners: the observation has the lateral offset and speed of the planner's observation."""
+    env = gymnasium.make("sumo_ipl/lane_switch-v0").unwrapped
+    at = [envs.OBSERVATION.index(n) for n in ("ego_lateral_m", "ego_lateral_speed_mps")]
+    obs, info = env.reset(seed=0, options={"human": "constant"})
+    speeds = []
+    for _ in range(3):  # switch for 1.5 s: the ego speeds up sideways at 1 m/s^2 to its maxSpeedLat 1 m/s
+        obs, _, terminated, truncated, info = env.step(3)
+        o = info["planner_observation"]
+        assert list(obs[at]) == [o.ego_lateral_m, o.ego_lateral_speed_mps]
+        speeds.append(obs[at[1]])
+    env.close()
+    assert speeds == pytest.approx([0.5, 1.0, 1.0])
+
+
 def test_the_same_seed_gives_the_same_observations_bit_for_bit():
     env = gymnasium.make("sumo_ipl/intersection-v0").unwrapped
     env.action_space.seed(5)
@@ -140,14 +156,15 @@ def test_the_time_limit_truncates():
     obs, actions, rewards, terminated, truncated, info = _episode(env, lambda o, i: 2, seed=0)  # brake forever
     env.close()
     assert (terminated, truncated, info["outcome"]) == (False, True, "timeout")
-    assert len(actions) == 80 and info["time_s"] == pytest.approx(40.0) and obs[-1][13] == 40.0
+    assert len(actions) == 80 and info["time_s"] == pytest.approx(40.0)
+    assert obs[-1][envs.OBSERVATION.index("time_s")] == 40.0
     assert sum(rewards) == pytest.approx(-40.0 * TIME_COST_PER_S)
 
 
 def test_a_scenario_file_with_two_humans_and_traffic():
     env = IntentionEnv(scenario=TRAFFIC)
     assert env.observation_space.shape == (len(env.observation_names),) == (len(envs.OBSERVATION) + 8,)
-    assert env.observation_names[14:17] == ("d_H_m_human2", "d_R_m_human2", "v_H_mps_human2")
+    assert env.observation_names[15:18] == ("d_H_m_human2", "d_R_m_human2", "v_H_mps_human2")
     seen, *_ = _episode(env, PlannerPolicy(env, "heuristic"), seed=2)
     env.close()
     assert all(o in env.observation_space for o in seen)

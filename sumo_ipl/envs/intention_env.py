@@ -8,32 +8,36 @@ in the shipped scenarios): the learner's action is held over the period exactly 
 
 Observation (``Box``, float64, :data:`OBSERVATION` names each element; clipped to the bounds)
 ------------------------------------------------------------------------------------------------
-===  ===================  =====  =====================================================================
- i   name                 unit   what (bounds)
-===  ===================  =====  =====================================================================
- 0   d_H_m                m      the human's front bumper to the colliding point along its path, < 0
-                                 once past it ([s_H - L_H, s_H], s_H the point's position on the
-                                 human's path of length L_H)
- 1   d_R_m                m      the same for the ego ([s_R - L_R, s_R])
- 2   v_H_mps              m/s    the human's speed ([0, its vType's maxSpeed])
- 3   v_R_mps              m/s    the ego's speed ([0, its maxSpeed])
- 4   a_R_prev2_mps2       m/s^2  h_t^k, k = 2: the ego's realised mean acceleration over the period
- 5   a_H_prev2_mps2       m/s^2  before last, and the human's ([-v_max / period, v_max / period]);
- 6   a_R_prev1_mps2       m/s^2  ... over the last period; a pair not there yet (the first two
- 7   a_H_prev1_mps2       m/s^2  decisions) is 0; a lane switch in front of the human enters a_R as
-                                 the claim the models read, 2.6 (RobotAction.history_mps2)
- 8   history_len          1      how many of the pairs are there (0, 1, 2)
- 9   ego_lateral_m        m      lane-switch: how far the ego has moved towards the human's lane (0
-                                 elsewhere; [-4, 4])
-10   leader_gap_m         m      bumper gap to the car ahead of the ego (background traffic, never a
-                                 human) within LEADER_LOOKAHEAD_M = 50 m; 50 when there is none
-                                 ([0, 50])
-11   leader_speed_mps     m/s    its speed; 0 when there is none ([0, 50])
-12   has_leader           1      1 if there is one, else 0 (always 0 without background traffic, as
-                                 in the three registered scenarios)
-13   time_s               s      time since the episode began ([0, time_limit_s]: truncation is
-                                 then part of the state)
-===  ===================  =====  =====================================================================
+===  =====================  =====  =====================================================================
+ i   name                   unit   what (bounds)
+===  =====================  =====  =====================================================================
+ 0   d_H_m                  m      the human's front bumper to the colliding point along its path, < 0
+                                   once past it ([s_H - L_H, s_H], s_H the point's position on the
+                                   human's path of length L_H)
+ 1   d_R_m                  m      the same for the ego ([s_R - L_R, s_R])
+ 2   v_H_mps                m/s    the human's speed ([0, its vType's maxSpeed])
+ 3   v_R_mps                m/s    the ego's speed ([0, its maxSpeed])
+ 4   a_R_prev2_mps2         m/s^2  h_t^k, k = 2: the ego's realised mean acceleration over the period
+ 5   a_H_prev2_mps2         m/s^2  before last, and the human's ([-v_max / period, v_max / period]);
+ 6   a_R_prev1_mps2         m/s^2  ... over the last period; a pair not there yet (the first two
+ 7   a_H_prev1_mps2         m/s^2  decisions) is 0; a lane switch in front of the human enters a_R as
+                                   the claim the models read, 2.6 (RobotAction.history_mps2)
+ 8   history_len            1      how many of the pairs are there (0, 1, 2)
+ 9   ego_lateral_m          m      lane-switch: how far the ego has moved towards the human's lane (0
+                                   elsewhere; [-4, 4])
+10   ego_lateral_speed_mps  m/s    lane-switch: how fast it moves that way, < 0 back towards its lane's
+                                   centre (SUMO's lateral inertia: what is left of a switch depends on
+                                   it, as the planners' switch_sumo_s says; 0 elsewhere; [-1, 1], SUMO's
+                                   default maxSpeedLat, which the planners' switch model assumes)
+11   leader_gap_m           m      bumper gap to the car ahead of the ego (background traffic, never a
+                                   human) within LEADER_LOOKAHEAD_M = 50 m; 50 when there is none
+                                   ([0, 50])
+12   leader_speed_mps       m/s    its speed; 0 when there is none ([0, 50])
+13   has_leader             1      1 if there is one, else 0 (always 0 without background traffic, as
+                                   in the three registered scenarios)
+14   time_s                 s      time since the episode began ([0, time_limit_s]: truncation is
+                                   then part of the state)
+===  =====================  =====  =====================================================================
 
 A scenario with further humans appends for each one d_H, d_R (to that human's colliding point), v_H,
 the four history elements and history_len, named with its role (``d_H_m_human2``, ...).
@@ -89,7 +93,7 @@ from ..errors import InputError, SimulationError
 from ..humans import make_human
 from ..planners import make_planner
 from ..planners.base import Decision, Planner
-from ..planners.model import COLLISION_COST, GOAL_REWARD, TIME_COST_PER_S
+from ..planners.model import COLLISION_COST, GOAL_REWARD, SWITCH_SPEED_LAT_MPS, TIME_COST_PER_S
 from ..world import scenario as scenario_io
 from ..world.scenario import SETTINGS, Scenario
 from ..world.state import HISTORY_LEN, INTENTIONS, LEADER_LOOKAHEAD_M, Observation, RobotAction, human_column
@@ -103,7 +107,7 @@ ACTION_NAMES = ("accelerate", "keep", "decelerate", "switch")
 LEADER_SPEED_MAX_MPS = 50.0
 _EGO_FIELDS = ("d_H_m", "d_R_m", "v_H_mps", "v_R_mps")
 _HISTORY_FIELDS = ("a_R_prev2_mps2", "a_H_prev2_mps2", "a_R_prev1_mps2", "a_H_prev1_mps2", "history_len")
-_SHARED_FIELDS = ("ego_lateral_m", "leader_gap_m", "leader_speed_mps", "has_leader", "time_s")
+_SHARED_FIELDS = ("ego_lateral_m", "ego_lateral_speed_mps", "leader_gap_m", "leader_speed_mps", "has_leader", "time_s")
 #: The observation's elements of a one-human scenario, in order (module docstring: units and bounds).
 OBSERVATION = _EGO_FIELDS + _HISTORY_FIELDS + _SHARED_FIELDS
 _OWNER: list[int] = [0]  # id of the env that last (re)loaded the process's SUMO
@@ -279,8 +283,9 @@ class IntentionEnv(gymnasium.Env):
             out += _history(o.history)
             if i == 0:
                 lead = math.isfinite(obs.leader_gap_m)
-                out += [obs.ego_lateral_m, obs.leader_gap_m if lead else LEADER_LOOKAHEAD_M,
-                        obs.leader_speed_mps if lead else 0.0, float(lead), st.row * self._dt]
+                out += [obs.ego_lateral_m, obs.ego_lateral_speed_mps,
+                        obs.leader_gap_m if lead else LEADER_LOOKAHEAD_M, obs.leader_speed_mps if lead else 0.0,
+                        float(lead), st.row * self._dt]
         return np.clip(np.asarray(out, dtype=np.float64), self._low, self._high)
 
     def _info(self) -> dict[str, Any]:
@@ -368,7 +373,8 @@ def _bounds(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
         cars = d + [(0.0, v_h), (0.0, v_r)] if i == 0 else d + [(0.0, v_h)]
         a_r, a_h = v_r / period, v_h / period
         hist = [(-a_r, a_r), (-a_h, a_h)] * HISTORY_LEN + [(0.0, float(HISTORY_LEN))]
-        shared = [(-LANE_SWITCH_REQUEST_M, LANE_SWITCH_REQUEST_M), (0.0, LEADER_LOOKAHEAD_M),
+        shared = [(-LANE_SWITCH_REQUEST_M, LANE_SWITCH_REQUEST_M), (-SWITCH_SPEED_LAT_MPS, SWITCH_SPEED_LAT_MPS),
+                  (0.0, LEADER_LOOKAHEAD_M),
                   (0.0, LEADER_SPEED_MAX_MPS), (0.0, 1.0), (0.0, sc.time_limit_s)] if i == 0 else []
         for a, b in cars + hist + shared:
             lo.append(a)
