@@ -1,6 +1,7 @@
 """Does a human model yield to a claim as the participants do? oracle-rule against a conservative first human.
 
-    python eval/claim_answers.py [--runs 20] [--setting safe] [--humans participant table] [--table-correlation 0.8]
+    python eval/claim_answers.py [--runs 20] [--setting safe] [--humans participant table]
+                                 [--table-correlation 0.8]
                                  [--scenarios intersection routes/intersection_platoon.scenario.toml ...]
 
 Per scenario and human model, ``runs`` runs (seeds 1, 3, 5, ...; the first human conservative, every
@@ -12,13 +13,13 @@ than the participants cannot give the ego what they give it, whatever the planne
 streams: docs/human_model.md, "The streams' own demonstrations").
 
 Then, on the participants' runs: is the table calibrated on the states such claims lead to? At each decision
-of the first human before its point (its cell rebuilt from the trace, as the stepper builds the history: the
-realised mean accelerations between decision rows), the table's class probabilities for a conservative
-human beside the class the participant realised over the period, after a claim (the robot's last period in
-the "accelerate" class) and otherwise, with the table's log-loss there [nats per decision]. A table can be
-calibrated decision by decision and still yield less surely than the people: a participant who has decided
-to yield brakes until it stops, where the table draws its class afresh at every decision from its k = 2
-decisions of memory. Ends with one key=value line.
+of the first human before its point (its cell rebuilt from the trace as the demonstrations' rows are), the
+table's class probabilities for a conservative human beside the class the participant realised over the
+period, split by when the robot claimed (accelerated over a period): in the cell's memory (one of its last
+two periods), before but no longer in it, or not yet; with the table's log-loss there [nats per decision].
+A table can be calibrated decision by decision and still yield less surely than the people: a participant
+who has decided to yield brakes until it stops, where the table draws its class afresh at every decision
+from its k = 2 decisions of memory. Ends with one key=value line.
 """
 
 from __future__ import annotations
@@ -30,7 +31,9 @@ import numpy as np
 
 from sumo_ipl import cosim
 from sumo_ipl.humans import make_human
-from sumo_ipl.humans.learned import DEFAULT_CORRELATION, TableHuman, policy_for
+from sumo_ipl.demos import schema
+from sumo_ipl.demos.collect import episode_rows
+from sumo_ipl.humans.learned import DEFAULT_CORRELATION, policy_for
 from sumo_ipl.intention.tables import PolicyTable, is_past
 from sumo_ipl.planners import make_planner
 from sumo_ipl.study.value import paired_intentions
@@ -38,22 +41,23 @@ from sumo_ipl.world import scenario
 from sumo_ipl.world.sumo import Sumo
 
 
-def calibration(trace, table: PolicyTable, period_s: float) -> list[tuple[np.ndarray, int, bool]]:
-    """(the table's P(decelerate, keep, accelerate) for a conservative human, the class realised, claimed)
-    at each decision of the first human before its point, from one episode's trace."""
-    first = trace.groupby("decision").head(1)
-    d_h, d_r = first["d_H_m"].to_numpy(), first["d_R_m"].to_numpy()
-    v_h, v_r = first["human_speed_mps"].to_numpy(), first["ego_speed_mps"].to_numpy()
-    a_h, a_r = np.diff(v_h) / period_s, np.diff(v_r) / period_s  # [j]: over the period from decision j
-    bins, i = table.bins, table.intention_index("conservative")
-    out = []
-    for j in range(1, len(first) - 1):
-        if is_past(d_h[j], d_r[j]):
-            break
-        history = list(zip(a_r[max(j - bins.history_len, 0):j], a_h[max(j - bins.history_len, 0):j]))
-        cell = int(bins.cell(d_h[j], d_r[j], v_h[j], v_r[j], bins.padded_history(history)))
-        out.append((table.probs[i, cell], int(bins.accel_bin(a_h[j])), bool(bins.accel_bin(a_r[j - 1]) == 2)))
-    return out
+def calibration(ep, sc, table: PolicyTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """At each decision of the first human before its point, its cell as the demonstrations' rows give it
+    (``episode_rows``, ``with_history``): the table's P(decelerate, keep, accelerate) for a conservative human,
+    the class realised, and when the robot claimed (accelerated over a period): 0 in the cell's memory (one
+    of its last two periods), 1 before but not in it, 2 not yet."""
+    rows = schema.with_history(episode_rows(ep, sc).assign(scenario=sc.name, episode=0), table.bins.history_len)
+    bins = table.bins
+    # the robot's entries of h^k (a lane switch in front of the human as the claim it is): a claim over the
+    # period before each decision, and whether one is in its memory
+    last = bins.accel_bin(rows["a_R_lag1"].to_numpy(float)) == 2
+    in_memory = last | (bins.accel_bin(rows["a_R_lag2"].to_numpy(float)) == 2)
+    rows = rows.assign(when=np.where(in_memory, 0, np.where(np.cumsum(last) > 0, 1, 2)))
+    rows = rows[~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float))]
+    cell = bins.cell(*(rows[c].to_numpy(float) for c in schema.STATE_COLUMNS),
+                     rows[schema.history_columns(bins.history_len)].to_numpy(float))
+    return (table.probs[table.intention_index("conservative"), cell],
+            bins.accel_bin(rows["a_H_mps2"].to_numpy(float)), rows["when"].to_numpy())
 
 
 def main() -> int:
@@ -75,7 +79,7 @@ def main() -> int:
         for human in args.humans:
             answered, hardest = 0, []
             for r in range(1, 2 * args.runs, 2):  # the odd runs: the first human conservative, as in checks
-                driver = TableHuman(correlation=args.table_correlation) if human == "table" else make_human(human)
+                driver = make_human(human, **({"correlation": args.table_correlation} if human == "table" else {}))
                 ep = cosim.run_episode(sc, make_planner("oracle-rule"), driver, setting=args.setting,
                                        intention=paired_intentions(r, r, len(sc.others)), seed=r, sim=sim)
                 tr = ep.trace
@@ -83,20 +87,22 @@ def main() -> int:
                 answered += ep.outcome == "goal" and (human_past.empty or ego_past.min() < human_past.min())
                 hardest.append(float(tr["human_accel_mps2"].min()))
                 if human == "participant":
-                    calibrated[sc.name] += calibration(tr, policy_for(sc), sc.decision_period_s)
+                    calibrated[sc.name].append(calibration(ep, sc, policy_for(sc)))
             answered_all[(sc.name, human)] = answered / args.runs
             print(f"{sc.name:22s} {human:11s} | {answered:6d} of {args.runs:3d} | {np.median(hardest):+.2f}")
-    rows = {name: rows for name, rows in calibrated.items() if rows}
-    if rows:
-        print(f"\n{'scenario':22s} {'decisions':14s} |     n | P(decelerate / keep / accelerate): table | "
+    if any(calibrated.values()):
+        print(f"\n{'scenario':22s} {'robot claimed':22s} |     n | P(decelerate / keep / accelerate): table | "
               f"participants | table log-loss")
-    for name, got in rows.items():
-        p, y, claimed = np.array([g[0] for g in got]), np.array([g[1] for g in got]), np.array([g[2] for g in got])
-        for label, pick in (("after a claim", claimed), ("otherwise", ~claimed)):
+    for name, parts in calibrated.items():
+        if not parts:
+            continue
+        p, y, when = (np.concatenate(x) for x in zip(*parts))
+        for k, label in enumerate(("in the cell's memory", "before, not in memory", "not yet")):
+            pick = when == k
             if pick.any():
                 loss = -np.mean(np.log(np.maximum(p[pick][np.arange(pick.sum()), y[pick]], 1e-12)))
                 share = np.bincount(y[pick], minlength=3) / pick.sum()
-                print(f"{name:22s} {label:14s} | {pick.sum():5d} | {' / '.join(f'{v:.2f}' for v in p[pick].mean(0))}"
+                print(f"{name:22s} {label:22s} | {pick.sum():5d} | {' / '.join(f'{v:.2f}' for v in p[pick].mean(0))}"
                       f"         | {' / '.join(f'{v:.2f}' for v in share)}  | {loss:.3f}")
     print(" ".join(f"{name}_{human}_answered={share:.2f}" for (name, human), share in answered_all.items()))
     return 0

@@ -61,7 +61,8 @@ def pair_loglik(d: pd.DataFrame, table: PolicyTable, rhos=RHOS) -> dict[float, f
     cum = np.concatenate([np.zeros((len(p), 1)), np.cumsum(p, axis=1)], axis=1)
     rows = np.arange(len(p))
     lo, hi = (np.clip(norm.ppf(np.clip(cum[rows, c + k], 0.0, 1.0)), -8.0, 8.0) for k in (0, 1))
-    i, j = _consecutive(d), _consecutive(d) + 1
+    i = _consecutive(d)
+    j = i + 1
     marginal = norm.cdf(hi[i]) - norm.cdf(lo[i])
     out = {}
     for rho in rhos:

@@ -164,7 +164,8 @@ def test_the_time_limit_truncates():
 def test_a_scenario_file_with_two_humans_and_traffic():
     env = IntentionEnv(scenario=TRAFFIC)
     assert env.observation_space.shape == (len(env.observation_names),) == (len(envs.OBSERVATION) + 8,)
-    assert env.observation_names[15:18] == ("d_H_m_human2", "d_R_m_human2", "v_H_mps_human2")
+    n = len(envs.OBSERVATION)
+    assert env.observation_names[n:n + 3] == ("d_H_m_human2", "d_R_m_human2", "v_H_mps_human2")
     seen, *_ = _episode(env, PlannerPolicy(env, "heuristic"), seed=2)
     env.close()
     assert all(o in env.observation_space for o in seen)
@@ -176,7 +177,9 @@ def test_the_info_holds_the_intention_and_the_planner_observation():
     env.close()
     o = info["planner_observation"]
     assert info["intention"] == "conservative" and info["decision"] == 0 and info["outcome"] is None
-    assert list(obs[:4]) == [o.d_h_m, o.d_r_m, o.v_h_mps, o.v_r_mps] and obs[8] == 0 and obs[12] == 0
+    named = dict(zip(envs.OBSERVATION, obs))
+    assert list(obs[:4]) == [o.d_h_m, o.d_r_m, o.v_h_mps, o.v_r_mps]
+    assert named["history_len"] == 0 and named["has_leader"] == 0
 
 
 def test_refusals_are_one_line(monkeypatch):

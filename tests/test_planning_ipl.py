@@ -412,6 +412,7 @@ def test_oracle_rule_counts_a_standing_human_as_able_to_start():
     p = make_planner("oracle-rule")
     p.reset(sc, np.random.default_rng(0))
     assert not p._can_yield(obs(pair, pair.human_zone_entry_m + 0.2, 6.3, 0.0, 0.0), pair)
+    assert not p._can_yield(obs(pair, pair.human_zone_entry_m + 3.0, 6.3, 0.0, 0.0), pair)  # room, not enough
     assert p._can_yield(obs(pair, pair.human_zone_entry_m + 12.0, 6.3, 0.0, 0.0), pair)
 
 

@@ -16,7 +16,7 @@ applied from that state to the next row; the last row, where the episode ended, 
 | ``{ego,human}_lane_pos_m`` | m | front bumper's position along that lane (SUMO ``pos``) |
 | ``{ego,human}_length_m``, ``_width_m`` | m | footprint |
 | ``d_H_m``, ``d_R_m`` | m | distance of each front bumper to the colliding point along its path (< 0: past it) |
-| ``ego_lateral_m`` | m | lane-switch: the ego's offset from its lane's centre towards the human's lane (0 elsewhere); its change from the row before over one step is the lateral speed the planners read (SUMO's ``getLateralSpeed``, to the bit, while the ego stays in its lane) |
+| ``ego_lateral_m`` | m | lane-switch: the ego's offset from its lane's centre towards the human's lane (0 elsewhere); its change from the row before over one step is the lateral speed the planners read (SUMO's ``getLateralSpeed``, to rounding (1e-15), while the ego stays in its lane) |
 | ``action_R`` | - | the ego's action in force (``accelerate`` ...; empty on the last row) |
 | ``a_R_mps2``, ``a_H_mps2`` | m/s^2 | acceleration commanded for the next step (``a_H`` NaN when SUMO drives the human) |
 | ``intention`` | - | the human's true intention |
