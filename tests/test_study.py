@@ -314,7 +314,7 @@ def test_a_finding_where_the_gate_does_not_pass_is_not_testable_here():
     """issue 17, item 3: a cell with a stake under 1 s, or failing the gate, has its findings reported as
     "not testable here" with the reason, never as "holds" or "does not hold"; a cell that passes keeps its
     verdict."""
-    from sumo_ipl.study.report import _finding, _gates
+    from sumo_ipl.study.report import _finding, _gates, adequacy_gate
     from sumo_ipl.study.summary import episodes_frame
 
     def rec(scenario, planner, run, t_goal, outcome="goal"):
@@ -339,6 +339,12 @@ def test_a_finding_where_the_gate_does_not_pass_is_not_testable_here():
     assert rows[6] == "| crash | not testable here (gate FAIL: oracle-myopic collides 1 times, yield 0) | evidence |"
     assert _finding("f", [(c, True, "e") for c in cells], ["h"], "unsafe", gates)[4:7] == [
         "| big | **holds** | e |", "| small | **holds** | e |", "| crash | **holds** | e |"]  # no unsafe cell ran
+    # the report's gate table shows oracle-rule's collisions too: its stake counts each at the time limit
+    recs += [rec("rule", p, 0, t) for p, t in (("yield", 20.0), ("oracle-myopic", 9.0), ("myopic", 9.0))]
+    recs.append(rec("rule", "oracle-rule", 0, math.nan, outcome="collision"))
+    gates = _gates(episodes_frame(recs), cells + [("rule", "h")])
+    rows = adequacy_gate(gates, ["h"])
+    assert any(r.startswith("| rule | safe |") and "| 0 / 0 / 1 |" in r for r in rows), rows
 
 
 def test_ipl_is_the_fastest_only_alone():

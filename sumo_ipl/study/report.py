@@ -250,16 +250,18 @@ def adequacy_gate(gates: dict, humans: list[str]) -> list[str]:
              "for an aggressive one); where the stake "
              f"is at least {STAKE_MIN_S:g} s oracle-myopic must realise {SHARE_MIN:.0%} of it, "
              "(cost(yield) − cost(oracle-myopic)) / stake, and it may collide no more often than yield (never "
-             "when safe). A cell that is not testable or fails has its findings about exploration shown as "
+             "when safe); oracle-rule's collisions, each counted at the time limit, show how far its stake can be "
+             "trusted. A cell that is not testable or fails has its findings about exploration shown as "
              "\"not testable here\" above.", "",
              "| task | setting | cost yield / oracle-rule / oracle-myopic / myopic [s] | stake [s] | share | "
-             "collisions oracle-myopic / yield | gate |", "|---|---|---|---|---|---|---|"]
+             "collisions oracle-myopic / yield / oracle-rule | gate |", "|---|---|---|---|---|---|---|"]
     for (cell, st), (cost, col, verdict) in gates.items():
         stake = cost["yield"] - cost["oracle-rule"]
         share = (cost["yield"] - cost["oracle-myopic"]) / stake if stake > 0 else math.nan
         lines.append(f"| {_task(cell, humans)} | {st} | {cost['yield']:.2f} / {cost['oracle-rule']:.2f} / "
                      f"{cost['oracle-myopic']:.2f} / {cost['myopic']:.2f} | {stake:.2f} | "
-                     f"{'–' if math.isnan(share) else f'{share:.0%}'} | {col['oracle-myopic']} / {col['yield']} | "
+                     f"{'–' if math.isnan(share) else f'{share:.0%}'} | {col['oracle-myopic']} / {col['yield']} / "
+                     f"{col['oracle-rule']} | "
                      f"{verdict} |")
     return lines + [""]
 

@@ -184,11 +184,12 @@ def report(results: list[ValueResult]) -> str:
               f"oracle-myopic must realise >= {SHARE_MIN:.0%} of a stake >= {STAKE_MIN_S:g} s and collide no more "
               "than yield, never when safe)",
               f"{'scenario':{w}s} {'setting':7s} {'human':11s} | cost yield / oracle-rule / oracle-myopic / myopic [s] | "
-              "stake [s] +- 95 % | share | collisions o-myopic / yield | gate"]
+              "stake [s] +- 95 % | share | collisions o-myopic / yield / o-rule | gate"]
     for r in results:
         c = r.cost_s
         share = "    -" if math.isnan(r.share) else f"{r.share:5.0%}"
         lines.append(f"{r.scenario:{w}s} {r.setting:7s} {r.human:11s} | {c['yield']:10.2f} / {c['oracle-rule']:11.2f} / "
                      f"{c['oracle-myopic']:13.2f} / {c['myopic']:6.2f}     | {r.stake_s:6.2f} +- {r.stake_half_s:5.2f} | {share} | "
-                     f"{r.collisions['oracle-myopic']:10d} / {r.collisions['yield']:5d}       | {r.gate}")
+                     f"{r.collisions['oracle-myopic']:10d} / {r.collisions['yield']:5d} / "
+                     f"{r.collisions['oracle-rule']:6d} | {r.gate}")
     return "\n".join(lines)
