@@ -12,7 +12,12 @@ and the lag-1 correlation of the GP's standardised residuals (a_H - mean) / std 
 decisions on the approach, per intention. A correlation the cells and the GP's history already explain
 does not show here; one they miss would.
 
-    python eval/human_noise.py --runs 40
+And over several decisions: the demonstrated humans' streaks of the decelerate class on the approach (mean
+length of a run of consecutive decelerate decisions, and the share of runs of 3 or more) beside the table
+human's at several rho, driven in the demonstrations' own setup (the expert robot, safe and unsafe by turns,
+both intentions, ``--streak-episodes`` per intention and rho).
+
+    python eval/human_noise.py --runs 40 [--streak-episodes 60]
 """
 
 from __future__ import annotations
@@ -25,12 +30,16 @@ from scipy.stats import multivariate_normal, norm
 
 from sumo_ipl import cosim
 from sumo_ipl.demos import schema
+from sumo_ipl.demos.collect import episode_rows
+from sumo_ipl.demos.expert import ExpertPlanner
+from sumo_ipl.intention.bins import Bins
 from sumo_ipl.demos.train import design
 from sumo_ipl.intention.tables import PolicyTable, is_past
 from sumo_ipl.world import scenario
 from sumo_ipl.humans import make_human
 from sumo_ipl.humans.learned import TableHuman, gp_for, policy_for
 from sumo_ipl.planners import make_planner
+from sumo_ipl.world.state import INTENTIONS
 from sumo_ipl.world.sumo import Sumo
 
 
@@ -89,9 +98,36 @@ def gp_residual_lag1(d: pd.DataFrame, sc) -> dict[str, float]:
     return out
 
 
+STREAK_RHOS = (0.0, 0.4, 0.6, 0.8, 0.9)
+
+
+def decelerate_runs(frames) -> np.ndarray:
+    """Lengths of the runs of consecutive decelerate decisions of the first human on the approach, over
+    demonstration-like rows (one frame per interaction)."""
+    bins, runs = Bins(), []
+    for d in frames:
+        c = bins.accel_bin(d.loc[~is_past(d["d_H_m"].to_numpy(float), d["d_R_m"].to_numpy(float)),
+                                 "a_H_mps2"].to_numpy(float))
+        edges = np.diff(np.r_[0, (c == 0).astype(int), 0])
+        runs += list(np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1))
+    return np.asarray(runs)
+
+
+def table_streaks(sc, rho: float, episodes: int, sim) -> np.ndarray:
+    """decelerate_runs of the table human (correlation ``rho``) against the demonstrations' expert."""
+    rng, frames = np.random.default_rng(7), []
+    for k in range(episodes):
+        for intention in INTENTIONS:
+            ep = cosim.run_episode(sc, ExpertPlanner(), TableHuman(correlation=rho), setting=("safe", "unsafe")[k % 2],
+                                   intention=intention, seed=int(rng.integers(2**31)), sim=sim)
+            frames.append(episode_rows(ep, sc))
+    return decelerate_runs(frames)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=40)
+    ap.add_argument("--streak-episodes", type=int, default=60)
     args = ap.parse_args()
     sim = Sumo()
     humans = {"table, independent (rho 0)": lambda: TableHuman(correlation=0.0),
@@ -120,6 +156,14 @@ def main() -> None:
         r = gp_residual_lag1(d, sc)
         print(f"{sc.model_name:22s} | {ll[0.0]:.4f} | {ll[0.8]:.4f} | {best:.1f} ({ll[best]:.4f}) | "
               f"{r['aggressive']:+.3f} / {r['conservative']:+.3f}")
+    print(f"\n{'scenario':22s} | decelerate streaks: mean length, share >= 3 -- demonstrations | "
+          + " | ".join(f"table rho {rho}" for rho in STREAK_RHOS))
+    for spec in ("intersection", "lane_merge", "lane_switch") + STREAMS:
+        sc = scenario.resolve(spec)
+        demos = pd.read_parquet(sc.models_dir.parent / "data" / f"{sc.model_name}.demos.parquet")
+        cells = [decelerate_runs(g for _, g in demos.groupby("episode"))]
+        cells += [table_streaks(sc, rho, args.streak_episodes, sim) for rho in STREAK_RHOS]
+        print(f"{sc.model_name:22s} | " + " | ".join(f"{r.mean():.2f}, {(r >= 3).mean():.2f}" for r in cells))
 
 
 if __name__ == "__main__":
