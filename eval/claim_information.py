@@ -23,6 +23,7 @@ A few seconds; no SUMO. Prints one line per file.
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -58,7 +59,14 @@ def kinds(d: pd.DataFrame, bins: Bins = Bins()) -> dict[str, tuple[float, int]]:
 
 
 def main(argv: list[str]) -> int:
-    files = [Path(a) for a in argv] or sorted((ROOT / "data").glob("*.demos.parquet"))
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("demos", nargs="*", type=Path, help="demonstration files (default: data/*.demos.parquet)")
+    files = ap.parse_args(argv).demos or sorted((ROOT / "data").glob("*.demos.parquet"))
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        print(f"claim_information: {', '.join(missing)} not found; give .demos.parquet files "
+              "(`sumo-ipl collect` writes them)", file=sys.stderr)
+        return 2
     for f in files:
         res = kinds(pd.read_parquet(f))
         print(f"{f.name:34s} " + "; ".join(f"{k}: {kl:.3f} nats ({n} rows)" for k, (kl, n) in res.items()))

@@ -11,6 +11,7 @@ The mechanism the planner exploits: after a probe the conservative human slows d
 aggressive one does not; after waiting both drive alike.
 """
 
+import argparse
 from pathlib import Path
 
 import matplotlib
@@ -32,6 +33,7 @@ COLOURS = {"aggressive": "tab:red", "conservative": "tab:green"}
 
 
 def main() -> Path:
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     fig, axes = plt.subplots(1, len(PANELS), figsize=(13, 3.2))
     for ax, (name, title, xlabel, xs, build) in zip(axes, PANELS):
         models, meta = load_gp(ROOT / "models" / f"{name}.gp.npz")

@@ -44,6 +44,7 @@ participants' lag rule is for a moving driver, and HCM's headways are for a driv
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 from pathlib import Path
 
@@ -139,6 +140,7 @@ def yielding(scenarios) -> dict[str, tuple[float, int]]:
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     s = sample(np.random.default_rng(SEED))
     rt = s["reaction_s"]
     ours = [("reaction time", "participants (all): 0.5 s", "share", float((rt == 0.5).mean())),
