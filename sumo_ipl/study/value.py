@@ -190,6 +190,6 @@ def report(results: list[ValueResult]) -> str:
         share = "    -" if math.isnan(r.share) else f"{r.share:5.0%}"
         lines.append(f"{r.scenario:{w}s} {r.setting:7s} {r.human:11s} | {c['yield']:10.2f} / {c['oracle-rule']:11.2f} / "
                      f"{c['oracle-myopic']:13.2f} / {c['myopic']:6.2f}     | {r.stake_s:6.2f} +- {r.stake_half_s:5.2f} | {share} | "
-                     f"{r.collisions['oracle-myopic']:10d} / {r.collisions['yield']:5d} / "
+                     f"{r.collisions['oracle-myopic']:19d} / {r.collisions['yield']:5d} / "
                      f"{r.collisions['oracle-rule']:6d} | {r.gate}")
     return "\n".join(lines)
