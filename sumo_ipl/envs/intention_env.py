@@ -107,7 +107,8 @@ ACTION_NAMES = ("accelerate", "keep", "decelerate", "switch")
 LEADER_SPEED_MAX_MPS = 50.0
 _EGO_FIELDS = ("d_H_m", "d_R_m", "v_H_mps", "v_R_mps")
 _HISTORY_FIELDS = ("a_R_prev2_mps2", "a_H_prev2_mps2", "a_R_prev1_mps2", "a_H_prev1_mps2", "history_len")
-_SHARED_FIELDS = ("ego_lateral_m", "ego_lateral_speed_mps", "leader_gap_m", "leader_speed_mps", "has_leader", "time_s")
+_SHARED_FIELDS = ("ego_lateral_m", "ego_lateral_speed_mps", "leader_gap_m", "leader_speed_mps", "has_leader",
+                  "time_s")
 #: The observation's elements of a one-human scenario, in order (module docstring: units and bounds).
 OBSERVATION = _EGO_FIELDS + _HISTORY_FIELDS + _SHARED_FIELDS
 _OWNER: list[int] = [0]  # id of the env that last (re)loaded the process's SUMO
@@ -374,8 +375,8 @@ def _bounds(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
         a_r, a_h = v_r / period, v_h / period
         hist = [(-a_r, a_r), (-a_h, a_h)] * HISTORY_LEN + [(0.0, float(HISTORY_LEN))]
         shared = [(-LANE_SWITCH_REQUEST_M, LANE_SWITCH_REQUEST_M), (-SWITCH_SPEED_LAT_MPS, SWITCH_SPEED_LAT_MPS),
-                  (0.0, LEADER_LOOKAHEAD_M),
-                  (0.0, LEADER_SPEED_MAX_MPS), (0.0, 1.0), (0.0, sc.time_limit_s)] if i == 0 else []
+                  (0.0, LEADER_LOOKAHEAD_M), (0.0, LEADER_SPEED_MAX_MPS), (0.0, 1.0),
+                  (0.0, sc.time_limit_s)] if i == 0 else []
         for a, b in cars + hist + shared:
             lo.append(a)
             hi.append(b)
