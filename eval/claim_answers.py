@@ -1,7 +1,6 @@
 """Does a human model yield to a claim as the participants do? oracle-rule against a conservative first human.
 
-    python eval/claim_answers.py [--runs 20] [--setting safe] [--humans participant table]
-                                 [--table-correlation 0.8]
+    python eval/claim_answers.py [--runs 20] [--setting safe] [--humans participant table table-0 ...]
                                  [--scenarios intersection routes/intersection_platoon.scenario.toml ...]
 
 Per scenario and human model, ``runs`` runs (seeds 1, 3, 5, ...; the first human conservative, every
@@ -33,7 +32,7 @@ from sumo_ipl import cosim
 from sumo_ipl.humans import make_human
 from sumo_ipl.demos import schema
 from sumo_ipl.demos.collect import episode_rows
-from sumo_ipl.humans.learned import DEFAULT_CORRELATION, policy_for
+from sumo_ipl.humans.learned import policy_for
 from sumo_ipl.intention.tables import PolicyTable, is_past
 from sumo_ipl.planners import make_planner
 from sumo_ipl.study.value import paired_intentions
@@ -64,9 +63,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=20)
     ap.add_argument("--setting", default="safe", choices=("safe", "unsafe"))
-    ap.add_argument("--humans", nargs="+", default=["participant", "table"])
-    ap.add_argument("--table-correlation", type=float, default=DEFAULT_CORRELATION,
-                    help="the table human's AR(1) correlation per decision (default: the shipped %(default)s)")
+    ap.add_argument("--humans", nargs="+", default=["participant", "table"],
+                    help="human drivers (table-R: the table human with its AR(1) correlation R/100)")
     ap.add_argument("--scenarios", nargs="+", default=[
         "networks/intersection.net.xml", "routes/intersection_platoon.scenario.toml",
         "networks/lane_merge.net.xml", "routes/lane_merge_dense.scenario.toml"])
@@ -79,8 +77,7 @@ def main() -> int:
         for human in args.humans:
             answered, hardest = 0, []
             for r in range(1, 2 * args.runs, 2):  # the odd runs: the first human conservative, as in checks
-                driver = make_human(human, **({"correlation": args.table_correlation} if human == "table" else {}))
-                ep = cosim.run_episode(sc, make_planner("oracle-rule"), driver, setting=args.setting,
+                ep = cosim.run_episode(sc, make_planner("oracle-rule"), make_human(human), setting=args.setting,
                                        intention=paired_intentions(r, r, len(sc.others)), seed=r, sim=sim)
                 tr = ep.trace
                 ego_past, human_past = tr.loc[tr["d_R_m"] < 0, "time_s"], tr.loc[tr["d_H_m"] < 0, "time_s"]

@@ -46,9 +46,10 @@ class Entry(Generic[T]):
 
 @dataclass(frozen=True)
 class Family:
-    """Numbered names ``<base>-<N>``: the entry ``base`` built with ``param = N``, N a whole number in
-    ``lo..hi`` written without leading zeros. ``letter`` and ``unit`` say what N is in messages
-    (``heuristic-K``, "K must be in 0..20 decisions")."""
+    """Numbered names ``<base>-<N>``: the entry ``base`` built with ``param = N`` (times ``scale`` when one is
+    given: ``table-60`` is ``table`` with ``correlation = 0.6``), N a whole number in ``lo..hi`` written
+    without leading zeros. ``letter`` and ``unit`` say what N is in messages (``heuristic-K``, "K must be
+    in 0..20 decisions")."""
 
     base: str
     param: str
@@ -56,13 +57,14 @@ class Family:
     hi: int
     letter: str = "N"
     unit: str = ""
+    scale: float | None = None
 
     @property
     def spelling(self) -> str:
         """How the family is written in a list of choices: ``heuristic-K (K in 0..20)``."""
         return f"{self.base}-{self.letter} ({self.letter} in {self.lo}..{self.hi})"
 
-    def parse(self, name: str) -> dict[str, int] | None:
+    def parse(self, name: str) -> dict[str, float] | None:
         """The parameters ``name`` sets (``{"k": 2}`` for ``heuristic-2``); None if it is not of this family;
         an InputError if it is, with a number out of range or not written plainly."""
         m = re.fullmatch(rf"{re.escape(self.base)}-(\d+)", name)
@@ -73,7 +75,7 @@ class Family:
             raise InputError(f"{name}: write {self.letter} without leading zeros ({self.base}-{n})")
         if not self.lo <= n <= self.hi:
             raise InputError(f"{name}: {self.letter} must be in {self.lo}..{self.hi} {self.unit}".rstrip())
-        return {self.param: n}
+        return {self.param: n if self.scale is None else round(n * self.scale, 12)}
 
 
 class Registry(Mapping[str, Entry[T]]):

@@ -68,6 +68,21 @@ def test_heuristic_k_is_parsed_once_for_every_user():
     assert "heuristic-K (K in 0..20)" in PLANNERS.choices()
 
 
+def test_table_r_sets_the_table_humans_correlation():
+    """``table-R``: the learned table human with its class draws' AR(1) correlation R / 100 (``table`` is
+    ``table-80``), so that a study or a run can ask what that assumption does (docs/human_model.md)."""
+    assert make_human("table-0").correlation == 0.0 and make_human("table-60").correlation == 0.6
+    assert make_human("table-80").correlation == make_human("table").correlation == 0.8
+    assert HUMANS.has("table-0", "needs_models") and HUMANS.knows("table-99") and "table-0" not in HUMANS
+    for name, why in (("table-100", "R must be in 0..99"), ("table-08", "without leading zeros"),
+                      ("table-x", "unknown human driver")):
+        with pytest.raises(InputError, match=why):
+            make_human(name)
+    with pytest.raises(InputError, match="sets correlation itself"):
+        make_human("table-5", correlation=0.1)
+    assert "table-R (R in 0..99)" in HUMANS.choices()
+
+
 def test_unknown_names_and_parameters_are_input_errors_naming_the_choices():
     with pytest.raises(InputError, match=r"unknown planner 'teleport'; choose one of go, heuristic, ipl"):
         make_planner("teleport")

@@ -151,6 +151,11 @@ def test_unknown_planner_or_human_in_a_study_is_refused_before_running(study_fil
     assert main(["eval", str(study_file), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     assert "unknown human driver(s) ['nobody']" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+    study_file.write_text(study_file.read_text().replace('human = "nobody"', 'humans = ["table-100"]'))
+    assert main(["eval", str(study_file), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert "unknown human driver(s) ['table-100']" in capsys.readouterr().err
+    study_file.write_text(study_file.read_text().replace('"table-100"', '"table", "table-0"'))
+    assert load_config(study_file).humans == ("table", "table-0")  # a numbered name is a human of its own
 
 
 def test_wilson_interval():

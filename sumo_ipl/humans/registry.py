@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Callable, Iterable
 
-from ..registry import Entry, Registry
+from ..registry import Entry, Family, Registry
 from .base import HumanDriver
 from .learned import GPHuman, TableHuman
 from .participants import ParticipantHuman
@@ -28,6 +28,9 @@ HUMANS: Registry[HumanDriver] = Registry(
         Entry("participant", ParticipantHuman, "a synthetic participant (gap acceptance), a new one "
               "drawn from the population every episode"),
     ],
+    # table-R: the table human with the AR(1) correlation of its class draws R / 100 per decision (table is
+    # table-80), for asking what that assumption does to a result (docs/human_model.md)
+    families=[Family("table", "correlation", 0, 99, letter="R", unit="hundredths", scale=0.01)],
 )
 
 
