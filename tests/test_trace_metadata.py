@@ -72,6 +72,17 @@ def test_a_trace_names_what_it_was_run_from(cross):
     assert json.loads(raw)["planner_params"] == {}
 
 
+def test_a_trace_names_the_human_and_planner_as_they_were_given(tmp_path, capsys):
+    """A numbered name (``table-0``: the table human with correlation 0; ``heuristic-3``) is what the trace
+    and the summary say, not only its kind (``table``), so that the run can be repeated from them."""
+    trace = tmp_path / "t.parquet"
+    assert main(["run", str(NETWORKS / "intersection.net.xml"), "--human", "table-0", "--planner", "heuristic-3",
+                 "--trace", str(trace)]) == 0
+    assert "(table-0), planner heuristic-3" in capsys.readouterr().out
+    meta = trace_file.read_metadata(trace)
+    assert (meta.human, meta.planner) == ("table-0", "heuristic-3")
+
+
 def test_the_metadata_leaves_the_frame_as_it_was(cross, tmp_path):
     _, trace = cross
     df = trace_file.load(trace)
