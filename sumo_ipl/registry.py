@@ -46,10 +46,11 @@ class Entry(Generic[T]):
 
 @dataclass(frozen=True)
 class Family:
-    """Numbered names ``<base>-<N>``: the entry ``base`` built with ``param = N`` (times ``scale`` when one is
-    given: ``table-60`` is ``table`` with ``correlation = 0.6``), N a whole number in ``lo..hi`` written
-    without leading zeros. ``letter`` and ``unit`` say what N is in messages (``heuristic-K``, "K must be
-    in 0..20 decisions")."""
+    """Numbered names ``<base>-<N>``: the entry ``base`` built with ``param = N`` (``N / divisor`` when a
+    divisor is given: ``table-60`` is ``table`` with ``correlation = 0.6``), N a whole number in ``lo..hi``
+    written without leading zeros. ``letter`` and ``unit`` say what N is in messages (``heuristic-K``, "K
+    must be in 0..20 decisions"). What a numbered name makes carries that name (``make_planner("heuristic-3")
+    .name``), so an episode, its trace and its summary say which it was."""
 
     base: str
     param: str
@@ -57,14 +58,14 @@ class Family:
     hi: int
     letter: str = "N"
     unit: str = ""
-    scale: float | None = None
+    divisor: int | None = None
 
     @property
     def spelling(self) -> str:
         """How the family is written in a list of choices: ``heuristic-K (K in 0..20)``."""
         return f"{self.base}-{self.letter} ({self.letter} in {self.lo}..{self.hi})"
 
-    def parse(self, name: str) -> dict[str, float] | None:
+    def parse(self, name: str) -> dict[str, int | float] | None:
         """The parameters ``name`` sets (``{"k": 2}`` for ``heuristic-2``); None if it is not of this family;
         an InputError if it is, with a number out of range or not written plainly."""
         m = re.fullmatch(rf"{re.escape(self.base)}-(\d+)", name)
@@ -75,7 +76,7 @@ class Family:
             raise InputError(f"{name}: write {self.letter} without leading zeros ({self.base}-{n})")
         if not self.lo <= n <= self.hi:
             raise InputError(f"{name}: {self.letter} must be in {self.lo}..{self.hi} {self.unit}".rstrip())
-        return {self.param: n if self.scale is None else round(n * self.scale, 12)}
+        return {self.param: n if self.divisor is None else n / self.divisor}
 
 
 class Registry(Mapping[str, Entry[T]]):
@@ -133,7 +134,7 @@ class Registry(Mapping[str, Entry[T]]):
         names = ", ".join(sorted(self._entries))
         return names + "".join(f" (or {f.spelling})" for f in self.families)
 
-    def resolve(self, name: str) -> tuple[Entry[T], dict[str, int]]:
+    def resolve(self, name: str) -> tuple[Entry[T], dict[str, int | float]]:
         """The entry ``name`` stands for and the parameters the name sets (``heuristic-2``:
         ``heuristic``, ``{"k": 2}``); an InputError naming the choices if it stands for none."""
         if name in self._entries:
@@ -177,4 +178,10 @@ class Registry(Mapping[str, Entry[T]]):
             raise InputError(f"{self.kind} {name!r} does not take parameters {sorted(params)} ({exc})") from None
         except ValueError:  # no signature to read (a builtin): the call itself will say
             pass
-        return entry.factory(**params)
+        made = entry.factory(**params)
+        if fixed:  # a numbered name: the thing made says which (heuristic-3, table-0), not only its kind
+            try:
+                made.name = name
+            except AttributeError:  # (one that cannot take it keeps its own)
+                pass
+        return made

@@ -78,6 +78,15 @@ def test_a_lane_switch_shows_the_egos_lateral_speed():
     assert speeds == pytest.approx([0.5, 1.0, 1.0])
 
 
+def test_a_numbered_human_drives_and_is_named_in_the_episode():
+    env = IntentionEnv(scenario="intersection", human="table-0")
+    env.reset(seed=1)
+    assert env._stepper.human.correlation == 0.0
+    _episode(env, lambda o, i: 0, seed=1)
+    assert env.episode().human == "table-0"
+    env.close()
+
+
 def test_the_same_seed_gives_the_same_observations_bit_for_bit():
     env = gymnasium.make("sumo_ipl/intersection-v0").unwrapped
     env.action_space.seed(5)

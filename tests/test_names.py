@@ -136,3 +136,17 @@ def test_kept_traces_lie_in_the_study_folder(tmp_path):
     traces = sorted((out / "traces").iterdir())
     assert len(traces) == len(recs) == 2
     assert all(t.resolve().parent == (out / "traces").resolve() and not t.is_symlink() for t in traces)
+
+
+def test_a_kept_trace_names_its_human_as_the_study_does(tmp_path):
+    """A numbered human (table-0: the table human with correlation 0) is named so in the study's records and
+    in the metadata of the traces it keeps, not as its kind (table)."""
+    from sumo_ipl.cosim import trace_file
+    from sumo_ipl.study import run_study
+
+    study = tmp_path / "s.toml"
+    study.write_text(f"networks = '{NETWORKS}'\nscenarios = ['intersection']\nplanners = ['go']\n"
+                     "runs = 1\nsettings = ['safe']\nhumans = ['table-0']\nkeep_traces = true\n")
+    recs = run_study(load_config(study), tmp_path / "out", workers=1, bar=False)
+    (trace,) = (tmp_path / "out" / "traces").iterdir()
+    assert [r["human"] for r in recs] == ["table-0"] and trace_file.read_metadata(trace).human == "table-0"

@@ -81,6 +81,9 @@ def test_table_r_sets_the_table_humans_correlation():
     with pytest.raises(InputError, match="sets correlation itself"):
         make_human("table-5", correlation=0.1)
     assert "table-R (R in 0..99)" in HUMANS.choices()
+    # what a numbered name makes carries it: an episode, its trace and its summary say which it was
+    assert make_human("table-0").name == "table-0" and make_human("table").name == "table"
+    assert make_planner("heuristic-3").name == "heuristic-3" and make_planner("heuristic").name == "heuristic"
 
 
 def test_unknown_names_and_parameters_are_input_errors_naming_the_choices():

@@ -149,11 +149,11 @@ def test_unknown_planner_or_human_in_a_study_is_refused_before_running(study_fil
     assert "unknown planner(s) ['ipl_g']" in capsys.readouterr().err
     study_file.write_text(study_file.read_text().replace('human = "sumo"', 'human = "nobody"'))
     assert main(["eval", str(study_file), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
-    assert "unknown human driver(s) ['nobody']" in capsys.readouterr().err
+    assert "unknown human driver 'nobody'; choose one of constant" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
     study_file.write_text(study_file.read_text().replace('human = "nobody"', 'humans = ["table-100"]'))
     assert main(["eval", str(study_file), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
-    assert "unknown human driver(s) ['table-100']" in capsys.readouterr().err
+    assert "table-100: R must be in 0..99" in capsys.readouterr().err
     study_file.write_text(study_file.read_text().replace('"table-100"', '"table", "table-0"'))
     assert load_config(study_file).humans == ("table", "table-0")  # a numbered name is a human of its own
 

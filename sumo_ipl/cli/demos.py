@@ -81,8 +81,8 @@ def _add_checks(sub: argparse._SubParsersAction) -> None:
                     metavar="RUNS", help="also run check (c) and the gate with RUNS (>= 2) paired runs per setting "
                     "(default: 0, off; 40 take about 20 s per scenario)")
     ck.add_argument("--value-human", default="participant",
-                    help="the human of check (c): participant (the live population), table, gp, ... "
-                         "(default: participant)")
+                    help="the human of check (c): participant (the live population), table, table-R (the "
+                         "table human with its AR(1) correlation R/100), gp, ... (default: participant)")
     options.add_seed(ck, "first seed of check (c)'s runs")
     options.add_scenarios(ck)
     options.add_networks(ck)

@@ -178,7 +178,7 @@ def run_and_report(opts: RunOptions) -> int:
     _print_summary(opts, ep, sc)
     if opts.trace:
         meta = trace_file.describe_episode(sc, ep, opts.planner, {} if opts.beta is None else {"beta": opts.beta},
-                                           warmup_s, human=opts.human)
+                                           warmup_s)
         path = trace_file.save(ep.trace, opts.trace, timing=opts.timing, meta=meta)
         print(f"  trace      {path} ({len(ep.trace)} rows, one per SUMO step)")
     if opts.views.gui:
@@ -355,7 +355,7 @@ def _print_summary(opts: RunOptions, ep: Episode, sc: Scenario) -> None:
 
     m = ep.metrics
     who = f"{ep.intention} human" if len(ep.intentions) < 2 else f"humans {', '.join(ep.intentions)}"
-    print(f"{sc.name}: setting {ep.setting}, {who} ({opts.human}), planner {opts.planner}, seed {ep.seed}")
+    print(f"{sc.name}: setting {ep.setting}, {who} ({ep.human}), planner {opts.planner}, seed {ep.seed}")
     print(f"  outcome    {ep.outcome}")
     beliefs = [(v.human.id, it, ep.trace[human_column("belief_conservative", i)].dropna())
                for i, (v, it) in enumerate(zip(sc.pairs, ep.intentions))

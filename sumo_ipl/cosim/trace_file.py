@@ -145,14 +145,11 @@ def describe(sc: Scenario, *, seed: int | None = None, setting: str | None = Non
 
 
 def describe_episode(sc: Scenario, episode, planner: str | None = None,
-                     planner_params: Mapping[str, Any] | None = None, warmup_s: float = 0.0,
-                     human: str | None = None) -> dict:
+                     planner_params: Mapping[str, Any] | None = None, warmup_s: float = 0.0) -> dict:
     """:func:`describe` with what a finished :class:`~sumo_ipl.cosim.stepper.Episode` knows, and the
-    warm-up it started after (``warmup_s``, kept out of the metadata at 0 so earlier traces stay as they were).
-    ``planner`` and ``human``: the names they were made by (``heuristic-3``, ``table-0``), where the episode
-    knows only their kind's."""
+    warm-up it started after (``warmup_s``, kept out of the metadata at 0 so earlier traces stay as they were)."""
     meta = describe(sc, seed=episode.seed, setting=episode.setting, planner=planner or episode.planner,
-                    planner_params=planner_params, human=human or episode.human,
+                    planner_params=planner_params, human=episode.human,
                     intentions=tuple(episode.intentions or (episode.intention,)))
     return {**meta, "warmup_s": float(warmup_s)} if warmup_s else meta
 

@@ -67,7 +67,8 @@ Seeding: ``reset(seed=s)`` runs the episode ``run_episode(..., seed=s)`` runs (0
 initial state, intentions, drivers' streams and SUMO seed), so the same seed and actions give the same
 observations bit for bit; ``reset()`` without a seed draws the episode's seed from the env's
 ``np_random``. ``options``: ``setting`` (safe, unsafe), ``intention`` (aggressive, conservative,
-random), ``human`` (a driver of :data:`sumo_ipl.humans.HUMANS`); each defaults to the constructor's.
+random), ``human`` (a name :func:`sumo_ipl.humans.make_human` takes, ``table-0`` too); each defaults to the
+constructor's.
 
 SUMO: libsumo runs one simulation per process, so one env per process (several: a
 ``gymnasium.vector.AsyncVectorEnv``, one process each); an env whose SUMO another env of the process

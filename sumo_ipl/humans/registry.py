@@ -15,7 +15,8 @@ from .participants import ParticipantHuman
 from .simple import ConstantSpeedHuman
 from .sumo_driver import SumoHuman
 
-#: Every registered human driver: iterating gives the names, ``name in HUMANS`` asks for one.
+#: Every registered human driver: iterating gives the names, ``name in HUMANS`` asks for a registered one,
+#: ``HUMANS.knows(name)`` for any name :func:`make_human` takes (``table-0`` too).
 HUMANS: Registry[HumanDriver] = Registry(
     "human driver",
     traits={"needs_models": "reads the scenario's learned models (from its models folder, or models_dir=...)"},
@@ -30,7 +31,7 @@ HUMANS: Registry[HumanDriver] = Registry(
     ],
     # table-R: the table human with the AR(1) correlation of its class draws R / 100 per decision (table is
     # table-80), for asking what that assumption does to a result (docs/human_model.md)
-    families=[Family("table", "correlation", 0, 99, letter="R", unit="hundredths", scale=0.01)],
+    families=[Family("table", "correlation", 0, 99, letter="R", unit="(correlation R/100)", divisor=100)],
 )
 
 

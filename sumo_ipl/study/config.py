@@ -234,8 +234,11 @@ def load_config(path: str | Path, *, runs: int | None = None, scenarios: list[st
 
     bad = [p for p in cfg.planners if not PLANNERS.knows(p)]
     _check(not bad, f"unknown planner(s) {bad}; choose from {PLANNERS.choices()}")
-    bad = [h for h in cfg.humans if not HUMANS.knows(h)]
-    _check(not bad, f"{where}: unknown human driver(s) {bad}; choose from {HUMANS.choices()}")
+    for h in cfg.humans:  # an unknown name, or a numbered one out of range (table-100), says why
+        try:
+            HUMANS.resolve(h)
+        except InputError as exc:
+            _check(False, f"{where}: {exc}")
     if cfg.needs_beta:
         _check(cfg.beta is not None or len(cfg.beta_sweep) > 0,
                f"{where}: IPL planners need [beta] value = ... or a sweep = [...]")

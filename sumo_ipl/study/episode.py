@@ -106,7 +106,7 @@ def run_task(task: Task) -> tuple[dict, dict]:
                 trace_file.save(tr, check_output_in(task.keep_trace_dir, task.key.replace("/", "__") + ".parquet",
                                                    (".parquet",), "trace file"),
                                 meta=trace_file.describe_episode(sc, ep, task.planner, dict(task.params),
-                                                                 task.warmup_s, human=task.human))
+                                                                 task.warmup_s))
             except (InputError, OutputError, OSError) as exc:  # e.g. the folder was made read-only: not the episode's
                 # fault (trace.save's atomic write says "run it again": the study is resumed instead)
                 why = write_failed(task.keep_trace_dir, exc) if isinstance(exc, OSError) else exc
