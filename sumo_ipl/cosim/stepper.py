@@ -119,8 +119,7 @@ class EpisodeStepper:
     :attr:`decision` (the latest decision's number, -1 before the first), :attr:`ego_state` and
     :attr:`human_states` (SUMO's :class:`~sumo_ipl.world.sumo.CarState` of each car), :attr:`distances`
     (each human's (d_H, d_R) [m]), :attr:`at_goal`, :attr:`lateral_m` (the ego's offset towards the human's
-    lane), :attr:`leader` and :attr:`human_leaders`
-    ((gap [m], speed [m/s]) of the car ahead, or None),
+    lane), :attr:`leader` and :attr:`human_leaders` ((gap [m], speed [m/s]) of the car ahead, or None),
     :attr:`outcome` (None while the episode runs).
     """
 

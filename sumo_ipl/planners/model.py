@@ -21,8 +21,8 @@ Conflict zone (derived from the scenario's car footprints, :meth:`ConflictModel.
 - lane switch (the ego's lane ends; its goal is the human's lane): the ego is never on the human's lane
   before it switches, so only a switch can collide with the human; keeping its lane, the ego collides with
   the lane's end when that stops it harder than its emergencyDecel. A switch takes ``SWITCH_TIME_S`` from
-  the lane's centre (at the root what is left of one under way, :func:`switch_remaining_s`); switching while ``-(L_H + m) < d_H - d_R < L_R + m`` now or at its
-  end is a collision, and so is one whose bumper gap the closing speed would close within
+  the lane's centre (at the root what is left of one under way, :func:`switch_remaining_s`); switching
+  while ``-(L_H + m) < d_H - d_R < L_R + m`` now or at its end is a collision, and so is one whose bumper gap the closing speed would close within
   ``SWITCH_TMTC_S`` (a near-miss at best); any other switch reaches the goal when it ends.
 
 Robot reward r_R (per decision, discounted by ``gamma`` per decision):
