@@ -22,8 +22,9 @@ Conflict zone (derived from the scenario's car footprints, :meth:`ConflictModel.
   before it switches, so only a switch can collide with the human; keeping its lane, the ego collides with
   the lane's end when that stops it harder than its emergencyDecel. A switch takes ``SWITCH_TIME_S`` from
   the lane's centre (at the root what is left of one under way, :func:`switch_remaining_s`); switching
-  while ``-(L_H + m) < d_H - d_R < L_R + m`` now or at its end is a collision, and so is one whose bumper gap the closing speed would close within
-  ``SWITCH_TMTC_S`` (a near-miss at best); any other switch reaches the goal when it ends.
+  while ``-(L_H + m) < d_H - d_R < L_R + m`` now or at its end is a collision, and so is one whose bumper
+  gap the closing speed would close within ``SWITCH_TMTC_S`` (a near-miss at best); any other switch
+  reaches the goal when it ends.
 
 Robot reward r_R (per decision, discounted by ``gamma`` per decision):
 
