@@ -1,21 +1,21 @@
-"""How jerky is each human? Mean |change of a_H| between consecutive decisions [m/s^2], in SUMO.
+"""How jerky is each human, and how persistent? Mean |change of a_H| between consecutive decisions [m/s^2], in SUMO.
 
-The learned table human with independent draws (correlation 0, the former behaviour) and with the
-AR(1) noise (correlation 0.8, the default), beside the live participants it was learned from.
-Episodes: heuristic-2 against each human, both settings, ``--runs`` seeds per scenario.
+The learned table human with independent draws (correlation 0), with the AR(1) correlation 0.8 per decision
+(``table-80``, the shipped value before training fitted one) and with the one training fitted (``table``),
+beside the live participants it was learned from. Episodes: heuristic-2 against each human, both
+settings, ``--runs`` seeds per scenario.
 
-Then what the demonstrations say of the correlation, per scenario (no SUMO): the mean log-likelihood
-[nats per decision] of each demonstrated class given the one before, log P(c_t+1 | c_t), under the table
-driver's class draw (inverse CDF at Phi(z_t), z an AR(1) process with correlation rho; the cells' own
-probabilities, which already hold the human's last k = 2 classes) at rho = 0, 0.8 and the best of a grid;
-and the lag-1 correlation of the GP's standardised residuals (a_H - mean) / std over consecutive
-decisions on the approach, per intention. A correlation the cells and the GP's history already explain
-does not show here; one they miss would.
+Then what the demonstrations say of the correlation, per scenario (no SUMO): the mean log-likelihood [nats
+per decision] of the held-out interactions' classes under the table driver's class draw (inverse CDF at
+Phi(z_t), z an AR(1) process with correlation rho; the cells' own probabilities, which already hold the
+human's last k = 2 classes) at rho = 0, 0.8 and the fitted (best) rho, as training computed it
+(``correlation`` in the policy sidecar, sumo_ipl.demos.persistence); and the lag-1 correlation of the
+GP's standardised residuals (a_H - mean) / std over consecutive decisions on the approach, per intention.
 
-And over several decisions: the demonstrated humans' streaks of the decelerate class on the approach (mean
-length of a run of consecutive decelerate decisions, and the share of runs of 3 or more) beside the table
-human's at several rho, driven in the demonstrations' own setup (the expert robot, safe and unsafe by turns,
-both intentions, ``--streak-episodes`` per intention and rho).
+And over several decisions, in closed loop: the demonstrated humans' streaks of the decelerate class on the
+approach (mean length of a run of consecutive decelerate decisions, and the share of runs of 3 or more)
+beside the table human's at several rho and at the fitted one, driven in the demonstrations' own setup
+(the expert robot, safe and unsafe by turns, both intentions, ``--streak-episodes`` per intention and rho).
 
     python eval/human_noise.py --runs 40 [--streak-episodes 60]
 """
@@ -26,7 +26,6 @@ import argparse
 
 import numpy as np
 import pandas as pd
-from scipy.stats import multivariate_normal, norm
 
 from sumo_ipl import cosim
 from sumo_ipl.demos import schema
@@ -34,7 +33,7 @@ from sumo_ipl.demos.collect import episode_rows
 from sumo_ipl.demos.expert import ExpertPlanner
 from sumo_ipl.intention.bins import Bins
 from sumo_ipl.demos.train import design
-from sumo_ipl.intention.tables import PolicyTable, is_past
+from sumo_ipl.intention.tables import is_past
 from sumo_ipl.world import scenario
 from sumo_ipl.humans import make_human
 from sumo_ipl.humans.learned import TableHuman, gp_for, policy_for
@@ -48,7 +47,6 @@ def jerk(ep, spd: int) -> list[float]:
     return list(np.abs(np.diff(a)))
 
 
-RHOS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 STREAMS = ("routes/intersection_platoon.scenario.toml", "routes/lane_merge_dense.scenario.toml")
 
 
@@ -56,30 +54,6 @@ def _consecutive(d: pd.DataFrame) -> np.ndarray:
     """Indices i of rows whose next row is the same interaction's next decision."""
     ep, dec = d["episode"].to_numpy(), d["decision"].to_numpy()
     return np.flatnonzero((ep[1:] == ep[:-1]) & (dec[1:] == dec[:-1] + 1))
-
-
-def pair_loglik(d: pd.DataFrame, table: PolicyTable, rhos=RHOS) -> dict[float, float]:
-    """Mean log P(c_t+1 | c_t) of the demonstrated classes under the table driver's AR(1) class draw."""
-    b = table.bins
-    cell = b.cell(*(d[c].to_numpy(float) for c in schema.STATE_COLUMNS),
-                  d[schema.history_columns(b.history_len)].to_numpy(float))
-    p = table.probs[[table.intention_index(i) for i in d["intention"]], cell]
-    past = is_past(d["d_H_m"].to_numpy(float), d["d_R_m"].to_numpy(float))
-    p = np.where(past[:, None], table.past_probs[b.speed_bin(d["v_H_mps"].to_numpy(float))], p)
-    c = b.accel_bin(d["a_H_mps2"].to_numpy(float))
-    cum = np.concatenate([np.zeros((len(p), 1)), np.cumsum(p, axis=1)], axis=1)
-    rows = np.arange(len(p))
-    lo, hi = (np.clip(norm.ppf(np.clip(cum[rows, c + k], 0.0, 1.0)), -8.0, 8.0) for k in (0, 1))
-    i = _consecutive(d)
-    j = i + 1
-    marginal = norm.cdf(hi[i]) - norm.cdf(lo[i])
-    out = {}
-    for rho in rhos:
-        cdf = multivariate_normal(mean=[0.0, 0.0], cov=[[1.0, rho], [rho, 1.0]]).cdf
-        both = (cdf(np.c_[hi[i], hi[j]]) - cdf(np.c_[lo[i], hi[j]]) - cdf(np.c_[hi[i], lo[j]])
-                + cdf(np.c_[lo[i], lo[j]]))
-        out[rho] = float(np.mean(np.log(np.maximum(both, 1e-300)) - np.log(np.maximum(marginal, 1e-300))))
-    return out
 
 
 def gp_residual_lag1(d: pd.DataFrame, sc) -> dict[str, float]:
@@ -113,8 +87,9 @@ def decelerate_runs(frames) -> np.ndarray:
     return np.asarray(runs)
 
 
-def table_streaks(sc, rho: float, episodes: int, sim) -> np.ndarray:
-    """decelerate_runs of the table human (correlation ``rho``) against the demonstrations' expert."""
+def table_streaks(sc, rho: float | None, episodes: int, sim) -> np.ndarray:
+    """decelerate_runs of the table human (correlation ``rho``; None: the fitted one) against the
+    demonstrations' expert."""
     rng, frames = np.random.default_rng(7), []
     for k in range(episodes):
         for intention in INTENTIONS:
@@ -131,7 +106,8 @@ def main() -> None:
     args = ap.parse_args()
     sim = Sumo()
     humans = {"table, independent (rho 0)": lambda: TableHuman(correlation=0.0),
-              "table, AR(1) (rho 0.8)": lambda: TableHuman(),
+              "table, AR(1) (rho 0.8)": lambda: TableHuman(correlation=0.8),
+              "table (fitted rho)": lambda: TableHuman(),
               "participant": lambda: make_human("participant")}
     print(f"{'scenario':13s} " + "  ".join(f"{h:>28s}" for h in humans))
     for name in ("intersection", "lane_merge", "lane_switch"):
@@ -145,24 +121,24 @@ def main() -> None:
                                                 seed=s, sim=sim), sc.steps_per_decision)
             cells.append(f"{np.mean(d):28.2f}")
         print(f"{name:13s} " + "  ".join(cells))
-    print(f"\n{'scenario':22s} | log P(c_t+1 | c_t) [nats]: rho 0 | rho 0.8 | best rho | GP residuals' lag-1 "
-          "correlation: aggressive / conservative")
+    print(f"\n{'scenario':22s} | held-out sequence log-likelihood [nats per decision]: rho 0 | rho 0.8 | "
+          "fitted rho | GP residuals' lag-1 correlation: aggressive / conservative")
     for spec in ("intersection", "lane_merge", "lane_switch") + STREAMS:
         sc = scenario.resolve(spec)
         d = pd.read_parquet(sc.models_dir.parent / "data" / f"{sc.model_name}.demos.parquet")
         d = schema.with_history(d, policy_for(sc).bins.history_len).sort_values(["episode", "decision"])
-        ll = pair_loglik(d.reset_index(drop=True), policy_for(sc))
-        best = max(ll, key=ll.get)
+        fit = policy_for(sc).meta["correlation"]
+        ll = dict(zip(fit["rhos"], fit["loglik_per_decision"]))
         r = gp_residual_lag1(d, sc)
-        print(f"{sc.model_name:22s} | {ll[0.0]:.4f} | {ll[0.8]:.4f} | {best:.1f} ({ll[best]:.4f}) | "
+        print(f"{sc.model_name:22s} | {ll[0.0]:.4f} | {ll[0.8]:.4f} | {fit['rho']:.2f} ({ll[fit['rho']]:.4f}) | "
               f"{r['aggressive']:+.3f} / {r['conservative']:+.3f}")
     print(f"\n{'scenario':22s} | decelerate streaks: mean length, share >= 3 -- demonstrations | "
-          + " | ".join(f"table rho {rho}" for rho in STREAK_RHOS))
+          + " | ".join(f"table rho {rho}" for rho in STREAK_RHOS) + " | table, fitted rho")
     for spec in ("intersection", "lane_merge", "lane_switch") + STREAMS:
         sc = scenario.resolve(spec)
         demos = pd.read_parquet(sc.models_dir.parent / "data" / f"{sc.model_name}.demos.parquet")
         cells = [decelerate_runs(g for _, g in demos.groupby("episode"))]
-        cells += [table_streaks(sc, rho, args.streak_episodes, sim) for rho in STREAK_RHOS]
+        cells += [table_streaks(sc, rho, args.streak_episodes, sim) for rho in STREAK_RHOS + (None,)]
         print(f"{sc.model_name:22s} | " + " | ".join(f"{r.mean():.2f}, {(r >= 3).mean():.2f}" for r in cells))
 
 

@@ -150,8 +150,8 @@ def test_a_goal_terminates_with_the_goal_reward():
 
 
 def test_a_collision_terminates_with_the_collision_cost():
-    env = gymnasium.make("sumo_ipl/lane_merge-v0").unwrapped
-    _, _, rewards, terminated, truncated, info = _episode(env, lambda o, i: 0, seed=1,
+    env = gymnasium.make("sumo_ipl/lane_merge-v0", human="constant").unwrapped  # (it does not give way)
+    _, _, rewards, terminated, truncated, info = _episode(env, lambda o, i: 0, seed=2,
                                                          options={"setting": "unsafe", "intention": "aggressive"})
     assert (terminated, truncated, info["outcome"]) == (True, False, "collision")
     assert rewards[-1] <= -COLLISION_COST and info["metrics"]["collision"]

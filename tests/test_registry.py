@@ -69,10 +69,11 @@ def test_heuristic_k_is_parsed_once_for_every_user():
 
 
 def test_table_r_sets_the_table_humans_correlation():
-    """``table-R``: the learned table human with its class draws' AR(1) correlation R / 100 (``table`` is
-    ``table-80``), so that a study or a run can ask what that assumption does (docs/human_model.md)."""
+    """``table-R``: the learned table human with its class draws' AR(1) correlation R / 100 instead of the
+    one training fitted (``table``: None until reset), so that a study or a run can ask what that choice
+    does (docs/human_model.md)."""
     assert make_human("table-0").correlation == 0.0 and make_human("table-60").correlation == 0.6
-    assert make_human("table-80").correlation == make_human("table").correlation == 0.8
+    assert make_human("table-80").correlation == 0.8 and make_human("table").correlation is None
     assert HUMANS.has("table-0", "needs_models") and HUMANS.knows("table-99") and "table-0" not in HUMANS
     for name, why in (("table-100", "R must be in 0..99"), ("table-08", "without leading zeros"),
                       ("table-x", "unknown human driver")):

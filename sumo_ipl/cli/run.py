@@ -115,7 +115,7 @@ def _add_episode_options(run: argparse.ArgumentParser) -> None:
                      help="exploration weight of ipl-g / ipl (default: 1.0; the paper study's sweep chose 0.5)")
     run.add_argument("--human", default="table", help=f"human driver: {HUMANS.choices()} (default: table, "
                      "the learned policy table in models/; table-R: the same with its class draws' AR(1) "
-                     "correlation R/100 per decision instead of the shipped 0.8)")
+                     "correlation R/100 per decision instead of the one training fitted)")
     options.add_seed(run, "seed of the initial state, intention, drivers and SUMO")
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import hashlib
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib.metadata import version
 from pathlib import Path
 
@@ -25,6 +25,7 @@ from ..intention.bins import Bins
 from ..errors import InputError
 from ..world.state import INTENTIONS, RobotAction
 from . import cells, schema
+from .persistence import fit_correlation
 from ..intention.gp import HumanGP, save_gp
 from ..intention.tables import PolicyTable, SafeTable, class_probs, is_past, model_paths, save_policy, save_safe
 
@@ -80,9 +81,10 @@ def _fit(task: dict) -> dict:
             "test_mse": test_mse, "n_fit": int(len(task["y"])), "n_test": int(len(task["y_test"]))}
 
 
-def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[list[dict], dict]:
-    """The GP fits of one scenario (each intention x each k) and the rows they train on."""
-    tasks, train_rows = [], {}
+def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[list[dict], dict, dict]:
+    """The GP fits of one scenario (each intention x each k), the rows they train on and the held-out
+    interactions (whole: on the approach and past the point), per intention."""
+    tasks, train_rows, test_rows = [], {}, {}
     for i_int, intention in enumerate(INTENTIONS):
         rows = df[df["intention"] == intention]
         if rows.empty:
@@ -97,11 +99,12 @@ def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[lis
         if len(pick) > config.n_fit:
             pick = np.sort(rng.choice(pick, size=config.n_fit, replace=False))
         train_rows[intention] = rows.iloc[np.flatnonzero(is_train)]  # the approach and past the point
+        test_rows[intention] = rows.iloc[np.flatnonzero(~is_train)]
         for k in config.ks:
             X, y = design(rows, k)
             tasks.append({"scenario": scenario, "intention": intention, "k": k, "X": X[pick], "y": y[pick],
                           "X_test": X[is_test], "y_test": y[is_test], "seed": config.seed})
-    return tasks, train_rows
+    return tasks, train_rows, test_rows
 
 
 def past_table(df: pd.DataFrame, bins: Bins) -> tuple[np.ndarray, np.ndarray]:
@@ -209,11 +212,10 @@ def train(data: dict[str, pd.DataFrame], actions: dict[str, tuple[RobotAction, .
     k_model = config.bins.history_len
     ks = tuple(sorted(set(config.ks) | {k_model}))
     config = TrainConfig(ks, config.n_fit, config.test_fraction, config.seed, config.bins, config.prior_counts)
-    tasks, train_rows = [], {}
+    tasks, train_rows, test_rows = [], {}, {}
     for sc, df in data.items():
-        t, rows = fit_tasks(df, sc, config)
+        t, train_rows[sc], test_rows[sc] = fit_tasks(df, sc, config)
         tasks += t
-        train_rows[sc] = rows
     if progress is not None:
         progress.reset(total=len(tasks))
     results = []
@@ -248,9 +250,12 @@ def train(data: dict[str, pd.DataFrame], actions: dict[str, tuple[RobotAction, .
         save_gp(models, models_dir / f"{sc}.gp.npz",
                 {**common, "bins": config.bins.to_dict(), "cell_points": points,
                  "a_H_range_mps2": policy_meta["a_H_range_mps2"]})
-        save_policy(policy_table(models, config.bins, points, policy_meta, past_table(rows, config.bins),
-                                 class_accel(rows, config.bins), class_counts(train_rows[sc], config.bins),
-                                 config.prior_counts), policy_path)
+        policy = policy_table(models, config.bins, points, policy_meta, past_table(rows, config.bins),
+                              class_accel(rows, config.bins), class_counts(train_rows[sc], config.bins),
+                              config.prior_counts)
+        # the table driver's persistence beyond the cells' memory, learned from the held-out interactions
+        policy = replace(policy, meta={**policy.meta, "correlation": fit_correlation(policy, test_rows[sc])})
+        save_policy(policy, policy_path)
         save_safe(safe_table(df, config.bins, actions[sc], {**common, "n_pairs": int(len(df))}), safe_path)
     return pd.DataFrame([{k: r[k] for k in ("scenario", "intention", "k", "train_mse", "test_mse", "n_fit", "n_test")}
                          for r in results]).sort_values(["scenario", "intention", "k"]).reset_index(drop=True)

@@ -7,12 +7,14 @@ planner's own model); ``gp`` applies an acceleration drawn with the episode's ow
 N(mean, s^2) for its intention, the GP's prediction at the exact input (slower; the held-out check of
 the table).
 
-For ``gp`` the spread s is, by default, the GP's predictive std. The draws are temporally correlated, as a
-person's deviations from the average driver are (a style that lasts seconds, not a new one every half
-second): a_H = mean + s * z_t with the AR(1) process z_t = rho * z_{t-1} + sqrt(1 - rho^2) * e_t,
-e_t ~ N(0, 1), z_0 ~ N(0, 1), rho = ``correlation`` (0.8 per decision: a correlation time of about
-2 s). Each z_t is still N(0, 1), so every single decision has the table's distribution; only the
-independent redraw (``correlation=0``, the former behaviour) is gone. ``noise="aleatoric"`` draws with
+For ``gp`` the spread s is, by default, the GP's predictive std. The draws may be correlated in time, as a
+person's deviations from the average driver can be (a style that lasts seconds, beyond the k = 2 decisions
+the model's history holds): a_H = mean + s * z_t with the AR(1) process z_t = rho * z_{t-1} +
+sqrt(1 - rho^2) * e_t, e_t ~ N(0, 1), z_0 ~ N(0, 1). Each z_t is N(0, 1), so every single decision has
+the model's distribution whatever rho is. rho = ``correlation`` if given (``table-R``: R / 100), else the
+one training fitted to the held-out demonstrations (the policy table's ``correlation.rho``, by maximum
+likelihood of the table driver's class draws, :mod:`sumo_ipl.demos.persistence`; the GP driver uses the
+same), else 0 for a table trained before that fit. ``noise="aleatoric"`` draws with
 the GP's noise std only (the spread of the demonstrated drivers around the learned function): a
 smoother driver, but one the planner's model (the table's class probabilities) no longer matches. The draw is clipped to the range of a_H seen in training, so a
 tail draw never asks for more than the demonstrated drivers did. Models are read from the models
@@ -68,7 +70,11 @@ def gp_for(scenario: Scenario, models_dir: Path | None = None) -> "tuple[dict[st
 
 
 NOISE_MODES = ("aleatoric", "predictive")
-DEFAULT_CORRELATION = 0.8  # per decision (0.5 s)
+
+
+def fitted_correlation(table: PolicyTable) -> float:
+    """The AR(1) correlation per decision training fitted for ``table``'s driver; 0 if it has none."""
+    return float((table.meta.get("correlation") or {}).get("rho", 0.0))
 
 
 def noise_std(meta: dict, intention: str) -> float:
@@ -90,13 +96,14 @@ class _LearnedHuman(HumanDriver):
     """Shared by the table and GP drivers: load the model at reset, draw a_H around its mean."""
 
     def __init__(self, models_dir: str | Path | None = None, noise: str = "predictive",
-                 correlation: float = DEFAULT_CORRELATION):
+                 correlation: float | None = None):
         if noise not in NOISE_MODES:
             raise ModelError(f"noise {noise!r} is unknown; use one of {', '.join(NOISE_MODES)}")
-        if not 0.0 <= correlation < 1.0:
+        if correlation is not None and not 0.0 <= correlation < 1.0:
             raise ModelError(f"correlation {correlation} must be in [0, 1)")
         self.models_dir = Path(models_dir) if models_dir else None
-        self.noise, self.correlation = noise, float(correlation)
+        #: as given; None: the models' own (``rho``, set at reset, is the one in use)
+        self.noise, self.correlation = noise, None if correlation is None else float(correlation)
 
     def _load(self, scenario: Scenario, intention: str) -> dict:
         """Load and validate the model; return its metadata."""
@@ -110,6 +117,7 @@ class _LearnedHuman(HumanDriver):
         super().reset(scenario, intention, rng)
         self.meta = self._load(scenario, intention)
         self.spread = noise_std(self.meta, intention) if self.noise == "aleatoric" else None  # None: std
+        self.rho = fitted_correlation(self.table) if self.correlation is None else self.correlation
         self.z = float(rng.normal())
 
     def gaussian(self, obs: Observation) -> tuple[float, float]:
@@ -119,8 +127,7 @@ class _LearnedHuman(HumanDriver):
     def act(self, obs: Observation) -> float:
         mean, std = self.gaussian(obs)
         if obs.decision > 0:  # AR(1): z_t = rho z_{t-1} + sqrt(1 - rho^2) e_t
-            rho = self.correlation
-            self.z = rho * self.z + np.sqrt(1.0 - rho * rho) * float(self.rng.normal())
+            self.z = self.rho * self.z + np.sqrt(1.0 - self.rho * self.rho) * float(self.rng.normal())
         return _clip(mean + (self.spread or std) * self.z, self.meta, self.intention)
 
 
@@ -140,8 +147,7 @@ class TableHuman(_LearnedHuman):
         if self.noise == "aleatoric":
             return super().act(obs)
         if obs.decision > 0:  # AR(1): z_t = rho z_{t-1} + sqrt(1 - rho^2) e_t
-            rho = self.correlation
-            self.z = rho * self.z + np.sqrt(1.0 - rho * rho) * float(self.rng.normal())
+            self.z = self.rho * self.z + np.sqrt(1.0 - self.rho * self.rho) * float(self.rng.normal())
         t, bins = self.table, self.table.bins
         v = int(bins.speed_bin(obs.v_h_mps))
         if is_past(obs.d_h_m, obs.d_r_m):

@@ -29,8 +29,8 @@ HUMANS: Registry[HumanDriver] = Registry(
         Entry("participant", ParticipantHuman, "a synthetic participant (gap acceptance), a new one "
               "drawn from the population every episode"),
     ],
-    # table-R: the table human with the AR(1) correlation of its class draws R / 100 per decision (table is
-    # table-80), for asking what that assumption does to a result (docs/human_model.md)
+    # table-R: the table human with the AR(1) correlation of its class draws R / 100 per decision instead of
+    # the one training fitted (table), for asking what that choice does to a result (docs/human_model.md)
     families=[Family("table", "correlation", 0, 99, letter="R", unit="(correlation R/100)", divisor=100)],
 )
 

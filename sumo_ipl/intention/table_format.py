@@ -44,6 +44,17 @@ class TrainMeta(Strict):
     prior_counts: Annotated[float, Field(ge=0, allow_inf_nan=False)]  # the GP's weight in each cell's class probabilities
 
 
+class CorrelationMeta(Strict):
+    """The table driver's AR(1) correlation of its class draws, as training fitted it (sumo_ipl.demos.persistence)."""
+
+    rho: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)]
+    rhos: list[Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)]]
+    loglik_per_decision: list[Finite]  # at each of rhos, on the held-out interactions
+    n_decisions: Count
+    n_interactions: Count
+    method: str
+
+
 class _Meta(Strict):
     """What every sidecar holds: format, checksum, bins, and how the model was made."""
 
@@ -69,6 +80,7 @@ class PolicyMeta(_Meta):
     gp_file: str | None = None
     kernel: dict[Intention, KernelMeta] | None = None
     y_mean_mps2: dict[Intention, Finite] | None = None
+    correlation: CorrelationMeta | None = None  # absent in a table trained before the fit: 0 (independent draws)
 
 
 class SafeMeta(_Meta):

@@ -1,0 +1,108 @@
+"""A person's persistence beyond the table's memory: the AR(1) correlation of the table driver's class
+draws, fitted to the held-out demonstrations by maximum likelihood (issue 17, item 2).
+
+The learned table driver (:class:`sumo_ipl.humans.learned.TableHuman`) draws its class at decision t by
+inverse CDF at u_t = Phi(z_t) from its cell's probabilities p_t, with z an AR(1) process,
+z_t = rho z_{t-1} + sqrt(1 - rho^2) e_t, e_t ~ N(0, 1), z_0 ~ N(0, 1). Each single decision has the
+cell's distribution whatever rho is; rho says how much of a person's deviation from the average
+driver carries over to the next decision beyond what the cell's k = 2 decisions of history already
+carry. The likelihood of one interaction's classes c_0..c_T is then
+
+    P(c_0..c_T) = integral over z of  prod_t 1[Phi(z_t) in [F_t(c_t - 1), F_t(c_t))]  p(z_0..z_T; rho),
+
+F_t the cumulative class probabilities of row t's cell. We compute it with the forward algorithm on
+``GRID`` equal-probability bins of the stationary N(0, 1): the emission of a bin is the share of its
+u-interval that lies in the class's interval (exact at rho = 0, where the likelihood is prod_t p_t(c_t)),
+the transition from a bin is the AR(1)'s conditional normal from the bin's centre (error O(1/GRID)).
+The fitted rho maximises the mean log-likelihood per decision over ``RHOS`` on the interactions
+held out of training (the 80/20 split by episode of :mod:`sumo_ipl.demos.train`; whole interactions,
+on the approach and past the point, each row with the probabilities the driver would use).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy.stats import norm
+
+from ..intention.tables import PolicyTable, is_past
+from . import schema
+
+#: The candidate correlations [per decision]: the fit is one of them (0.05 apart; ``table-R`` names each).
+RHOS = tuple(round(0.05 * i, 2) for i in range(19))  # 0.0 .. 0.9
+GRID = 200
+#: Floor of a decision's likelihood, as the log-loss's (sumo_ipl.demos.prediction): one impossible class
+#: costs 13.8 nats rather than infinity.
+LIKELIHOOD_FLOOR = 1e-6
+
+
+def _emission(probs: np.ndarray, classes: np.ndarray) -> np.ndarray:
+    """(n_rows, GRID): the share of each latent bin's u-interval in which the row's class is drawn."""
+    cum = np.concatenate([np.zeros((len(probs), 1)), np.cumsum(probs, axis=1)], axis=1)
+    rows = np.arange(len(probs))
+    lo, hi = cum[rows, classes], cum[rows, classes + 1]
+    edges = np.linspace(0.0, 1.0, GRID + 1)
+    share = np.minimum(hi[:, None], edges[None, 1:]) - np.maximum(lo[:, None], edges[None, :-1])
+    return np.clip(share, 0.0, None) * GRID
+
+
+def _transition(rho: float) -> np.ndarray:
+    """(GRID, GRID): P(z_t+1 in bin j | z_t at bin i's centre) of the AR(1)."""
+    q = norm.ppf(np.linspace(0.0, 1.0, GRID + 1))
+    centres = norm.ppf((np.arange(GRID) + 0.5) / GRID)
+    return np.diff(norm.cdf((q[None, :] - rho * centres[:, None]) / np.sqrt(1.0 - rho * rho)), axis=1)
+
+
+def sequence_loglik(probs: np.ndarray, classes: np.ndarray, episodes: np.ndarray,
+                    rhos=RHOS) -> np.ndarray:
+    """Mean log-likelihood per decision [nats] of the rows' classes at each of ``rhos``; rows in the order of
+    their interaction (``episodes``, contiguous) and decision, ``probs`` (n_rows, n_classes) each row's class
+    probabilities."""
+    episodes = np.asarray(episodes)
+    starts = np.flatnonzero(np.r_[True, episodes[1:] != episodes[:-1]])
+    lengths = np.diff(np.r_[starts, len(episodes)])
+    emission = _emission(np.asarray(probs, float), np.asarray(classes, int))
+    out = []
+    for rho in rhos:
+        trans = _transition(rho)
+        alpha, total = np.full((len(starts), GRID), 1.0 / GRID), 0.0
+        for t in range(int(lengths.max())):
+            on = lengths > t
+            a = alpha[on] @ trans if t else alpha[on]
+            a *= emission[starts[on] + t]
+            s = np.maximum(a.sum(axis=1), LIKELIHOOD_FLOOR)
+            total += float(np.log(s).sum())
+            alpha[on] = a / s[:, None]
+        out.append(total / len(episodes))
+    return np.asarray(out)
+
+
+def row_probs(table: PolicyTable, rows: pd.DataFrame, intention: str) -> np.ndarray:
+    """The class probabilities the table driver uses at each row (its history columns filled): its cell's
+    on the approach, the past table's once a car is past the point."""
+    b = table.bins
+    cell = b.cell(*(rows[c].to_numpy(float) for c in schema.STATE_COLUMNS),
+                  rows[schema.history_columns(b.history_len)].to_numpy(float))
+    p = table.probs[table.intention_index(intention), cell]
+    past = is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float))
+    return np.where(past[:, None], table.past_probs[b.speed_bin(rows["v_H_mps"].to_numpy(float))], p)
+
+
+def fit_correlation(table: PolicyTable, held_out: dict[str, pd.DataFrame]) -> dict:
+    """The maximum-likelihood rho of ``held_out`` (per intention, whole interactions) and the curve it is
+    the best of, as the policy sidecar's ``correlation`` (:mod:`sumo_ipl.intention.table_format`)."""
+    probs, classes, episodes, n_interactions = [], [], [], 0
+    for intention, rows in held_out.items():
+        d = schema.with_history(rows.sort_values(["episode", "decision"], kind="stable"), table.bins.history_len)
+        probs.append(row_probs(table, d, intention))
+        classes.append(table.bins.accel_bin(d["a_H_mps2"].to_numpy(float)))
+        ids, index = np.unique(d["episode"].to_numpy(), return_inverse=True)
+        episodes.append(n_interactions + index)  # (one numbering over the intentions)
+        n_interactions += len(ids)
+    ll = sequence_loglik(np.concatenate(probs), np.concatenate(classes), np.concatenate(episodes))
+    return {"rho": float(RHOS[int(np.argmax(ll))]), "rhos": list(RHOS),
+            "loglik_per_decision": [round(float(x), 6) for x in ll],
+            "n_decisions": int(sum(len(c) for c in classes)),
+            "n_interactions": n_interactions,
+            "method": "maximum held-out sequence likelihood of the table driver's AR(1) class draw "
+                      "(sumo_ipl.demos.persistence)"}

@@ -1,0 +1,90 @@
+"""The table driver's AR(1) correlation, fitted by maximum held-out sequence likelihood (sumo_ipl.demos.persistence)."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sumo_ipl.demos.persistence import RHOS, fit_correlation, sequence_loglik
+from sumo_ipl.demos.train import TrainConfig, fit_tasks
+from sumo_ipl.errors import ModelError
+from sumo_ipl.humans import make_human
+from sumo_ipl.humans.learned import TableHuman, policy_for
+from sumo_ipl.intention.tables import load_policy
+from sumo_ipl.world import scenario
+from sumo_ipl.world.state import Observation
+
+ROOT = Path(__file__).resolve().parent.parent
+NET = ROOT / "networks" / "intersection.net.xml"
+
+
+def test_at_rho_0_the_sequence_likelihood_is_the_product_of_the_rows_probabilities():
+    rng = np.random.default_rng(0)
+    probs = rng.dirichlet(np.ones(3), size=60)
+    classes = rng.integers(0, 3, size=60)
+    episodes = np.repeat(np.arange(6), 10)
+    ll = sequence_loglik(probs, classes, episodes, rhos=(0.0, 0.5))
+    assert ll[0] == pytest.approx(np.mean(np.log(probs[np.arange(60), classes])), abs=1e-9)
+    assert ll[1] != pytest.approx(ll[0], abs=1e-3)
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("rho", [0.0, 0.4, 0.8])
+def test_the_fit_recovers_the_correlation_the_table_driver_drew_with(rho):
+    """The table driver itself (its cell held fixed, so p is known) draws 300 interactions of 20 decisions
+    with a given correlation; the maximum-likelihood rho is within 0.1 of it."""
+    sc = scenario.load(NET)
+    obs = Observation(0.5, 40.0, 25.0, 5.0, 3.0, (), 0, 0, False, False, 1)
+    h = TableHuman(correlation=rho)
+    rng = np.random.default_rng(3)
+    classes = []
+    for _ in range(300):
+        h.reset(sc, "aggressive", rng)
+        a = [h.act(obs) for _ in range(20)]
+        classes += list(h.table.bins.accel_bin(np.asarray(a)))
+    t, bins = h.table, h.table.bins
+    p = t.probs[h.i, int(bins.cell(40.0, 25.0, 5.0, 3.0, bins.padded_history(())))]
+    ll = sequence_loglik(np.tile(p, (len(classes), 1)), np.asarray(classes), np.repeat(np.arange(300), 20))
+    assert abs(RHOS[int(np.argmax(ll))] - rho) <= 0.1 + 1e-9, dict(zip(RHOS, ll.round(4)))
+
+
+SHIPPED = ("intersection", "lane_merge", "lane_switch", "routes/intersection_platoon.scenario.toml",
+           "routes/lane_merge_dense.scenario.toml")
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("spec", SHIPPED)
+def test_the_shipped_tables_hold_the_fit_of_their_own_demonstrations_and_the_driver_uses_it(spec):
+    """The committed policy table's correlation is what the fit gives on the held-out interactions of the
+    committed demonstrations (train's split), and ``table`` drives with it, ``table-R`` with R / 100."""
+    sc = scenario.resolve(spec)
+    table = policy_for(sc)
+    demos = pd.read_parquet(ROOT / "data" / f"{sc.model_name}.demos.parquet")
+    _, _, held_out = fit_tasks(demos, sc.model_name, TrainConfig(ks=(2,)))
+    assert fit_correlation(table, held_out) == table.meta["correlation"]
+    rng = np.random.default_rng(0)
+    for name, rho in (("table", table.meta["correlation"]["rho"]), ("table-30", 0.3)):
+        h = make_human(name)
+        h.reset(sc, "conservative", rng)
+        assert h.rho == rho
+
+
+@pytest.mark.sumo
+def test_a_table_without_a_fit_draws_independently_and_a_bad_fit_is_refused(tmp_path):
+    for f in ("intersection.policy.npz", "intersection.policy.json"):
+        shutil.copy(ROOT / "models" / f, tmp_path / f)
+    side = tmp_path / "intersection.policy.json"
+    meta = json.loads(side.read_text())
+    meta.pop("correlation")
+    side.write_text(json.dumps(meta))
+    h = TableHuman(models_dir=tmp_path)
+    h.reset(scenario.load(NET), "aggressive", np.random.default_rng(0))
+    assert h.rho == 0.0
+    for bad in (1.5, -0.1, "0.7"):
+        side.write_text(json.dumps({**meta, "correlation": {**json.loads((ROOT / "models" / side.name).read_text())
+                                                             ["correlation"], "rho": bad}}))
+        with pytest.raises(ModelError, match="correlation"):
+            load_policy(tmp_path / "intersection.policy.npz")
