@@ -83,6 +83,29 @@ def test_a_trace_names_the_human_and_planner_as_they_were_given(tmp_path, capsys
     assert (meta.human, meta.planner) == ("table-0", "heuristic-3")
 
 
+def test_a_trace_says_which_correlation_the_learned_human_drove_with(tmp_path):
+    """``human_params``: the table human's correlation in use, the models' fitted one (0.7 in the platoon's
+    sidecar) or the one its name sets, so that the run can be repeated after the models are retrained:
+    ``make_human("table", **human_params)`` gives the same trace."""
+    from sumo_ipl import cosim
+    from sumo_ipl.humans import make_human
+    from sumo_ipl.planners import make_planner
+    from sumo_ipl.world import scenario
+
+    platoon = ROOT / "routes" / "intersection_platoon.scenario.toml"
+    fitted = json.loads((ROOT / "models" / "intersection_platoon.policy.json").read_text())["correlation"]["rho"]
+    for name, rho in (("table", fitted), ("table-30", 0.3)):
+        trace = tmp_path / f"{name}.parquet"
+        assert main(["run", str(platoon), "--human", name, "--planner", "yield", "--seed", "4",
+                     "--trace", str(trace)]) == 0
+        assert trace_file.read_metadata(trace).human_params == {"noise": "predictive", "correlation": rho}
+    sc = scenario.resolve(str(platoon))
+    again = cosim.run_episode(sc, make_planner("yield"), make_human("table", correlation=fitted), seed=4)
+    kept = trace_file.load(tmp_path / "table.parquet")
+    pd.testing.assert_frame_equal(again.trace[kept.columns], kept, check_dtype=False)
+    assert make_human("participant").params() == {}
+
+
 def test_the_metadata_leaves_the_frame_as_it_was(cross, tmp_path):
     _, trace = cross
     df = trace_file.load(trace)

@@ -43,7 +43,7 @@ import math
 import tempfile
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -88,6 +88,7 @@ class Episode:
     planner: str
     human: str
     intentions: tuple[str, ...] = ()  # every human's, the first's first (= ``intention``)
+    human_params: dict = field(default_factory=dict)  # HumanDriver.params(): what it drove with beyond its name
 
     @property
     def metrics(self) -> metrics.EpisodeMetrics:
@@ -198,7 +199,8 @@ class EpisodeStepper:
             if self.outcome is None:
                 raise SimulationError("the episode has not ended yet; step() until done, then ask for it")
             self._episode = Episode(self._trace(), self.outcome, self.intentions[0], self.initial, self.seed,
-                                    self.setting, self.planner.name, self.human.name, self.intentions)
+                                    self.setting, self.planner.name, self.human.name, self.intentions,
+                                    self.human.params())
         return self._episode
 
     def close(self) -> None:

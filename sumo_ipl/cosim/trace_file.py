@@ -100,6 +100,7 @@ class TraceMeta(Strict):
     planner: str | None = None
     planner_params: dict[str, Any] = {}
     human: str | None = None
+    human_params: dict[str, Any] = {}
     intentions: list[str] = []
     warmup_s: float = 0.0  # the user's demand ran this long before the cars were inserted (written when > 0)
 
@@ -132,7 +133,7 @@ def _versions() -> tuple[str, str]:
 
 def describe(sc: Scenario, *, seed: int | None = None, setting: str | None = None, planner: str | None = None,
              planner_params: Mapping[str, Any] | None = None, human: str | None = None,
-             intentions: tuple[str, ...] | list[str] = ()) -> dict:
+             human_params: Mapping[str, Any] | None = None, intentions: tuple[str, ...] | list[str] = ()) -> dict:
     """The metadata of a trace of ``sc`` (a plain dict, paths absolute; :func:`save` adds the relative ones)."""
     ours, sumo_v = _versions()
     files = {"scenario_file": sc.scenario_path, "network": sc.network_path, "routes": sc.routes_path,
@@ -141,7 +142,8 @@ def describe(sc: Scenario, *, seed: int | None = None, setting: str | None = Non
             **{k: {"path": str(Path(p).resolve())} for k, p in files.items() if p is not None},
             "ego": sc.ego.id, "humans": [p.human.id for p in sc.pairs], "seed": seed, "setting": setting,
             "planner": planner, "planner_params": {k: _plain(v) for k, v in dict(planner_params or {}).items()},
-            "human": human, "intentions": list(intentions)}
+            "human": human, "human_params": {k: _plain(v) for k, v in dict(human_params or {}).items()},
+            "intentions": list(intentions)}
 
 
 def describe_episode(sc: Scenario, episode, planner: str | None = None,
@@ -149,7 +151,7 @@ def describe_episode(sc: Scenario, episode, planner: str | None = None,
     """:func:`describe` with what a finished :class:`~sumo_ipl.cosim.stepper.Episode` knows, and the
     warm-up it started after (``warmup_s``, kept out of the metadata at 0 so earlier traces stay as they were)."""
     meta = describe(sc, seed=episode.seed, setting=episode.setting, planner=planner or episode.planner,
-                    planner_params=planner_params, human=episode.human,
+                    planner_params=planner_params, human=episode.human, human_params=episode.human_params,
                     intentions=tuple(episode.intentions or (episode.intention,)))
     return {**meta, "warmup_s": float(warmup_s)} if warmup_s else meta
 

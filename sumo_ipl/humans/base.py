@@ -25,6 +25,11 @@ class HumanDriver(ABC):
         """Start an episode with a fixed intention and the driver's own random stream."""
         self.scenario, self.intention, self.rng = scenario, intention, rng
 
+    def params(self) -> dict:
+        """What shaped how this driver drove its last episode beyond its name (JSON values; a trace's
+        ``human_params``): ``make_human`` of its base name and these remakes it. {} if the name says all."""
+        return {}
+
     @abstractmethod
     def act(self, obs: Observation) -> float:
         """Acceleration [m/s^2] held until the next decision (ignored when ``external`` is False)."""

@@ -120,6 +120,12 @@ class _LearnedHuman(HumanDriver):
         self.rho = fitted_correlation(self.table) if self.correlation is None else self.correlation
         self.z = float(rng.normal())
 
+    def params(self) -> dict:
+        """The noise and the correlation in use (after a reset: the models' own unless one was given), so
+        a trace says which rho drove it even after the models are retrained."""
+        rho = getattr(self, "rho", self.correlation)
+        return {"noise": self.noise, **({} if rho is None else {"correlation": rho})}
+
     def gaussian(self, obs: Observation) -> tuple[float, float]:
         """(mean, predictive std) [m/s^2] of a_H at the observation."""
         raise NotImplementedError
