@@ -127,7 +127,9 @@ def main() -> None:
         sc = scenario.resolve(spec)
         d = pd.read_parquet(sc.models_dir.parent / "data" / f"{sc.model_name}.demos.parquet")
         d = schema.with_history(d, policy_for(sc).bins.history_len).sort_values(["episode", "decision"])
-        fit = policy_for(sc).meta["correlation"]
+        fit = policy_for(sc).meta.get("correlation")
+        if fit is None:
+            raise SystemExit(f"{sc.model_name}: its policy table has no fitted correlation; retrain it")
         ll = dict(zip(fit["rhos"], fit["loglik_per_decision"]))
         r = gp_residual_lag1(d, sc)
         print(f"{sc.model_name:22s} | {ll[0.0]:.4f} | {ll[0.8]:.4f} | {fit['rho']:.2f} ({ll[fit['rho']]:.4f}) | "

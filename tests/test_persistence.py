@@ -83,8 +83,35 @@ def test_a_table_without_a_fit_draws_independently_and_a_bad_fit_is_refused(tmp_
     h = TableHuman(models_dir=tmp_path)
     h.reset(scenario.load(NET), "aggressive", np.random.default_rng(0))
     assert h.rho == 0.0
-    for bad in (1.5, -0.1, "0.7"):
-        side.write_text(json.dumps({**meta, "correlation": {**json.loads((ROOT / "models" / side.name).read_text())
-                                                             ["correlation"], "rho": bad}}))
+    fit = json.loads((ROOT / "models" / side.name).read_text())["correlation"]
+    for bad in ({"rho": 1.5}, {"rho": -0.1}, {"rho": "0.7"}, {"rho": 0.33},
+                {"loglik_per_decision": fit["loglik_per_decision"][:-1]}):
+        side.write_text(json.dumps({**meta, "correlation": {**fit, **bad}}))
         with pytest.raises(ModelError, match="correlation"):
             load_policy(tmp_path / "intersection.policy.npz")
+
+
+def test_an_impossible_class_costs_the_floor_once_and_the_rest_of_its_interaction_is_still_counted():
+    probs = np.array([[0.5, 0.25, 0.25], [0.0, 0.5, 0.5], [0.5, 0.25, 0.25], [0.25, 0.5, 0.25]])
+    classes = np.array([0, 0, 1, 1])
+    want = np.mean(np.log([0.5, 1e-6, 0.25, 0.5]))
+    for rho in (0.0, 0.6):  # (any rho: the impossible class leaves the latent's prediction as it was)
+        ll = sequence_loglik(probs, classes, np.zeros(4), rhos=(rho,))[0]
+        assert ll >= want - 1.0 and ll < want + 1.0, (rho, ll, want)
+    assert sequence_loglik(probs, classes, np.zeros(4), rhos=(0.0,))[0] == pytest.approx(want, abs=1e-9)
+
+
+@pytest.mark.sumo
+def test_the_fit_sorts_each_interaction_and_keeps_the_intentions_interactions_apart():
+    """Rows shuffled, and both intentions' interactions numbered alike: the same fit as from the data in
+    order and numbered apart (the driver's history is rebuilt per interaction in decision order)."""
+    sc = scenario.load(NET)
+    table = policy_for(sc)
+    demos = pd.read_parquet(ROOT / "data" / "intersection.demos.parquet")
+    _, _, held_out = fit_tasks(demos, sc.model_name, TrainConfig(ks=(2,)))
+    want = fit_correlation(table, held_out)
+    mixed = {}
+    for intention, rows in held_out.items():
+        ids = {e: i for i, e in enumerate(sorted(rows["episode"].unique()))}  # 0, 1, ... in each intention
+        mixed[intention] = rows.assign(episode=rows["episode"].map(ids)).sample(frac=1.0, random_state=1)
+    assert fit_correlation(table, mixed) == want

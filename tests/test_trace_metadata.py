@@ -86,7 +86,7 @@ def test_a_trace_names_the_human_and_planner_as_they_were_given(tmp_path, capsys
 def test_a_trace_says_which_correlation_the_learned_human_drove_with(tmp_path):
     """``human_params``: the table human's correlation in use, the models' fitted one (0.7 in the platoon's
     sidecar) or the one its name sets, so that the run can be repeated after the models are retrained:
-    ``make_human("table", **human_params)`` gives the same trace."""
+    ``make_human("table", **human_params)`` gives the same trace (table-30's: not the models' own 0.7)."""
     from sumo_ipl import cosim
     from sumo_ipl.humans import make_human
     from sumo_ipl.planners import make_planner
@@ -100,8 +100,8 @@ def test_a_trace_says_which_correlation_the_learned_human_drove_with(tmp_path):
                      "--trace", str(trace)]) == 0
         assert trace_file.read_metadata(trace).human_params == {"noise": "predictive", "correlation": rho}
     sc = scenario.resolve(str(platoon))
-    again = cosim.run_episode(sc, make_planner("yield"), make_human("table", correlation=fitted), seed=4)
-    kept = trace_file.load(tmp_path / "table.parquet")
+    again = cosim.run_episode(sc, make_planner("yield"), make_human("table", correlation=0.3), seed=4)
+    kept = trace_file.load(tmp_path / "table-30.parquet")
     pd.testing.assert_frame_equal(again.trace[kept.columns], kept, check_dtype=False)
     assert make_human("participant").params() == {}
 

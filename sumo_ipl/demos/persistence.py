@@ -28,7 +28,8 @@ from scipy.stats import norm
 from ..intention.tables import PolicyTable, is_past
 from . import schema
 
-#: The candidate correlations [per decision]: the fit is one of them (0.05 apart; ``table-R`` names each).
+#: The candidate correlations [per decision]: the fit is one of them (0.05 apart; ``table-R`` names each; a fit
+#: of 0.9 is the grid's edge, and says only "at least").
 RHOS = tuple(round(0.05 * i, 2) for i in range(19))  # 0.0 .. 0.9
 GRID = 200
 #: Floor of a decision's likelihood, as the log-loss's (sumo_ipl.demos.prediction): one impossible class
@@ -68,11 +69,12 @@ def sequence_loglik(probs: np.ndarray, classes: np.ndarray, episodes: np.ndarray
         alpha, total = np.full((len(starts), GRID), 1.0 / GRID), 0.0
         for t in range(int(lengths.max())):
             on = lengths > t
-            a = alpha[on] @ trans if t else alpha[on]
-            a *= emission[starts[on] + t]
-            s = np.maximum(a.sum(axis=1), LIKELIHOOD_FLOOR)
-            total += float(np.log(s).sum())
-            alpha[on] = a / s[:, None]
+            before = alpha[on] @ trans if t else alpha[on]
+            a = before * emission[starts[on] + t]
+            s = a.sum(axis=1)
+            total += float(np.log(np.maximum(s, LIKELIHOOD_FLOOR)).sum())
+            # the posterior over z; where the class was impossible (s = 0), the prediction before it
+            alpha[on] = np.where(s[:, None] > 0, a / np.where(s > 0, s, 1.0)[:, None], before)
         out.append(total / len(episodes))
     return np.asarray(out)
 

@@ -130,10 +130,14 @@ class _LearnedHuman(HumanDriver):
         """(mean, predictive std) [m/s^2] of a_H at the observation."""
         raise NotImplementedError
 
+    def _advance(self, obs: Observation) -> None:
+        """The AR(1) draw of this decision: z_t = rho z_{t-1} + sqrt(1 - rho^2) e_t (z_0 drawn at reset)."""
+        if obs.decision > 0:
+            self.z = self.rho * self.z + np.sqrt(1.0 - self.rho * self.rho) * float(self.rng.normal())
+
     def act(self, obs: Observation) -> float:
         mean, std = self.gaussian(obs)
-        if obs.decision > 0:  # AR(1): z_t = rho z_{t-1} + sqrt(1 - rho^2) e_t
-            self.z = self.rho * self.z + np.sqrt(1.0 - self.rho * self.rho) * float(self.rng.normal())
+        self._advance(obs)
         return _clip(mean + (self.spread or std) * self.z, self.meta, self.intention)
 
 
@@ -152,8 +156,7 @@ class TableHuman(_LearnedHuman):
     def act(self, obs: Observation) -> float:
         if self.noise == "aleatoric":
             return super().act(obs)
-        if obs.decision > 0:  # AR(1): z_t = rho z_{t-1} + sqrt(1 - rho^2) e_t
-            self.z = self.rho * self.z + np.sqrt(1.0 - self.rho * self.rho) * float(self.rng.normal())
+        self._advance(obs)
         t, bins = self.table, self.table.bins
         v = int(bins.speed_bin(obs.v_h_mps))
         if is_past(obs.d_h_m, obs.d_r_m):

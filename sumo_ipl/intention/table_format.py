@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from ..errors import ModelError
 from ..parsing import Strict, parse
@@ -53,6 +53,14 @@ class CorrelationMeta(Strict):
     n_decisions: Count
     n_interactions: Count
     method: str
+
+    @model_validator(mode="after")
+    def _one_curve(self):
+        if len(self.loglik_per_decision) != len(self.rhos):
+            raise ValueError(f"has {len(self.loglik_per_decision)} log-likelihoods for {len(self.rhos)} rhos")
+        if self.rho not in self.rhos:
+            raise ValueError(f"rho {self.rho} is not one of its rhos")
+        return self
 
 
 class _Meta(Strict):
