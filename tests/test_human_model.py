@@ -205,8 +205,11 @@ def test_training_on_a_user_csv_in_the_schema(tiny, tmp_path, capsys):
     df[list(schema.COLUMNS)].to_csv(path, index=False)  # what a user with real data would write
     code = cli.main(["train", "--data", str(path), "--models", str(tmp_path / "models"), "--eval", str(tmp_path),
                      "--networks", str(ROOT / "networks"), "--n-fit", "40", "--ks", "2"])
-    assert code == 0, capsys.readouterr().err
-    assert load_policy(tmp_path / "models" / "intersection.policy.npz").meta["synthetic"] is False
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    meta = load_policy(tmp_path / "models" / "intersection.policy.npz").meta
+    assert meta["synthetic"] is False
+    assert f"intersection: the table driver's AR(1) correlation {meta['correlation']['rho']:.2f} per decision" in out
     assert (tmp_path / "fig3_mse.csv").is_file() and (tmp_path / "fig3_mse.png").is_file()
 
 
