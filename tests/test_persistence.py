@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sumo_ipl.demos.persistence import RHOS, fit_correlation, sequence_loglik
+from sumo_ipl.demos.persistence import RHOS, ar1_loglik, fit_correlation, fit_gp_correlation, sequence_loglik
 from sumo_ipl.demos.train import TrainConfig, fit_tasks
 from sumo_ipl.errors import ModelError
 from sumo_ipl.humans import make_human
-from sumo_ipl.humans.learned import TableHuman, policy_for
+from sumo_ipl.humans.learned import TableHuman, gp_for, policy_for
 from sumo_ipl.intention.tables import load_policy
 from sumo_ipl.world import scenario
 from sumo_ipl.world.state import Observation
@@ -51,6 +51,19 @@ def test_the_fit_recovers_the_correlation_the_table_driver_drew_with(rho):
     assert abs(RHOS[int(np.argmax(ll))] - rho) <= 0.1 + 1e-9, dict(zip(RHOS, ll.round(4)))
 
 
+@pytest.mark.parametrize("rho", [0.0, 0.4, 0.8])
+def test_the_gp_drivers_fit_recovers_the_correlation_of_its_residuals(rho):
+    rng = np.random.default_rng(5)
+    r = []
+    for _ in range(200):  # 200 interactions of 20 decisions, z_0 ~ N(0, 1)
+        z = [rng.normal()]
+        for _ in range(19):
+            z.append(rho * z[-1] + np.sqrt(1 - rho * rho) * rng.normal())
+        r += z
+    ll = ar1_loglik(np.asarray(r), np.repeat(np.arange(200), 20))
+    assert abs(RHOS[int(np.argmax(ll))] - rho) <= 0.05 + 1e-9, dict(zip(RHOS, ll.round(4)))
+
+
 SHIPPED = ("intersection", "lane_merge", "lane_switch", "routes/intersection_platoon.scenario.toml",
            "routes/lane_merge_dense.scenario.toml")
 
@@ -65,8 +78,11 @@ def test_the_shipped_tables_hold_the_fit_of_their_own_demonstrations_and_the_dri
     demos = pd.read_parquet(ROOT / "data" / f"{sc.model_name}.demos.parquet")
     _, _, held_out = fit_tasks(demos, sc.model_name, TrainConfig(ks=(2,)))
     assert fit_correlation(table, held_out) == table.meta["correlation"]
+    gps, gp_meta = gp_for(sc)
+    assert fit_gp_correlation(gps, table, held_out, gp_meta["k"]) == gp_meta["correlation"]
     rng = np.random.default_rng(0)
-    for name, rho in (("table", table.meta["correlation"]["rho"]), ("table-30", 0.3)):
+    for name, rho in (("table", table.meta["correlation"]["rho"]), ("table-30", 0.3),
+                      ("gp", gp_meta["correlation"]["rho"])):
         h = make_human(name)
         h.reset(sc, "conservative", rng)
         assert h.rho == rho

@@ -42,7 +42,7 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
         "Fit a GP per intention and scenario on demonstrations (ours from `sumo-ipl collect`, or your own "
         "file in the documented schema), sweep the history length k for the paper's Fig. 3, and write "
         "models/<scenario>.{policy,safe,gp}.npz + .json and eval/fig3_mse.{csv,png} (or into --out DIR). "
-        "The table driver's AR(1) correlation is fitted to the held-out interactions by maximum likelihood "
+        "The learned drivers' AR(1) correlations are fitted to the held-out interactions by maximum likelihood "
         "and printed. Existing files are never replaced without --overwrite."))
     tr.add_argument("--data", default="data", help="folder with <scenario>.demos.parquet|csv, or one demonstration "
                     "file (Parquet or CSV, any scenarios) (default: data)")
@@ -176,6 +176,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     from ..demos.train import TrainConfig, plot_fig3, train
     from ..files import atomic_write, check_output_dir
     from ..intention.bins import Bins
+    from ..intention.gp import load_gp
     from ..intention.tables import load_policy, model_paths
     from ..world.state import LANE_SWITCH_ACTIONS, SPEED_ACTIONS
 
@@ -200,8 +201,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     for name in scenarios:  # what training learned of a person's persistence (docs/human_model.md)
         fit = load_policy(model_paths(models_dir, name)[0]).meta["correlation"]
         ll = dict(zip(fit["rhos"], fit["loglik_per_decision"]))
+        gp_rho = load_gp(models_dir / f"{name}.gp.npz")[1]["correlation"]["rho"]
         print(f"{name}: the table driver's AR(1) correlation {fit['rho']:.2f} per decision (held-out "
-              f"log-likelihood {ll[fit['rho']]:.4f} nats per decision; {ll[0.0]:.4f} at 0)")
+              f"log-likelihood {ll[fit['rho']]:.4f} nats per decision; {ll[0.0]:.4f} at 0), the GP driver's {gp_rho:.2f}")
     print(f"models written to {models_dir}/ ({', '.join(scenarios)}); Fig. 3 to {csv} and {eval_dir / 'fig3_mse.png'}")
     return 0
 

@@ -17,6 +17,12 @@ the transition from a bin is the AR(1)'s conditional normal from the bin's centr
 The fitted rho maximises the mean log-likelihood per decision over ``RHOS`` on the interactions
 held out of training (the 80/20 split by episode of :mod:`sumo_ipl.demos.train`; whole interactions,
 on the approach and past the point, each row with the probabilities the driver would use).
+
+The GP driver draws a_H = mean_t + std_t z_t with the same AR(1) z at its own inputs (the GP's Gaussian
+on the approach, the past table's past the point), so its rho is fitted the same way to its own
+standardised residuals r_t = (a_H - mean_t) / std_t, whose likelihood is Gaussian: r_0 ~ N(0, 1),
+r_t | r_t-1 ~ N(rho r_t-1, 1 - rho^2) (:func:`fit_gp_correlation`; the driver's clipping to the demonstrated
+a_H range is left out).
 """
 
 from __future__ import annotations
@@ -90,21 +96,61 @@ def row_probs(table: PolicyTable, rows: pd.DataFrame, intention: str) -> np.ndar
     return np.where(past[:, None], table.past_probs[b.speed_bin(rows["v_H_mps"].to_numpy(float))], p)
 
 
-def fit_correlation(table: PolicyTable, held_out: dict[str, pd.DataFrame]) -> dict:
-    """The maximum-likelihood rho of ``held_out`` (per intention, whole interactions) and the curve it is
-    the best of, as the policy sidecar's ``correlation`` (:mod:`sumo_ipl.intention.table_format`)."""
-    probs, classes, episodes, n_interactions = [], [], [], 0
+def _interactions(held_out: dict[str, pd.DataFrame], k: int):
+    """Per intention: its rows in interaction and decision order with their history columns, and each row's
+    interaction number (one numbering over the intentions)."""
+    n = 0
     for intention, rows in held_out.items():
-        d = schema.with_history(rows.sort_values(["episode", "decision"], kind="stable"), table.bins.history_len)
+        d = schema.with_history(rows.sort_values(["episode", "decision"], kind="stable"), k)
+        ids, index = np.unique(d["episode"].to_numpy(), return_inverse=True)
+        yield intention, d, n + index
+        n += len(ids)
+
+
+def _fit(ll: np.ndarray, episodes: list[np.ndarray], method: str) -> dict:
+    """The sidecar's ``correlation`` (:mod:`sumo_ipl.intention.table_format`): the best rho and its curve."""
+    ep = np.concatenate(episodes)
+    return {"rho": float(RHOS[int(np.argmax(ll))]), "rhos": list(RHOS),
+            "loglik_per_decision": [round(float(x), 6) for x in ll], "n_decisions": int(len(ep)),
+            "n_interactions": int(len(np.unique(ep))), "method": method + " (sumo_ipl.demos.persistence)"}
+
+
+def fit_correlation(table: PolicyTable, held_out: dict[str, pd.DataFrame]) -> dict:
+    """The maximum-likelihood rho of ``held_out`` (per intention, whole interactions) for the table driver."""
+    probs, classes, episodes = [], [], []
+    for intention, d, ep in _interactions(held_out, table.bins.history_len):
         probs.append(row_probs(table, d, intention))
         classes.append(table.bins.accel_bin(d["a_H_mps2"].to_numpy(float)))
-        ids, index = np.unique(d["episode"].to_numpy(), return_inverse=True)
-        episodes.append(n_interactions + index)  # (one numbering over the intentions)
-        n_interactions += len(ids)
+        episodes.append(ep)
     ll = sequence_loglik(np.concatenate(probs), np.concatenate(classes), np.concatenate(episodes))
-    return {"rho": float(RHOS[int(np.argmax(ll))]), "rhos": list(RHOS),
-            "loglik_per_decision": [round(float(x), 6) for x in ll],
-            "n_decisions": int(sum(len(c) for c in classes)),
-            "n_interactions": n_interactions,
-            "method": "maximum held-out sequence likelihood of the table driver's AR(1) class draw "
-                      "(sumo_ipl.demos.persistence)"}
+    return _fit(ll, episodes, "maximum held-out sequence likelihood of the table driver's AR(1) class draw")
+
+
+def ar1_loglik(r: np.ndarray, episodes: np.ndarray, rhos=RHOS) -> np.ndarray:
+    """Mean log-likelihood per decision of standardised residuals ``r`` (rows in interaction and decision
+    order) under a stationary Gaussian AR(1) of unit variance, at each of ``rhos``."""
+    r, episodes = np.asarray(r, float), np.asarray(episodes)
+    first = np.r_[True, episodes[1:] != episodes[:-1]]
+    prev = np.where(first, 0.0, np.r_[0.0, r[:-1]])
+    out = []
+    for rho in rhos:
+        var = np.where(first, 1.0, 1.0 - rho * rho)
+        out.append(float(np.mean(-0.5 * (np.log(2 * np.pi * var) + (r - rho * prev) ** 2 / var))))
+    return np.asarray(out)
+
+
+def fit_gp_correlation(models: dict, table: PolicyTable, held_out: dict[str, pd.DataFrame], k: int) -> dict:
+    """The maximum-likelihood rho of ``held_out`` for the GP driver (``models``: its GP per intention, of
+    history length ``k``; ``table`` for the rows past the point, as the driver)."""
+    cols = list(schema.STATE_COLUMNS) + schema.history_columns(k)
+    residuals, episodes = [], []
+    for intention, d, ep in _interactions(held_out, k):
+        mean, std = models[intention].predict(d[cols].to_numpy(float))
+        past = is_past(d["d_H_m"].to_numpy(float), d["d_R_m"].to_numpy(float))
+        v = table.bins.speed_bin(d["v_H_mps"].to_numpy(float))
+        mean = np.where(past, table.past_mean_mps2[v], mean)
+        std = np.maximum(np.where(past, table.past_std_mps2[v], std), 1e-6)
+        residuals.append((d["a_H_mps2"].to_numpy(float) - mean) / std)
+        episodes.append(ep)
+    ll = ar1_loglik(np.concatenate(residuals), np.concatenate(episodes))
+    return _fit(ll, episodes, "maximum held-out likelihood of the GP driver's AR(1) standardised residuals")

@@ -25,7 +25,7 @@ from ..intention.bins import Bins
 from ..errors import InputError
 from ..world.state import INTENTIONS, RobotAction
 from . import cells, schema
-from .persistence import fit_correlation
+from .persistence import fit_correlation, fit_gp_correlation
 from ..intention.gp import HumanGP, save_gp
 from ..intention.tables import PolicyTable, SafeTable, class_probs, is_past, model_paths, save_policy, save_safe
 
@@ -247,14 +247,15 @@ def train(data: dict[str, pd.DataFrame], actions: dict[str, tuple[RobotAction, .
                                               float(train_rows[sc][i]["a_H_mps2"].max())] for i in INTENTIONS},
                        "gp_file": f"{sc}.gp.npz"}
         policy_path, safe_path = model_paths(models_dir, sc)
-        save_gp(models, models_dir / f"{sc}.gp.npz",
-                {**common, "bins": config.bins.to_dict(), "cell_points": points,
-                 "a_H_range_mps2": policy_meta["a_H_range_mps2"]})
         policy = policy_table(models, config.bins, points, policy_meta, past_table(rows, config.bins),
                               class_accel(rows, config.bins), class_counts(train_rows[sc], config.bins),
                               config.prior_counts)
-        # the table driver's persistence beyond the cells' memory, learned from the held-out interactions
+        # each learned driver's persistence beyond its model's memory, learned from the held-out interactions
         policy = replace(policy, meta={**policy.meta, "correlation": fit_correlation(policy, test_rows[sc])})
+        save_gp(models, models_dir / f"{sc}.gp.npz",
+                {**common, "bins": config.bins.to_dict(), "cell_points": points,
+                 "a_H_range_mps2": policy_meta["a_H_range_mps2"],
+                 "correlation": fit_gp_correlation(models, policy, test_rows[sc], k_model)})
         save_policy(policy, policy_path)
         save_safe(safe_table(df, config.bins, actions[sc], {**common, "n_pairs": int(len(df))}), safe_path)
     return pd.DataFrame([{k: r[k] for k in ("scenario", "intention", "k", "train_mse", "test_mse", "n_fit", "n_test")}

@@ -12,9 +12,10 @@ person's deviations from the average driver can be (a style that lasts seconds, 
 the model's history holds): a_H = mean + s * z_t with the AR(1) process z_t = rho * z_{t-1} +
 sqrt(1 - rho^2) * e_t, e_t ~ N(0, 1), z_0 ~ N(0, 1). Each z_t is N(0, 1), so every single decision has
 the model's distribution whatever rho is. rho = ``correlation`` if given (``table-R``: R / 100), else the
-one training fitted to the held-out demonstrations (the policy table's ``correlation.rho``, by maximum
-likelihood of the table driver's class draws, :mod:`sumo_ipl.demos.persistence`; the GP driver uses the
-same), else 0 for a table trained before that fit. ``noise="aleatoric"`` draws with
+one training fitted to the held-out demonstrations for this driver (the model file's ``correlation.rho``:
+the policy table's, by maximum likelihood of the table driver's class draws; the GP file's, of the GP
+driver's standardised residuals; :mod:`sumo_ipl.demos.persistence`), else 0 for a model trained before
+that fit. ``noise="aleatoric"`` draws with
 the GP's noise std only (the spread of the demonstrated drivers around the learned function): a
 smoother driver, but one the planner's model (the table's class probabilities) no longer matches. The draw is clipped to the range of a_H seen in training, so a
 tail draw never asks for more than the demonstrated drivers did. Models are read from the models
@@ -72,9 +73,10 @@ def gp_for(scenario: Scenario, models_dir: Path | None = None) -> "tuple[dict[st
 NOISE_MODES = ("aleatoric", "predictive")
 
 
-def fitted_correlation(table: PolicyTable) -> float:
-    """The AR(1) correlation per decision training fitted for ``table``'s driver; 0 if it has none."""
-    return float((table.meta.get("correlation") or {}).get("rho", 0.0))
+def fitted_correlation(meta: dict) -> float:
+    """The AR(1) correlation per decision training fitted for the driver of a model file (its metadata
+    ``meta``: the policy table's for ``table``, the GP file's for ``gp``); 0 if it has none."""
+    return float((meta.get("correlation") or {}).get("rho", 0.0))
 
 
 def noise_std(meta: dict, intention: str) -> float:
@@ -117,7 +119,7 @@ class _LearnedHuman(HumanDriver):
         super().reset(scenario, intention, rng)
         self.meta = self._load(scenario, intention)
         self.spread = noise_std(self.meta, intention) if self.noise == "aleatoric" else None  # None: std
-        self.rho = fitted_correlation(self.table) if self.correlation is None else self.correlation
+        self.rho = fitted_correlation(self.meta) if self.correlation is None else self.correlation
         self.z = float(rng.normal())
 
     def params(self) -> dict:

@@ -45,7 +45,7 @@ class TrainMeta(Strict):
 
 
 class CorrelationMeta(Strict):
-    """The table driver's AR(1) correlation of its class draws, as training fitted it (sumo_ipl.demos.persistence)."""
+    """A learned driver's AR(1) correlation of its draws, as training fitted it (sumo_ipl.demos.persistence)."""
 
     rho: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)]
     rhos: list[Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)]]
@@ -110,6 +110,7 @@ class GPMeta(_Meta):
     format: Literal["gp_model"]
     k: Annotated[int, Field(ge=0, le=8)]
     intentions: dict[Intention, GPIntentionMeta]
+    correlation: CorrelationMeta | None = None  # the GP driver's; absent or null: 0
 
 
 SCHEMAS = {"policy_table": PolicyMeta, "safe_table": SafeMeta, "gp_model": GPMeta}
