@@ -203,7 +203,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         ll = dict(zip(fit["rhos"], fit["loglik_per_decision"]))
         gp_rho = load_gp(models_dir / f"{name}.gp.npz")[1]["correlation"]["rho"]
         print(f"{name}: the table driver's AR(1) correlation {fit['rho']:.2f} per decision (held-out "
-              f"log-likelihood {ll[fit['rho']]:.4f} nats per decision; {ll[0.0]:.4f} at 0), the GP driver's {gp_rho:.2f}")
+              f"log-likelihood {ll[fit['rho']]:.4f} nats per decision; {ll[0.0]:.4f} at 0), "
+              f"the GP driver's {gp_rho:.2f}")
     print(f"models written to {models_dir}/ ({', '.join(scenarios)}); Fig. 3 to {csv} and {eval_dir / 'fig3_mse.png'}")
     return 0
 

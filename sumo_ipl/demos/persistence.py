@@ -1,5 +1,5 @@
-"""A person's persistence beyond the table's memory: the AR(1) correlation of the table driver's class
-draws, fitted to the held-out demonstrations by maximum likelihood (issue 17, item 2).
+"""A person's persistence beyond the model's memory: the AR(1) correlation of the learned drivers' draws,
+fitted to the held-out demonstrations by maximum likelihood (issue 17, item 2).
 
 The learned table driver (:class:`sumo_ipl.humans.learned.TableHuman`) draws its class at decision t by
 inverse CDF at u_t = Phi(z_t) from its cell's probabilities p_t, with z an AR(1) process,
