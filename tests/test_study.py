@@ -88,6 +88,31 @@ def test_one_worker_equals_two_workers_byte_for_byte(study_file, tmp_path):
     assert "plan_ms_median" in (tmp_path / "two" / "timings.csv").read_text()
 
 
+def test_a_study_is_not_resumed_with_other_models(tmp_path, capsys):
+    """The fingerprint holds the learned models the episodes read, by content: after a retrain (here one
+    sidecar changed in the study's own models folder) --resume is refused, records of two models never mix."""
+    from conftest import ROOT
+
+    models = tmp_path / "models"
+    models.mkdir()
+    for f in ROOT.joinpath("models").glob("intersection.*"):
+        (models / f.name).write_bytes(f.read_bytes())
+    study = tmp_path / "m.toml"
+    study.write_text(STUDY.replace('scenarios = ["intersection", "lane_switch"]', 'scenarios = ["intersection"]')
+                     .replace('human = "sumo"', 'human = "table"\nmodels = "models"').replace("runs = 4", "runs = 1"))
+    before = load_config(study).fingerprint()
+    out = tmp_path / "out"
+    assert main(["eval", str(study), "--out", str(out), "--no-progress"]) == 0
+    side = models / "intersection.policy.json"
+    meta = json.loads(side.read_text())
+    meta["correlation"]["rho"] = 0.3
+    side.write_text(json.dumps(meta))
+    assert load_config(study).fingerprint() != before
+    capsys.readouterr()
+    assert main(["eval", str(study), "--out", str(out), "--resume", "--no-progress"]) == 2
+    assert "other learned models" in capsys.readouterr().err
+
+
 def test_killed_study_resumes_to_the_same_table(study_file, tmp_path):
     ref, killed = tmp_path / "ref", tmp_path / "killed"
     run_study(load_config(study_file), ref, workers=1, bar=False)

@@ -152,7 +152,7 @@ class StudyConfig:
         d["networks_dir"] = {sc: hashlib.sha256(self.network(sc).read_bytes()).hexdigest() for sc in self.scenarios}
         d.pop("keep_traces")
         d.pop("extra")
-        d.pop("models_dir")  # where the models lie, like where the networks lie, is not a result
+        d.pop("models_dir")  # where the models lie, like where the networks lie, is not a result (what they are is)
         if not self.warmup_s:  # (absent without a warm-up: earlier studies keep their fingerprint)
             d.pop("warmup_s")
         if self.scenario_files:  # (absent for named scenarios: earlier studies keep their fingerprint)
@@ -160,7 +160,20 @@ class StudyConfig:
                                    for sc, (f, _) in self.scenario_files.items()}
         else:
             d.pop("scenario_files")
+        d["models"] = self.models_fingerprint()
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+    def models_fingerprint(self) -> dict:
+        """Per scenario, the sha256 of each learned-model sidecar its episodes read (None: not there), by
+        content: records made with other models (retrained, or another folder's) are another study's."""
+        from ..world.scenario import default_scenario_path, model_sidecars
+
+        out = {}
+        for sc in self.scenarios:
+            path = self.scenario_files[sc][0] if sc in self.scenario_files else default_scenario_path(self.network(sc))
+            files = model_sidecars(path, self.models_dir) if Path(path).is_file() else []
+            out[sc] = {f.name: hashlib.sha256(f.read_bytes()).hexdigest() if f.is_file() else None for f in files}
+        return out
 
     def to_json(self, relative_to: Path | None = None) -> dict:
         """The config as JSON data; the networks folder relative to ``relative_to`` when given."""

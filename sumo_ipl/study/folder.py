@@ -82,8 +82,8 @@ def open_study(out: Path, fingerprint: str, resume: bool, overwrite: bool, repai
             raise InputError(f"{str(out)!r} holds records but no readable {META} saying which study they "
                              "belong to; --overwrite to start over, or choose another --out") from None
         if theirs != fingerprint:
-            raise InputError(f"the study in {str(out)!r} was started with other settings; resume it with "
-                             "the same study file and options, or choose another --out")
+            raise InputError(f"the study in {str(out)!r} was started with other settings or other learned "
+                             "models; resume it with the same study file, options and models, or choose another --out")
     for name in (RESULTS, TIMINGS):
         cut_partial_line(out / name)
     return records

@@ -209,6 +209,15 @@ def default_models_dir(scenario_path: Path) -> Path:
     return Path(scenario_path).resolve().parent.parent / "models"
 
 
+def model_sidecars(scenario_path: Path, models_dir: str | Path | None = None) -> list[Path]:
+    """The learned models' sidecars (policy, safe, GP ``.json``, each holding its ``.npz``'s checksum) that a
+    scenario of this file reads, found from the file alone, without loading the scenario (no SUMO): those of
+    its ``models`` key's scenario, else of its ``name``, in ``models_dir`` or beside ``routes/``."""
+    doc = read_toml(Path(scenario_path), "scenario file")
+    folder = Path(models_dir) if models_dir is not None else default_models_dir(scenario_path)
+    return [folder / f"{doc.get('models') or doc.get('name')}.{kind}.json" for kind in ("policy", "safe", "gp")]
+
+
 def is_scenario_file(spec: str | Path) -> bool:
     """Does ``spec`` name a scenario description (``*.toml``) rather than a network or a name?"""
     return str(spec).endswith(".toml")
