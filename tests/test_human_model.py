@@ -210,6 +210,8 @@ def test_training_on_a_user_csv_in_the_schema(tiny, tmp_path, capsys):
     meta = load_policy(tmp_path / "models" / "intersection.policy.npz").meta
     assert meta["synthetic"] is False
     assert f"intersection: the table driver's AR(1) correlation {meta['correlation']['rho']:.2f} per decision" in out
+    gp_rho = load_gp(tmp_path / "models" / "intersection.gp.npz")[1]["correlation"]["rho"]
+    assert f"the GP driver's {gp_rho:.2f}\n" in out
     assert (tmp_path / "fig3_mse.csv").is_file() and (tmp_path / "fig3_mse.png").is_file()
 
 

@@ -52,7 +52,9 @@ def test_the_fit_recovers_the_correlation_the_table_driver_drew_with(rho):
 
 
 @pytest.mark.parametrize("rho", [0.0, 0.4, 0.8])
-def test_the_gp_drivers_fit_recovers_the_correlation_of_its_residuals(rho):
+def test_the_gp_drivers_fit_recovers_the_correlation_of_its_residuals_whatever_their_scale(rho):
+    """Residuals drawn as a stationary AR(1) with a spread of 0.7 (the GP's std overstates the demonstrated
+    spread so): the fit is rho, not a larger one that shrinks the conditional variance."""
     rng = np.random.default_rng(5)
     r = []
     for _ in range(200):  # 200 interactions of 20 decisions, z_0 ~ N(0, 1)
@@ -60,8 +62,25 @@ def test_the_gp_drivers_fit_recovers_the_correlation_of_its_residuals(rho):
         for _ in range(19):
             z.append(rho * z[-1] + np.sqrt(1 - rho * rho) * rng.normal())
         r += z
-    ll = ar1_loglik(np.asarray(r), np.repeat(np.arange(200), 20))
+    ll = ar1_loglik(0.7 * np.asarray(r), np.repeat(np.arange(200), 20))
     assert abs(RHOS[int(np.argmax(ll))] - rho) <= 0.05 + 1e-9, dict(zip(RHOS, ll.round(4)))
+
+
+def test_the_ar1_likelihood_is_the_multivariate_normals_at_its_fitted_scale():
+    from scipy.stats import multivariate_normal
+
+    rng = np.random.default_rng(2)
+    lengths = (5, 3, 7)
+    r = rng.normal(size=sum(lengths)) * 0.6
+    episodes = np.repeat(np.arange(3), lengths)
+    for rho in (0.0, 0.3, 0.8):
+        prev = np.r_[0.0, r[:-1]]
+        first = np.r_[True, episodes[1:] != episodes[:-1]]
+        w = np.where(first, 1.0, 1 - rho * rho)
+        s2 = np.mean((r - np.where(first, 0.0, rho * prev)) ** 2 / w)
+        want = sum(multivariate_normal(np.zeros(n), s2 * rho ** np.abs(np.subtract.outer(np.arange(n), np.arange(n))))
+                   .logpdf(r[episodes == i]) for i, n in enumerate(lengths)) / len(r)
+        assert ar1_loglik(r, episodes, rhos=(rho,))[0] == pytest.approx(want, abs=1e-9)
 
 
 SHIPPED = ("intersection", "lane_merge", "lane_switch", "routes/intersection_platoon.scenario.toml",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import shutil
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -247,3 +248,15 @@ def test_a_bad_participants_section_is_refused_in_one_line(tmp_path, extra, mess
     with pytest.raises(InputError, match=message) as err:
         scenario.load(None, scenario_file=_merge_with(tmp_path, extra))
     assert "\n" not in str(err.value)
+
+
+def test_the_model_sidecars_of_a_scenario_file_are_found_without_loading_it():
+    """What a study's fingerprint hashes: a scenario file's own models, or those its ``models`` key names,
+    in its models folder beside routes/ or the one given (no SUMO started: a fast test)."""
+    from sumo_ipl.world.scenario import model_sidecars
+
+    kinds = ("policy", "safe", "gp")
+    assert model_sidecars(ROOT / "routes" / "intersection_traffic.scenario.toml") == \
+        [ROOT.resolve() / "models" / f"intersection.{k}.json" for k in kinds]  # (models = "intersection")
+    assert model_sidecars(ROOT / "routes" / "lane_merge_dense.scenario.toml", "elsewhere") == \
+        [Path("elsewhere") / f"lane_merge_dense.{k}.json" for k in kinds]

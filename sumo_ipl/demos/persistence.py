@@ -19,10 +19,13 @@ held out of training (the 80/20 split by episode of :mod:`sumo_ipl.demos.train`;
 on the approach and past the point, each row with the probabilities the driver would use).
 
 The GP driver draws a_H = mean_t + std_t z_t with the same AR(1) z at its own inputs (the GP's Gaussian
-on the approach, the past table's past the point), so its rho is fitted the same way to its own
-standardised residuals r_t = (a_H - mean_t) / std_t, whose likelihood is Gaussian: r_0 ~ N(0, 1),
-r_t | r_t-1 ~ N(rho r_t-1, 1 - rho^2) (:func:`fit_gp_correlation`; the driver's clipping to the demonstrated
-a_H range is left out).
+on the approach, the past table's past the point), so its rho is fitted by maximum likelihood too, to its
+own standardised residuals r_t = (a_H - mean_t) / std_t, whose likelihood is Gaussian: r_0 ~ N(0, s^2),
+r_t | r_t-1 ~ N(rho r_t-1, s^2 (1 - rho^2)) (:func:`fit_gp_correlation`; the driver's clipping to the
+demonstrated a_H range is left out). The scale s^2 is profiled out (its maximum-likelihood value at each
+rho): the GP's predictive std overstates the residuals' spread (their mean square is 0.5-0.6 on the
+shipped demonstrations), and with s^2 = 1 held fixed the likelihood would raise rho to shrink the
+conditional variance, not because the residuals are correlated.
 """
 
 from __future__ import annotations
@@ -127,15 +130,18 @@ def fit_correlation(table: PolicyTable, held_out: dict[str, pd.DataFrame]) -> di
 
 
 def ar1_loglik(r: np.ndarray, episodes: np.ndarray, rhos=RHOS) -> np.ndarray:
-    """Mean log-likelihood per decision of standardised residuals ``r`` (rows in interaction and decision
-    order) under a stationary Gaussian AR(1) of unit variance, at each of ``rhos``."""
+    """Mean log-likelihood per decision of residuals ``r`` (rows in interaction and decision order) under a
+    stationary Gaussian AR(1), at each of ``rhos``, its variance s^2 profiled out: with w_t = 1 for an
+    interaction's first row and 1 - rho^2 after, e_t = r_t - rho r_t-1, s^2 = mean(e_t^2 / w_t) and the
+    log-likelihood -(log(2 pi s^2) + 1 + mean(log w_t)) / 2."""
     r, episodes = np.asarray(r, float), np.asarray(episodes)
     first = np.r_[True, episodes[1:] != episodes[:-1]]
     prev = np.where(first, 0.0, np.r_[0.0, r[:-1]])
     out = []
     for rho in rhos:
-        var = np.where(first, 1.0, 1.0 - rho * rho)
-        out.append(float(np.mean(-0.5 * (np.log(2 * np.pi * var) + (r - rho * prev) ** 2 / var))))
+        w = np.where(first, 1.0, 1.0 - rho * rho)
+        s2 = max(float(np.mean((r - rho * prev) ** 2 / w)), 1e-12)
+        out.append(-0.5 * (np.log(2 * np.pi * s2) + 1.0 + float(np.mean(np.log(w)))))
     return np.asarray(out)
 
 
@@ -153,4 +159,5 @@ def fit_gp_correlation(models: dict, table: PolicyTable, held_out: dict[str, pd.
         residuals.append((d["a_H_mps2"].to_numpy(float) - mean) / std)
         episodes.append(ep)
     ll = ar1_loglik(np.concatenate(residuals), np.concatenate(episodes))
-    return _fit(ll, episodes, "maximum held-out likelihood of the GP driver's AR(1) standardised residuals")
+    return _fit(ll, episodes, "maximum held-out likelihood of the GP driver's standardised residuals as a "
+                "Gaussian AR(1), their scale profiled out")

@@ -161,13 +161,20 @@ class StudyConfig:
         else:
             d.pop("scenario_files")
         d["models"] = self.models_fingerprint()
+        if not d["models"]:  # (nothing of the study reads models: earlier such studies keep their fingerprint)
+            d.pop("models")
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
     def models_fingerprint(self) -> dict:
-        """Per scenario, the sha256 of each learned-model sidecar its episodes read (None: not there), by
-        content: records made with other models (retrained, or another folder's) are another study's."""
+        """Per scenario, the sha256 of each of its learned-model sidecars (policy, safe, GP; None: not there)
+        when a planner or human of the study reads models, by content: records made with other models
+        (retrained, or another folder's) are another study's. {} when none reads models."""
+        from ..humans import HUMANS
         from ..world.scenario import default_scenario_path, model_sidecars
 
+        if not (any(PLANNERS.has(p, "needs_models") for p in self.planners)
+                or any(HUMANS.has(h, "needs_models") for h in self.humans)):
+            return {}
         out = {}
         for sc in self.scenarios:
             path = self.scenario_files[sc][0] if sc in self.scenario_files else default_scenario_path(self.network(sc))
