@@ -23,7 +23,7 @@ on the approach, the past table's past the point), so its rho is fitted by maxim
 own standardised residuals r_t = (a_H - mean_t) / std_t, whose likelihood is Gaussian: r_0 ~ N(0, s^2),
 r_t | r_t-1 ~ N(rho r_t-1, s^2 (1 - rho^2)) (:func:`fit_gp_correlation`; the driver's clipping to the
 demonstrated a_H range is left out). The scale s^2 is profiled out (its maximum-likelihood value at each
-rho): the GP's predictive std overstates the residuals' spread (their mean square is 0.5-0.6 on the
+rho): the GP's predictive std overstates the residuals' spread (their mean square is 0.49-0.84 on the
 shipped demonstrations), and with s^2 = 1 held fixed the likelihood would raise rho to shrink the
 conditional variance, not because the residuals are correlated.
 """
