@@ -96,9 +96,12 @@ def test_the_shipped_tables_hold_the_fit_of_their_own_demonstrations_and_the_dri
     table = policy_for(sc)
     demos = pd.read_parquet(ROOT / "data" / f"{sc.model_name}.demos.parquet")
     _, _, held_out = fit_tasks(demos, sc.model_name, TrainConfig(ks=(2,)))
-    assert fit_correlation(table, held_out) == table.meta["correlation"]
     gps, gp_meta = gp_for(sc)
-    assert fit_gp_correlation(gps, table, held_out, gp_meta["k"]) == gp_meta["correlation"]
+    for fit, stored in ((fit_correlation(table, held_out), table.meta["correlation"]),
+                        (fit_gp_correlation(gps, table, held_out, gp_meta["k"]), gp_meta["correlation"])):
+        # (to the stored rounding: another machine's BLAS may sum in another order)
+        assert {**fit, "loglik_per_decision": None} == {**stored, "loglik_per_decision": None}
+        assert fit["loglik_per_decision"] == pytest.approx(stored["loglik_per_decision"], abs=2e-6)
     rng = np.random.default_rng(0)
     for name, rho in (("table", table.meta["correlation"]["rho"]), ("table-30", 0.3),
                       ("gp", gp_meta["correlation"]["rho"])):
