@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from sumo_ipl.demos import schema
 from sumo_ipl.demos.premises import kl
 from sumo_ipl.intention.bins import Bins
 
@@ -39,9 +40,9 @@ APPROACH_M = 5.0
 
 def kinds(d: pd.DataFrame, bins: Bins = Bins()) -> dict[str, tuple[float, int]]:
     """(KL, rows) of each kind of decision of the module docstring."""
-    d = d.sort_values(["scenario", "episode", "decision"]).copy()
+    d = d.sort_values([*schema.INTERACTION, "decision"]).copy()
     claim = (d["a_R_mps2"] > bins.accel_mps2[-1]) | d["action_R"].str.startswith("switch")
-    shifted = {j: claim.groupby([d["scenario"], d["episode"]]).shift(j) for j in (1, 2, 3, 4)}  # j decisions back
+    shifted = {j: claim.groupby([d[c] for c in schema.INTERACTION]).shift(j) for j in (1, 2, 3, 4)}  # j decisions back
     back = {j: s.fillna(False).astype(bool) for j, s in shifted.items()}  # (none before the first decision)
     d["h"] = np.digitize(d["a_H_mps2"], [bins.accel_mps2[0], bins.accel_mps2[-1]])
     near = (d["d_R_m"] > APPROACH_M) & (d["d_H_m"] > APPROACH_M)

@@ -52,7 +52,7 @@ STREAMS = ("routes/intersection_platoon.scenario.toml", "routes/lane_merge_dense
 
 def _consecutive(d: pd.DataFrame) -> np.ndarray:
     """Indices i of rows whose next row is the same interaction's next decision."""
-    ep, dec = d["episode"].to_numpy(), d["decision"].to_numpy()
+    ep, dec = d.groupby(schema.interaction_keys(d), sort=False).ngroup().to_numpy(), d["decision"].to_numpy()
     return np.flatnonzero((ep[1:] == ep[:-1]) & (dec[1:] == dec[:-1] + 1))
 
 
@@ -76,12 +76,13 @@ STREAK_RHOS = (0.0, 0.4, 0.6, 0.8, 0.9)
 
 
 def decelerate_runs(frames) -> np.ndarray:
-    """Lengths of the runs of consecutive decelerate decisions of the first human on the approach, over
-    demonstration-like rows (one frame per interaction)."""
+    """Lengths of the runs of consecutive decelerate decisions of a human on the approach, over
+    demonstration-like rows (one frame per interaction); a period in which the car ahead held the human
+    back (``held``) breaks a run."""
     bins, runs = Bins(), []
     for d in frames:
-        c = bins.accel_bin(d.loc[~is_past(d["d_H_m"].to_numpy(float), d["d_R_m"].to_numpy(float)),
-                                 "a_H_mps2"].to_numpy(float))
+        approach = ~is_past(d["d_H_m"].to_numpy(float), d["d_R_m"].to_numpy(float))
+        c = np.where(schema.answers(d), bins.accel_bin(d["a_H_mps2"].to_numpy(float)), -1)[approach]
         edges = np.diff(np.r_[0, (c == 0).astype(int), 0])
         runs += list(np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1))
     return np.asarray(runs)
@@ -95,7 +96,7 @@ def table_streaks(sc, rho: float | None, episodes: int, sim) -> np.ndarray:
         for intention in INTENTIONS:
             ep = cosim.run_episode(sc, ExpertPlanner(), TableHuman(correlation=rho), setting=("safe", "unsafe")[k % 2],
                                    intention=intention, seed=int(rng.integers(2**31)), sim=sim)
-            frames.append(episode_rows(ep, sc))
+            frames += [episode_rows(ep, sc, i) for i in range(len(sc.pairs))]
     return decelerate_runs(frames)
 
 
@@ -126,7 +127,7 @@ def main() -> None:
     for spec in ("intersection", "lane_merge", "lane_switch") + STREAMS:
         sc = scenario.resolve(spec)
         d = pd.read_parquet(sc.models_dir.parent / "data" / f"{sc.model_name}.demos.parquet")
-        d = schema.with_history(d, policy_for(sc).bins.history_len).sort_values(["episode", "decision"])
+        d = schema.with_history(d, policy_for(sc).bins.history_len).sort_values([*schema.INTERACTION, "decision"])
         fit = policy_for(sc).meta.get("correlation")
         if fit is None:
             raise SystemExit(f"{sc.model_name}: its policy table has no fitted correlation; retrain it")
@@ -139,7 +140,7 @@ def main() -> None:
     for spec in ("intersection", "lane_merge", "lane_switch") + STREAMS:
         sc = scenario.resolve(spec)
         demos = pd.read_parquet(sc.models_dir.parent / "data" / f"{sc.model_name}.demos.parquet")
-        cells = [decelerate_runs(g for _, g in demos.groupby("episode"))]
+        cells = [decelerate_runs(g for _, g in demos.groupby(schema.INTERACTION))]
         cells += [table_streaks(sc, rho, args.streak_episodes, sim) for rho in STREAK_RHOS + (None,)]
         print(f"{sc.model_name:22s} | " + " | ".join(f"{r.mean():.2f}, {(r >= 3).mean():.2f}" for r in cells))
 

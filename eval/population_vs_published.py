@@ -120,9 +120,11 @@ YIELD_TASKS = {"single-human crossing and merge": ("intersection", "lane_merge")
 
 def yielding(scenarios) -> dict[str, tuple[float, int]]:
     """Share of claimed interactions (robot accelerating at decision 0) the robot reached first, and their
-    number, per role, over the shipped demonstrations of ``scenarios``."""
+    number, per role, over the shipped demonstrations of ``scenarios``: the first human of a stream only,
+    the one a claim at decision 0 is made to (a follower is still far behind its leader then)."""
     frames = [pd.read_parquet(ROOT / "data" / f"{s}.demos.parquet") for s in scenarios]
     d = pd.concat(frames)
+    d = d[d["human"] == "human"] if "human" in d.columns else d
     out = {}
     for role, g in d.groupby("intention"):
         firsts = []

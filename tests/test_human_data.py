@@ -107,11 +107,36 @@ def test_truncated_parquet_is_refused(demos, tmp_path):
 
 def test_a_stream_is_recorded_like_any_scenario():
     """Demonstrations in a stream (the platoon) come from the same command: the careful expert waits for
-    every human it has not passed, so it never collides with one, and the rows (the first human's) end
-    where that human left the network while the ego still waited for the others (before, its resting row
-    gave a_H of -16 m/s^2 and the file was refused)."""
+    every human it has not passed, so it never collides with one. Every human of a run is an interaction
+    of its own, from its own trace columns (a follower starts further back), and its rows end where it
+    left the network while the ego still waited for the others (before, its resting row gave a_H of
+    -16 m/s^2 and the file was refused); the periods in which its leader held it back are flagged."""
     sc = scenario.load(None, scenario_file=ROOT / "routes" / "intersection_platoon.scenario.toml")
     df, meta = collect_scenario(sc, n_participants=3, runs=4, seed=0)
-    schema.validate(df)
-    assert meta["outcomes"] == {"goal": 3 * 4 * 2}
+    df = schema.validate(df)
+    runs, roles = 3 * 4 * 2, ["human", "human2", "human3", "human4", "human5"]
+    assert meta["outcomes"] == {"goal": runs} and meta["episodes"] == runs
+    assert df.groupby(["episode", "human"]).ngroups == meta["interactions"] == runs * len(roles)
+    first = df[df["decision"] == 0].pivot(index="episode", columns="human", values="d_H_m")[roles]
+    assert (first.diff(axis=1).iloc[:, 1:] > 0).all().all()  # each human starts behind the one before
     assert df["a_H_mps2"].abs().max() < 5.0
+    assert df["held"].any() and not df.loc[df["human"] == "human", "held"].any()
+
+
+def test_rows_held_back_by_the_car_ahead_are_history_but_not_targets(demos):
+    """A ``held`` row (its a_H the car ahead's doing) still enters the next row's history, but is no
+    target of the human's model: the table's class counts leave it out; files without the column (or
+    ``human``) get the defaults, and a column that is not True / False is refused."""
+    from sumo_ipl.demos.train import class_counts
+    from sumo_ipl.intention.bins import Bins
+
+    df = schema.validate(demos[0].drop(columns=["held", "human"]))
+    assert not df["held"].any() and (df["human"] == "human").all()
+    bins, rows = Bins(), {i: df[df["intention"] == i] for i in ("aggressive", "conservative")}
+    held = {i: r.assign(held=r["decision"] == 1) for i, r in rows.items()}
+    n, n_held = class_counts(rows, bins).sum(), class_counts(held, bins).sum()
+    assert 0 < n - n_held <= sum(int((r["decision"] == 1).sum()) for r in rows.values())
+    h = schema.with_history(held["aggressive"], 1)
+    assert (h.loc[h["decision"] == 2, "a_H_lag1"].to_numpy() == h.loc[h["decision"] == 1, "a_H_mps2"].to_numpy()).all()
+    with pytest.raises(InputError, match="held must be True or False"):
+        schema.validate(df.assign(held="maybe"))

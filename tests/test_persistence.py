@@ -153,3 +153,23 @@ def test_the_fit_sorts_each_interaction_and_keeps_the_intentions_interactions_ap
         ids = {e: i for i, e in enumerate(sorted(rows["episode"].unique()))}  # 0, 1, ... in each intention
         mixed[intention] = rows.assign(episode=rows["episode"].map(ids)).sample(frac=1.0, random_state=1)
     assert fit_correlation(table, mixed) == want
+
+
+@pytest.mark.sumo
+def test_a_row_held_back_by_the_car_ahead_is_no_draw_and_splits_its_interaction():
+    """One row in the middle of every held-out interaction marked ``held`` (the car ahead, not the driver,
+    set its a_H): the fit counts one decision fewer per interaction, and the interaction as two sequences
+    (one, where the row was its first or its only)."""
+    sc = scenario.load(NET)
+    table = policy_for(sc)
+    demos = pd.read_parquet(ROOT / "data" / "intersection.demos.parquet")
+    _, _, held_out = fit_tasks(demos, sc.model_name, TrainConfig(ks=(2,)))
+    base, marked, more = fit_correlation(table, held_out), {}, 0
+    for intention, rows in held_out.items():
+        length = rows.groupby("episode")["decision"].transform("size")
+        marked[intention] = rows.assign(held=rows["decision"] == (length - 1) // 2)
+        per = length.groupby(rows["episode"]).first()
+        more += int((per >= 3).sum() - (per == 1).sum())
+    fit = fit_correlation(table, marked)
+    assert fit["n_decisions"] == base["n_decisions"] - sum(r["episode"].nunique() for r in held_out.values())
+    assert fit["n_interactions"] == base["n_interactions"] + more

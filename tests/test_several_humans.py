@@ -156,6 +156,24 @@ def test_a_collision_between_two_humans_is_recorded_with_both_ids(platoon, sim):
     assert not ep.trace["collision"].any() and ep.outcome != "collision" and len(ep.trace) > 2
 
 
+def test_a_human_held_back_by_its_leader_is_marked_in_the_trace_and_in_its_demonstration_rows(platoon, sim):
+    """Constant-speed humans (they never brake by themselves), the second 10 m behind the first and 5 m/s
+    faster: the gap behind its leader holds it back. The trace marks exactly the steps in which a human's
+    applied a_H is below its own (0: it slowed), the first human (no one ahead) never; its demonstration
+    rows flag exactly the periods in which it slowed, and the first human's none."""
+    from sumo_ipl.demos.collect import episode_rows
+
+    start = scenario.InitialState(40.0, 2.0, 20.0, 3.0, others=((30.0, 8.0), (60.0, 5.0), (75.0, 5.0), (90.0, 5.0)))
+    ep = cosim.run_episode(platoon, make_planner("yield"), make_human("constant"), initial=start, seed=1, sim=sim)
+    tr = ep.trace
+    for i, role in enumerate(["human", "human2", "human3", "human4", "human5"]):
+        a = tr["a_H_mps2" if i == 0 else f"a_H_mps2_{role}"]
+        assert ((a < 0) == tr[f"{role}_held"]).all(), role
+        rows = episode_rows(ep, platoon, i)
+        assert (rows["human"] == role).all() and (rows["held"] == (rows["a_H_mps2"] < 0)).all(), role
+    assert tr["human2_held"].any() and not tr["human_held"].any()
+
+
 @pytest.mark.parametrize("setting", ["safe", "unsafe"])
 def test_the_ego_follows_a_human_it_merges_behind(setting, sim):
     """issue 17: once a human has passed its conflict it is a car ahead like any other, the ego's leader

@@ -133,7 +133,8 @@ def cmd_collect(args: argparse.Namespace) -> int:
             bar.set_postfix_str(name)
             df, meta = collect_scenario(sc, args.participants, args.runs, args.seed, progress=bar)
             path = schema.write(df, paths[name], meta)
-            tqdm.write(f"{path}: {df['episode'].nunique()} synthetic interactions, {len(df)} decisions "
+            runs = f"{meta['episodes']} runs, " if meta["interactions"] != meta["episodes"] else ""
+            tqdm.write(f"{path}: {runs}{meta['interactions']} synthetic interactions, {len(df)} decisions "
                        f"({', '.join(f'{k} {v}' for k, v in meta['outcomes'].items())})", file=sys.stderr)
     return 0
 

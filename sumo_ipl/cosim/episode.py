@@ -42,6 +42,4 @@ def run_episode(scenario: Scenario, planner: Planner, human: HumanDriver, *, set
                              on_decision=on_decision, warmup_s=warmup_s)
     with stepper:
         stepper.reset(seed, setting=setting, intention=intention, initial=initial)
-        while not stepper.done:
-            stepper.step()
-        return stepper.episode()
+        return stepper.run()

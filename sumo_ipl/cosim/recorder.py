@@ -16,7 +16,7 @@ import numpy as np
 
 from ..world.scenario import CarSpec
 from ..world.sumo import CarState
-from ..world.state import human_column
+from ..world.state import human_column, human_role
 
 #: The CarState fields recorded per car, as trace columns ``<prefix>_<name>`` (in trace order).
 _CAR_FIELDS = (("x_m", 0), ("y_m", 1), ("angle_deg", 2), ("speed_mps", 3), ("accel_mps2", 4), ("lane", 5),
@@ -67,9 +67,11 @@ class TraceRecorder:
                     self._sparse_first_row.append(name)
             col[row] = v
 
-    def act(self, action: str, a_r_mps2: float, a_h_mps2: Sequence[float] | None = None) -> None:
-        """End the row with the actions applied from its state (``a_h_mps2``: one per human; None: NaN)."""
-        self._actions.append((action, a_r_mps2, a_h_mps2))
+    def act(self, action: str, a_r_mps2: float, a_h_mps2: Sequence[float] | None = None,
+            held: Sequence[bool] | None = None) -> None:
+        """End the row with the actions applied from its state (``a_h_mps2``: one per human; None: NaN;
+        ``held``: whether the car ahead held that human back on this step; None: no one was)."""
+        self._actions.append((action, a_r_mps2, a_h_mps2, held))
 
     def no_action(self) -> None:
         """End the last row of an episode: no action follows it (replaces one already recorded)."""
@@ -106,10 +108,12 @@ class TraceRecorder:
         late = [k for k in self._sparse if k not in self._sparse_first_row]
         for name in self._sparse_first_row:
             data[name] = self._filled(name)
-        actions, a_r, a_h = _transposed(self._actions, 3)
+        actions, a_r, a_h, held = _transposed(self._actions, 4)
         data["action_R"], data["a_R_mps2"] = list(actions), np.array(a_r, dtype=float)
         for i in range(self.n_humans):
             data[human_column("a_H_mps2", i)] = np.array([math.nan if a is None else a[i] for a in a_h], dtype=float)
+        for i in range(self.n_humans):
+            data[f"{human_role(i)}_held"] = np.array([h is not None and h[i] for h in held], dtype=bool)
         for name in late:
             data[name] = self._filled(name)
         return data

@@ -193,6 +193,18 @@ class EpisodeStepper:
             self._live = False  # an episode broken off mid-step cannot be continued
             raise
 
+    def run(self) -> Episode:
+        """:meth:`step` until :attr:`done`; the finished :meth:`episode`."""
+        while not self.done:
+            self.step()
+        return self.episode()
+
+    @property
+    def drivers(self) -> tuple[HumanDriver, ...]:
+        """This episode's human drivers, one per human in order: ``human`` itself, then a copy of it for
+        each further human (each with its own random stream and intention)."""
+        return tuple(self._drivers)
+
     def episode(self) -> Episode:
         """The finished episode: its trace (with the columns derived from the whole of it) and outcome."""
         if self._episode is None:
@@ -240,8 +252,10 @@ class EpisodeStepper:
         if stopped_too_hard(e.speed_mps, v_r, dt, self._ego.emergency_decel_mps2) and not self.collided:
             self.collided, self.collided_with = True, LANE_END  # (stopped there; the episode ends on this step)
         sim.set_accel(ego_id, a_r, dt)
-        a_h_eff = self._apply_humans() if self.human.external else None  # (SUMO drives the humans: NaN)
-        self.rec.act(self._action_name, a_r, a_h_eff)
+        if self.human.external:
+            self.rec.act(self._action_name, a_r, *self._apply_humans())
+        else:  # (SUMO drives the humans: a_H NaN)
+            self.rec.act(self._action_name, a_r)
 
     def advance(self, collisions: Sequence[Collision]) -> None:
         """Take the row after a SUMO step: its ``collisions`` (any contact of the ego ends the episode,
@@ -511,21 +525,25 @@ class EpisodeStepper:
         self._accel_cmd, self._lane_delta = action.accel_mps2(self._ego), action.lane_delta
         self._action_name = action.value
 
-    def _apply_humans(self) -> list[float]:
+    def _apply_humans(self) -> tuple[list[float], list[bool]]:
         """Apply each policy-driven human's held a_H for one SUMO step (through euler_step, capped behind
-        its leader); NaN for a human that has left. Returns the accelerations applied."""
+        its leader); NaN for a human that has left. Returns the accelerations applied, and for each human
+        whether its leader held it back (the cap was below its own a_H)."""
         sim, dt = self.sim, self._dt
         applied: list[float] = []
+        held: list[bool] = []
         for car, h, a, away, hl in zip(self._cars, self.human_states, self._a_h, self._gone, self.human_leaders):
+            cap = math.inf
+            if hl is not None and not away:
+                cap = float(follow_accel_cap_mps2(hl[0], h.speed_mps, hl[1], dt, car.decel_mps2,
+                                                  car.emergency_decel_mps2))
+            held.append(cap < a)
             if away:
                 applied.append(math.nan)
                 continue
-            if hl is not None:
-                a = min(a, float(follow_accel_cap_mps2(hl[0], h.speed_mps, hl[1], dt, car.decel_mps2,
-                                                       car.emergency_decel_mps2)))
-            applied.append((euler_step(h.speed_mps, a, dt, car.max_speed_mps)[0] - h.speed_mps) / dt)
+            applied.append((euler_step(h.speed_mps, min(a, cap), dt, car.max_speed_mps)[0] - h.speed_mps) / dt)
             sim.set_accel(car.id, applied[-1], dt)
-        return applied
+        return applied, held
 
     def _require_running(self) -> None:
         if self._closed:

@@ -16,7 +16,9 @@ u-interval that lies in the class's interval (exact at rho = 0, where the likeli
 the transition from a bin is the AR(1)'s conditional normal from the bin's centre (error O(1/GRID)).
 The fitted rho maximises the mean log-likelihood per decision over ``RHOS`` on the interactions
 held out of training (the 80/20 split by episode of :mod:`sumo_ipl.demos.train`; whole interactions,
-on the approach and past the point, each row with the probabilities the driver would use).
+on the approach and past the point, each row with the probabilities the driver would use). A row in which
+the car ahead held the human back is not one of its draws: it is left out, and its interaction is split
+there into two sequences.
 
 The GP driver draws a_H = mean_t + std_t z_t with the same AR(1) z at its own inputs (the GP's Gaussian
 on the approach, the past table's past the point), so its rho is fitted by maximum likelihood too, to its
@@ -100,13 +102,18 @@ def row_probs(table: PolicyTable, rows: pd.DataFrame, intention: str) -> np.ndar
 
 
 def _interactions(held_out: dict[str, pd.DataFrame], k: int):
-    """Per intention: its rows in interaction and decision order with their history columns, and each row's
-    interaction number (one numbering over the intentions)."""
+    """Per intention: its rows in interaction and decision order with their history columns, without the
+    rows in which the car ahead held the human back (:func:`schema.answers`), and each row's sequence
+    number (one numbering over the intentions): an interaction's rows, split where such a row was left out
+    (its a_H was not the driver's draw, so the chain of draws is broken there)."""
     n = 0
     for intention, rows in held_out.items():
-        d = schema.with_history(rows.sort_values(["episode", "decision"], kind="stable"), k)
-        ids, index = np.unique(d["episode"].to_numpy(), return_inverse=True)
-        yield intention, d, n + index
+        keys = schema.interaction_keys(rows)
+        d = schema.with_history(rows.sort_values([*keys, "decision"], kind="stable"), k)
+        key, own = d.groupby(keys, sort=False).ngroup().to_numpy(), schema.answers(d)
+        seq = np.cumsum(np.r_[True, (key[1:] != key[:-1]) | ~own[:-1]])[own]
+        ids, index = np.unique(seq, return_inverse=True)
+        yield intention, d[own], n + index
         n += len(ids)
 
 

@@ -4,7 +4,8 @@ Fig. 3 reports the GP's mean squared error of a_H; the planner uses *classes* (d
 accelerate) and their probabilities, so what matters to it is the log-loss of the observed class, in
 nats per decision, on the interactions held out of training (the same 80/20 split by episode as
 ``sumo-ipl train``, per intention), on the approach (both cars before the point). Per scenario,
-intention and subset ("all", and "after a claim": the robot's last action was accelerate):
+intention and subset ("all", and "after a claim": the robot's last action was accelerate), on the rows
+where the human's a_H is its own (not held back by the car ahead of it, :func:`schema.answers`):
 
 - ``floor``: the participant's own distribution, N(intended a_H, its execution noise) over the classes
   (the demonstrations' ``a_H_intended_mps2`` and ``a_H_noise_mps2``; NaN for data without them). No model
@@ -40,16 +41,17 @@ def _nll(p: np.ndarray, cls: np.ndarray) -> np.ndarray:
 
 
 def held_out(df: pd.DataFrame, config: TrainConfig = TrainConfig()) -> dict[str, tuple[pd.DataFrame, pd.DataFrame]]:
-    """Per intention, (training rows, held-out approach rows) of one scenario's demonstrations, split as
-    ``sumo-ipl train`` splits them (same seed, same episodes)."""
+    """Per intention, (training rows, held-out rows) of one scenario's demonstrations on the approach, the
+    human's own answers (:func:`schema.answers`), split as ``sumo-ipl train`` splits them (same seed, same
+    episodes)."""
     out = {}
     for i_int, intention in enumerate(INTENTIONS):
         rows = schema.with_history(df[df["intention"] == intention], config.bins.history_len)
         rng = np.random.default_rng(np.random.SeedSequence([config.seed, i_int]))
         train_eps, _ = split_episodes(rows["episode"].to_numpy(), config.test_fraction, rng)
-        approach = ~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float))
+        approach = ~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float)) & schema.answers(rows)
         is_train = rows["episode"].isin(train_eps).to_numpy()
-        out[intention] = rows[is_train], rows[~is_train & approach]
+        out[intention] = rows[is_train & approach], rows[~is_train & approach]
     return out
 
 
@@ -70,8 +72,7 @@ def log_loss(df: pd.DataFrame, models_dir: str | Path, scenario: str, config: Tr
             floor = class_probs(test["a_H_intended_mps2"].to_numpy(float), test["a_H_noise_mps2"].to_numpy(float), bins)
         else:
             floor = np.full((len(test), bins.n_accel), np.nan)
-        freq = np.bincount(bins.accel_bin(train.loc[~is_past(train["d_H_m"], train["d_R_m"]), "a_H_mps2"]),
-                           minlength=bins.n_accel) / max(1, int((~is_past(train["d_H_m"], train["d_R_m"])).sum()))
+        freq = np.bincount(bins.accel_bin(train["a_H_mps2"]), minlength=bins.n_accel) / max(1, len(train))
         probs = {"floor": floor, "table": policy.probs[i, cells], "gp": class_probs(mean, std, bins),
                  "blind": policy.probs[:, cells].mean(axis=0), "marginal": np.tile(freq, (len(test), 1))}
         claim = hist[:, -2] > bins.accel_mps2[-1] if k else np.zeros(len(test), dtype=bool)

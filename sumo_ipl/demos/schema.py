@@ -1,6 +1,6 @@
 """The public schema of demonstration files (D_H and D_G of section 4.1): columns, validation, I/O.
 
-One row per decision of one interaction (episode). The same rows hold both data sets of the paper:
+One row per decision of one interaction (one human in one episode). The same rows hold both data sets of the paper:
 D_H_i = theta_i + {(x_t, a_R_t, a_H_t)} (the human's data) and D_G_i = {(x_t, a_R_t)} (the
 expert's data, with the robot's discrete action). Files are Parquet or CSV, chosen by extension;
 anyone with real recorded data (a driving simulator, say) writes these columns and trains on them.
@@ -8,21 +8,29 @@ anyone with real recorded data (a driving simulator, say) writes these columns a
 | column | type | unit | meaning |
 |---|---|---|---|
 | ``scenario`` | str | - | task name (``intersection``, ``lane_merge``, ``lane_switch``) |
-| ``episode`` | int | - | interaction id, unique within a scenario |
+| ``episode`` | int | - | run id, unique within a scenario: one interaction per human of the run (``human``, below) |
 | ``participant`` | str | - | who drove the human car |
 | ``intention`` | str | - | ``aggressive`` or ``conservative`` (theta_i) |
-| ``decision`` | int | - | decision index t in the episode: 0, 1, 2, ... consecutive |
+| ``decision`` | int | - | decision index t in the interaction: 0, 1, 2, ... consecutive |
 | ``t_s`` | float | s | time of the decision since the start of the episode |
 | ``d_H_m``, ``d_R_m`` | float | m | each car's distance to the potential colliding point (< 0: past it) |
 | ``v_H_mps``, ``v_R_mps`` | float | m/s | each car's speed |
 | ``a_R_mps2``, ``a_H_mps2`` | float | m/s^2 | each car's mean acceleration over the decision period that starts at t |
 | ``action_R`` | str | - | the robot's discrete action at t (``accelerate``, ``keep``, ``decelerate``, ``switch_left``, ``switch_right``) |
 
-Optional columns are kept but not used for training (e.g. ``setting``). Our synthetic participants
+In a stream every human's rows are its own interaction with the robot: ``episode`` numbers the run and
+the optional ``human`` names the car in it (``human``, ``human2``, ...; default ``human``), so an
+interaction is one (``scenario``, ``episode``, ``human``) and the 80/20 split of training keeps a run's
+humans together. The optional bool ``held`` (default False) marks a decision period in which the car
+ahead of that human held it back (the co-simulation's follow cap, trace column ``human_held``): its a_H is
+not the human's answer to the robot, so the row is kept for the history of the rows after it but is not
+a target of the human's model.
+
+Other optional columns are kept but not used for training (e.g. ``setting``). Our synthetic participants
 also write ``a_H_intended_mps2`` (what the person meant to do at t, before its execution noise) and
 ``a_H_noise_mps2`` (the std of that noise): the participant's own distribution of a_H, the floor of a
 model's log-loss (:mod:`sumo_ipl.demos.prediction`); recorded data need not have them. The history h_t^k of a row is the
-(a_R, a_H) of the k rows before it in its episode, which is why decisions must be consecutive.
+(a_R, a_H) of the k rows before it in its interaction, which is why decisions must be consecutive.
 """
 
 from __future__ import annotations
@@ -41,6 +49,10 @@ COLUMNS: dict[str, str] = {  # name -> kind ("str", "int", "float")
     "t_s": "float", "d_H_m": "float", "d_R_m": "float", "v_H_mps": "float", "v_R_mps": "float",
     "a_R_mps2": "float", "a_H_mps2": "float", "action_R": "str",
 }
+#: Optional columns that training reads, and their default when a file has none.
+OPTIONAL: dict[str, tuple[str, object]] = {"human": ("str", "human"), "held": ("bool", False)}
+#: The columns that identify one interaction of one human with the robot.
+INTERACTION = ["scenario", "episode", "human"]
 STATE_COLUMNS = ("d_H_m", "d_R_m", "v_H_mps", "v_R_mps")  # the paper's x = (d_H, d_R, v_H, v_R)
 FORMATS = (".parquet", ".csv")
 #: Physically possible ranges; values outside almost always mean another unit (km/h, cm, g).
@@ -95,18 +107,44 @@ def validate(df: pd.DataFrame, where: str = "demonstrations") -> pd.DataFrame:
         unknown = sorted(set(out[col]) - set(allowed))
         if unknown:
             raise InputError(f"{where}: column {col} has unknown value(s) {unknown[:3]}; use one of {', '.join(allowed)}")
-    out = out.sort_values(["scenario", "episode", "decision"], kind="stable").reset_index(drop=True)
-    for (sc, ep), g in out.groupby(["scenario", "episode"], sort=False):
+    for col, (kind, default) in OPTIONAL.items():
+        if col not in out.columns:
+            out[col] = default
+        elif kind == "bool":
+            values = out[col].map({True: True, False: False, 1: True, 0: False, "True": True, "False": False})
+            if values.isna().any():
+                i = int(np.flatnonzero(values.isna().to_numpy())[0])
+                raise InputError(f"{where}: column {col} must be True or False (first other at row {i}: "
+                                 f"{out[col].iloc[i]!r}); fix it")
+            out[col] = values.astype(bool)
+        elif out[col].isna().any():
+            raise InputError(f"{where}: column {col} has empty value(s); name every row's car (e.g. human)")
+        else:
+            out[col] = out[col].astype(str)
+    out = out.sort_values([*INTERACTION, "decision"], kind="stable").reset_index(drop=True)
+    for (sc, ep, human), g in out.groupby(INTERACTION, sort=False):
+        which = f"episode {ep} of {sc}" + (f" ({human})" if human != "human" else "")
         if g["intention"].nunique() != 1 or g["participant"].nunique() != 1:
-            raise InputError(f"{where}: episode {ep} of {sc} mixes intentions or participants; "
-                             "the intention is fixed for a whole interaction (give each interaction its own episode id)")
+            raise InputError(f"{where}: {which} mixes intentions or participants; the intention is fixed for "
+                             "a whole interaction (give each interaction its own episode id or human)")
         dec = g["decision"].to_numpy()
         if not np.array_equal(dec, np.arange(len(dec))):
-            raise InputError(f"{where}: decisions of episode {ep} of {sc} are not 0, 1, 2, ... without gaps or "
+            raise InputError(f"{where}: decisions of {which} are not 0, 1, 2, ... without gaps or "
                              "repeats; the history h_t^k is read from the rows before, so keep every decision")
         if np.any(np.diff(g["t_s"].to_numpy()) <= 0):
-            raise InputError(f"{where}: t_s of episode {ep} of {sc} does not increase with decision; fix the times")
+            raise InputError(f"{where}: t_s of {which} does not increase with decision; fix the times")
     return out
+
+
+def interaction_keys(df: pd.DataFrame) -> list[str]:
+    """The columns of :data:`INTERACTION` that ``df`` has (validated rows have all)."""
+    return [c for c in INTERACTION if c in df.columns]
+
+
+def answers(df: pd.DataFrame) -> np.ndarray:
+    """The rows whose a_H is the human's own (not ``held`` back by the car ahead of it): the targets of
+    its model."""
+    return ~df["held"].to_numpy(bool) if "held" in df.columns else np.ones(len(df), dtype=bool)
 
 
 def history_columns(k: int) -> list[str]:
@@ -115,14 +153,14 @@ def history_columns(k: int) -> list[str]:
 
 
 def with_history(df: pd.DataFrame, k: int) -> pd.DataFrame:
-    """Add h_t^k as columns: the (a_R, a_H) of the k previous decisions of each episode, 0 when t < k
+    """Add h_t^k as columns: the (a_R, a_H) of the k previous decisions of each interaction, 0 when t < k
     (the paper's zero padding, section 4.2) -- what :class:`sumo_ipl.world.state.Observation` holds at run time:
     a lane switch's robot entry is the claim it is (:meth:`~sumo_ipl.world.state.RobotAction.history_mps2`)."""
     out = df.copy()
     claims = out["action_R"].isin([RobotAction.SWITCH_LEFT.value, RobotAction.SWITCH_RIGHT.value]) \
         & switch_claims(out["d_H_m"].to_numpy(float), out["d_R_m"].to_numpy(float))
     robot = out["a_R_mps2"].where(~claims, SWITCH_CLAIM_MPS2)
-    grp = out.assign(_robot_hist=robot).groupby(["scenario", "episode"], sort=False)
+    grp = out.assign(_robot_hist=robot).groupby(interaction_keys(out), sort=False)
     for j in range(k, 0, -1):
         for q, col in (("a_R", "_robot_hist"), ("a_H", "a_H_mps2")):
             out[f"{q}_lag{j}"] = grp[col].shift(j).fillna(0.0).to_numpy(float)

@@ -52,8 +52,10 @@ class TrainConfig:
 
 
 def data_hash(df: pd.DataFrame) -> str:
-    """sha256 of the schema columns of ``df`` as canonical CSV (what the models were trained on)."""
-    return hashlib.sha256(df[list(schema.COLUMNS)].to_csv(index=False, float_format="%.9g").encode()).hexdigest()
+    """sha256 of the schema columns of validated ``df`` (with the optional ones training reads) as canonical
+    CSV (what the models were trained on)."""
+    cols = [*schema.COLUMNS, *schema.OPTIONAL]
+    return hashlib.sha256(df[cols].to_csv(index=False, float_format="%.9g").encode()).hexdigest()
 
 
 def split_episodes(episodes: np.ndarray, test_fraction: float, rng: np.random.Generator) -> tuple[set, set]:
@@ -91,8 +93,8 @@ def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[lis
             raise InputError(f"no {intention} interactions for scenario {scenario}; record both intentions")
         rng = np.random.default_rng(np.random.SeedSequence([config.seed, i_int]))
         train_eps, test_eps = split_episodes(rows["episode"].to_numpy(), config.test_fraction, rng)
-        # the GP learns the approach; rows with a car past the point go to the past table
-        approach = ~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float))
+        # the GP learns the human's own answers on the approach; rows with a car past the point go to the past table
+        approach = ~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float)) & schema.answers(rows)
         is_train = rows["episode"].isin(train_eps).to_numpy()
         is_test = ~is_train & approach
         pick = np.flatnonzero(is_train & approach)
@@ -105,6 +107,12 @@ def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[lis
             tasks.append({"scenario": scenario, "intention": intention, "k": k, "X": X[pick], "y": y[pick],
                           "X_test": X[is_test], "y_test": y[is_test], "seed": config.seed})
     return tasks, train_rows, test_rows
+
+
+def _a_h_range(rows: pd.DataFrame) -> list[float]:
+    """[min, max] of the human's own a_H [m/s^2] (its answers, :func:`schema.answers`)."""
+    a = rows.loc[schema.answers(rows), "a_H_mps2"]
+    return [float(a.min()), float(a.max())]
 
 
 def past_table(df: pd.DataFrame, bins: Bins) -> tuple[np.ndarray, np.ndarray]:
@@ -124,7 +132,7 @@ def past_table(df: pd.DataFrame, bins: Bins) -> tuple[np.ndarray, np.ndarray]:
     yield) do not teach it. Taught by them, a slow human past the point went on braking (P(decelerate)
     0.85 below 1 m/s in the lane merge), so a table human that slowed there stopped for good and held up
     every car behind it (issue 17)."""
-    past = df[df["d_H_m"].to_numpy(float) < 0]
+    past = df[(df["d_H_m"].to_numpy(float) < 0) & schema.answers(df)]
     a, v_mps = past["a_H_mps2"].to_numpy(float), past["v_H_mps"].to_numpy(float)
     v = bins.speed_bin(v_mps)
     counts = np.bincount(v, minlength=bins.n_speed) if len(v) else np.zeros(bins.n_speed, int)
@@ -143,7 +151,7 @@ def class_accel(df: pd.DataFrame, bins: Bins) -> np.ndarray:
     (of the training interactions, on the approach, both intentions pooled) in that class and speed bin
     (:mod:`sumo_ipl.intention.tables`). A (speed bin, class) with fewer than 5 rows takes the class's mean over
     all speed bins; a class with none, its bin's representative point (:func:`cells.bin_points`)."""
-    rows = df[~is_past(df["d_H_m"].to_numpy(float), df["d_R_m"].to_numpy(float))]
+    rows = df[~is_past(df["d_H_m"].to_numpy(float), df["d_R_m"].to_numpy(float)) & schema.answers(df)]
     a = rows["a_H_mps2"].to_numpy(float)
     v, c = bins.speed_bin(rows["v_H_mps"].to_numpy(float)), bins.accel_bin(a)
     fallback = cells.bin_points(np.array([]), bins.accel_mps2, lower_open=True)
@@ -163,7 +171,7 @@ def class_counts(rows: dict[str, pd.DataFrame], bins: Bins) -> np.ndarray:
     out = np.zeros((len(INTENTIONS), bins.n_cells, bins.n_accel))
     for i, intention in enumerate(INTENTIONS):
         d = schema.with_history(rows[intention], bins.history_len)
-        d = d[~is_past(d["d_H_m"].to_numpy(float), d["d_R_m"].to_numpy(float))]
+        d = d[~is_past(d["d_H_m"].to_numpy(float), d["d_R_m"].to_numpy(float)) & schema.answers(d)]
         cell = bins.cell(*(d[c].to_numpy(float) for c in schema.STATE_COLUMNS),
                          d[schema.history_columns(bins.history_len)].to_numpy(float))
         np.add.at(out[i], (cell, bins.accel_bin(d["a_H_mps2"].to_numpy(float))), 1.0)
@@ -238,13 +246,12 @@ def train(data: dict[str, pd.DataFrame], actions: dict[str, tuple[RobotAction, .
         points = cells.cell_points(config.bins, rows[~is_past(rows["d_H_m"].to_numpy(float),
                                                               rows["d_R_m"].to_numpy(float))])
         common = {"scenario": sc, "data_sha256": data_hash(df), "sumo_ipl_version": version("sumo-ipl"),
-                  "n_interactions": int(df["episode"].nunique()), "n_rows": int(len(df)),
+                  "n_interactions": int(df.groupby(schema.interaction_keys(df)).ngroups), "n_rows": int(len(df)),
                   "train": config.to_dict(), "synthetic": bool((data_meta or {}).get(sc, {}).get("synthetic", False))}
         policy_meta = {**common, "k": k_model, "cell_points": points,
                        "kernel": {i: models[i].params_ for i in INTENTIONS},
                        "y_mean_mps2": {i: models[i].y_mean_ for i in INTENTIONS},
-                       "a_H_range_mps2": {i: [float(train_rows[sc][i]["a_H_mps2"].min()),
-                                              float(train_rows[sc][i]["a_H_mps2"].max())] for i in INTENTIONS},
+                       "a_H_range_mps2": {i: _a_h_range(train_rows[sc][i]) for i in INTENTIONS},
                        "gp_file": f"{sc}.gp.npz"}
         policy_path, safe_path = model_paths(models_dir, sc)
         policy = policy_table(models, config.bins, points, policy_meta, past_table(rows, config.bins),
