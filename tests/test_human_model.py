@@ -228,7 +228,7 @@ def test_table_human_does_what_the_planner_predicts_with_the_tables_class_probab
     t, bins = h.table, h.table.bins
     p = t.probs[h.i, int(bins.cell(12.0, 12.0, 3.0, 3.0, bins.padded_history(())))]
     a = np.array([h.act(obs) for _ in range(6000)])
-    values = t.class_accel_mps2[int(bins.speed_bin(3.0))]
+    values = t.class_accel(12.0, 3.0)
     assert set(np.unique(a)) <= set(values)
     freq = np.array([(a == v).mean() for v in values])
     assert np.abs(freq - p).max() < 0.03, (freq, p)
@@ -253,7 +253,7 @@ def test_table_human_streaks_last_with_the_correlation_but_keep_the_tables_proba
         t, bins = h.table, h.table.bins
         p = t.probs[h.i, int(bins.cell(40.0, 25.0, 5.0, 3.0, bins.padded_history(())))]
         a = np.array([h.act(obs) for _ in range(6000)])
-        values = t.class_accel_mps2[int(bins.speed_bin(5.0))]
+        values = t.class_accel(40.0, 5.0)
         assert np.abs(np.array([(a == v).mean() for v in values]) - p).max() < 0.04
         same[rho] = float(np.mean(a[1:] == a[:-1]))
     assert same[0.8] > same[0.0] + 0.1, same

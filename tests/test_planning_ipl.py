@@ -224,7 +224,9 @@ def test_a_doomed_decision_clears_a_crossing_it_cannot_stop_before_unless_the_hu
     p = PLANNERS["ipl"]()  # the shipped tables
     p.reset(sc, np.random.default_rng(0))
     cm = p.humans_[0].model.cm
-    ahead, inside = obs(sc, 9.74, 3.67, 7.44, 8.33), obs(sc, 0.0, 3.5, 4.0, 5.0)  # human to enter / in it
+    # human to enter (run 98's ego with the human 2.2 m nearer: where the shipped model dooms every action
+    # since a class's acceleration depends on the human's distance too) / in it
+    ahead, inside = obs(sc, 7.5, 3.67, 7.44, 8.33), obs(sc, 0.0, 3.5, 4.0, 5.0)
     for o in (ahead, inside):
         q, _ = p.q_values(o)
         assert max(q.values()) < -0.5 * p.reward.collision  # doomed in the model
@@ -455,7 +457,7 @@ def test_the_lane_switch_is_a_probe_weighted_by_its_own_p_g(scenarios, d_h, clai
     a_r = SWITCH_CLAIM_MPS2 if claims else 0.0
     want = sum(float(b @ root[:, c]) * float(reward_bonus(b, probs[ix.cell(dh[c], dr[1], vh[c], vr[1],
                                                                           [0.0, 0.0, a_r, a_h])]))
-               for c, a_h in enumerate(h.policy.class_accel_mps2[np.searchsorted(ix.speed_edges, 5.0, "right")]))
+               for c, a_h in enumerate(h.policy.class_accel(d_h, 5.0)))
     q, extra = p.q_values(o)
     goal = sc.goal_switch
     assert (want > 0.05) == claims  # the synthetic humans answer a claim only (and a near robot)

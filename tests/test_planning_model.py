@@ -178,8 +178,8 @@ class _Hold(Planner):
 def test_one_decision_predicted_by_the_search_is_what_sumo_does(scenarios, net):
     """Issue 17: the search's model is the simulated car. One decision period in SUMO, the robot holding
     each speed action and the human doing what the model predicts for each class (the table's class
-    acceleration at its speed bin): both cars' distances to the point and speeds after every SUMO step
-    match the search's prediction (:func:`predict_motion`) to 1e-6 m and m/s."""
+    acceleration at its distance and speed bins): both cars' distances to the point and speeds after every
+    SUMO step match the search's prediction (:func:`predict_motion`) to 1e-6 m and m/s."""
     from sumo_ipl import cosim
     from sumo_ipl.humans.base import HumanDriver
     from sumo_ipl.planners.search import PairModels, SearchConfig, SearchModel, predict_motion
@@ -189,8 +189,9 @@ def test_one_decision_predicted_by_the_search_is_what_sumo_does(scenarios, net):
 
     sc = scenarios[net]
     bins = Bins()
-    # a table whose classes mean different things at different speeds (what a learned one holds)
-    class_accel = np.array([[-0.6, 0.0, 0.7], [-1.3, 0.05, 1.4], [-0.9, -0.1, 0.8]])
+    # a table whose classes mean different things at different distances and speeds (what a learned one holds)
+    by_speed = np.array([[-0.6, 0.0, 0.7], [-1.3, 0.05, 1.4], [-0.9, -0.1, 0.8]])
+    class_accel = by_speed[None] * np.array([1.5, 1.0, 0.5])[:, None, None]  # (distance, speed, class)
     policy = synthetic_policy(bins)
     model = PairModels.of([SearchModel(ConflictModel.from_scenario(sc), TableIndex.from_bins(bins),
                                        np.ascontiguousarray(policy.probs.transpose(1, 0, 2)), np.ones((bins.n_states, 3)),
@@ -199,8 +200,8 @@ def test_one_decision_predicted_by_the_search_is_what_sumo_does(scenarios, net):
     spd = sc.steps_per_decision
     pred_vr, pred_dr, pred_vh, pred_dh = predict_motion(model, start.d_H_m, start.d_R_m, start.v_H_mps,
                                                         start.v_R_mps, spd)
-    # the speed bin is the human's at the decision, as in the search: middle [1, 5) here
-    assert int(bins.speed_bin(start.v_H_mps)) == 1
+    # the bins are the human's at the decision, as in the search: far [20, inf) and middle [1, 5) here
+    assert (int(bins.distance_bin(start.d_H_m)), int(bins.speed_bin(start.v_H_mps))) == (2, 1)
 
     class Predicted(HumanDriver):
         name = "predicted"
@@ -209,7 +210,7 @@ def test_one_decision_predicted_by_the_search_is_what_sumo_does(scenarios, net):
             self.c = c
 
         def act(self, obs):
-            return float(class_accel[int(bins.speed_bin(obs.v_h_mps)), self.c])
+            return float(class_accel[int(bins.distance_bin(obs.d_h_m)), int(bins.speed_bin(obs.v_h_mps)), self.c])
 
     for i, action in enumerate(SPEED_ACTIONS):
         for c in range(3):

@@ -47,7 +47,7 @@ class SyntheticHuman(HumanDriver):
         bins = self.table.bins
         cell = int(bins.cell(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, bins.padded_history(obs.history)))
         c = int(self.rng.choice(3, p=self.table.probs[self.i, cell]))
-        return float(self.table.class_accel_mps2[int(bins.speed_bin(obs.v_h_mps)), c])  # as the search moves it
+        return float(self.table.class_accel(obs.d_h_m, obs.v_h_mps)[c])  # as the search moves it
 
 
 @pytest.mark.parametrize("net", NAMES)

@@ -147,21 +147,27 @@ def past_table(df: pd.DataFrame, bins: Bins) -> tuple[np.ndarray, np.ndarray]:
 
 
 def class_accel(df: pd.DataFrame, bins: Bins) -> np.ndarray:
-    """What each acceleration class means [m/s^2], by the human's speed bin: the mean a_H of the rows
-    (of the training interactions, on the approach, both intentions pooled) in that class and speed bin
-    (:mod:`sumo_ipl.intention.tables`). A (speed bin, class) with fewer than 5 rows takes the class's mean over
-    all speed bins; a class with none, its bin's representative point (:func:`cells.bin_points`)."""
+    """What each acceleration class means [m/s^2], by the human's distance and speed bins: the mean a_H of
+    the rows (of the training interactions, on the approach, the human's own answers, both intentions
+    pooled) in that class and bins (:mod:`sumo_ipl.intention.tables`). A (bins, class) with fewer than 5
+    rows takes the class's mean at that speed bin over all distances, then over everything; a class with
+    none, its bin's representative point (:func:`cells.bin_points`). Shape (n_distance, n_speed, n_accel)."""
     rows = df[~is_past(df["d_H_m"].to_numpy(float), df["d_R_m"].to_numpy(float)) & schema.answers(df)]
     a = rows["a_H_mps2"].to_numpy(float)
-    v, c = bins.speed_bin(rows["v_H_mps"].to_numpy(float)), bins.accel_bin(a)
+    d, v = bins.distance_bin(rows["d_H_m"].to_numpy(float)), bins.speed_bin(rows["v_H_mps"].to_numpy(float))
+    c = bins.accel_bin(a)
     fallback = cells.bin_points(np.array([]), bins.accel_mps2, lower_open=True)
-    out = np.empty((bins.n_speed, bins.n_accel))
+
+    def mean(pick: np.ndarray, otherwise: float) -> float:
+        return float(a[pick].mean()) if pick.sum() >= 5 else otherwise
+
+    out = np.empty((bins.n_distance, bins.n_speed, bins.n_accel))
     for j in range(bins.n_accel):
-        in_class = c == j
-        pooled = float(a[in_class].mean()) if in_class.sum() >= 5 else float(fallback[j])
+        pooled = mean(c == j, float(fallback[j]))
         for i in range(bins.n_speed):
-            pick = in_class & (v == i)
-            out[i, j] = float(a[pick].mean()) if pick.sum() >= 5 else pooled
+            at_speed = mean((c == j) & (v == i), pooled)
+            for k in range(bins.n_distance):
+                out[k, i, j] = mean((c == j) & (v == i) & (d == k), at_speed)
     return out
 
 

@@ -38,7 +38,7 @@ def synthetic_policy(bins: Bins = Bins(), brake_mps2: float = BRAKE_MPS2, spread
 def synthetic_class_accel(bins: Bins = Bins(), brake_mps2: float = BRAKE_MPS2) -> np.ndarray:
     """What each class means for the synthetic humans, at every speed: they brake at ``brake_mps2``;
     "accelerate" (which they never choose) is taken as +1 m/s^2."""
-    return np.tile([brake_mps2, 0.0, 1.0], (bins.n_speed, 1))
+    return np.tile([brake_mps2, 0.0, 1.0], (bins.n_distance, bins.n_speed, 1))
 
 
 def synthetic_safe(bins: Bins = Bins(), lane_switch: bool = False, n_demo: float = 50.0) -> SafeTable:

@@ -13,8 +13,11 @@ the intention no longer shows, so those states have their own small table, poole
 intentions and indexed by the human's speed bin only: ``past_mean_mps2``, ``past_std_mps2`` and
 ``past_probs`` (the 3^8 layout of the approach is kept; "past" never shares the "near" cells).
 
-What a class means in m/s^2 (``class_accel_mps2``, by the human's speed bin): the mean realised a_H of
-the training demonstrations that fall in each class, both intentions pooled. The planner's search moves
+What a class means in m/s^2 (``class_accel_mps2``, by the human's distance and speed bins): the mean
+realised a_H of the training demonstrations that fall in each class, both intentions pooled. By distance
+too, because a class means different things at different distances: 20 m from the point a yielding human
+brakes hard, far back in a stream a "decelerate" is a cruising car's wobble (pooled over the distances,
+the streams' decelerate meant -0.6 m/s^2, too little to yield with). The planner's search moves
 a predicted human by these (:mod:`sumo_ipl.planners.search`), so a predicted "decelerate" slows the car
 as the demonstrated humans slowed, not at a fixed rate. Pooled over the intentions, because the intention
 shows in *which* class a human chooses (``probs``); pooling keeps each predicted human's motion a function
@@ -42,7 +45,7 @@ from ..files import atomic_text, atomic_write, check_input
 from .table_format import parse_meta
 from ..world.state import INTENTIONS, RobotAction
 
-FORMAT_VERSION = 3  # 3: class_accel_mps2
+FORMAT_VERSION = 4  # 3: class_accel_mps2; 4: by distance and speed bin
 PRIOR_ALPHA = 0.05
 PRIOR_BETA = 5.0
 
@@ -76,14 +79,16 @@ class PolicyTable:
     past_std_mps2: np.ndarray  # (n_speed,)
     past_probs: np.ndarray  # (n_speed, n_accel_bins)
     meta: dict = field(default_factory=dict)
-    #: (n_speed, n_accel_bins): the mean a_H [m/s^2] of each class by the human's speed bin (module docstring)
+    #: (n_distance, n_speed, n_accel_bins): the mean a_H [m/s^2] of each class by the human's distance and
+    #: speed bins (module docstring)
     class_accel_mps2: np.ndarray = field(kw_only=True)
 
     def __post_init__(self):
         n_i, n_c, n_a, n_v = len(self.intentions), self.bins.n_cells, self.bins.n_accel, self.bins.n_speed
+        n_d = self.bins.n_distance
         for name, shape in (("mean_mps2", (n_i, n_c)), ("std_mps2", (n_i, n_c)), ("probs", (n_i, n_c, n_a)),
                             ("past_mean_mps2", (n_v,)), ("past_std_mps2", (n_v,)), ("past_probs", (n_v, n_a)),
-                            ("class_accel_mps2", (n_v, n_a))):
+                            ("class_accel_mps2", (n_d, n_v, n_a))):
             arr = getattr(self, name)
             if arr.shape != shape:
                 raise ModelError(f"policy table {name} has shape {arr.shape}, expected {shape} for its bins; retrain")
@@ -98,10 +103,15 @@ class PolicyTable:
     @property
     def expected_mps2(self) -> np.ndarray:
         """(n_intentions, n_cells): the mean a_H [m/s^2] the table's class probabilities imply, each class
-        meaning ``class_accel_mps2`` at the cell's human speed bin (what the planner and the table human use;
-        ``mean_mps2`` is the GP's, the prior of the probabilities)."""
-        v_bin = np.unravel_index(np.arange(self.bins.n_cells), self.bins.cell_shape)[2]
-        return np.sum(self.probs * self.class_accel_mps2[v_bin][None], axis=-1)
+        meaning ``class_accel_mps2`` at the cell's human distance and speed bins (what the planner and the
+        table human use; ``mean_mps2`` is the GP's, the prior of the probabilities)."""
+        cell = np.unravel_index(np.arange(self.bins.n_cells), self.bins.cell_shape)
+        return np.sum(self.probs * self.class_accel_mps2[cell[0], cell[2]][None], axis=-1)
+
+    def class_accel(self, d_h_m, v_h_mps) -> np.ndarray:
+        """What each class means [m/s^2] at the human's distance ``d_h_m`` and speed ``v_h_mps`` (their bins;
+        past the point, d < 0, is the "near" bin): shape (..., n_accel)."""
+        return self.class_accel_mps2[self.bins.distance_bin(d_h_m), self.bins.speed_bin(v_h_mps)]
 
     def gaussian(self, intention_index: int, d_h_m: float, d_r_m: float, v_h_mps: float, v_r_mps: float,
                  history_flat) -> tuple[float, float]:

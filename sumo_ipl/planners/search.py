@@ -25,7 +25,7 @@ level.
 The model's physics is the simulated cars'. The robot's accelerate / keep / decelerate are its vType's
 +accel / 0 / -decel (:meth:`sumo_ipl.world.state.RobotAction.accel_mps2`, held through the same Euler update
 the co-simulation hands to SUMO). A predicted human class moves the human by what that class meant in the
-demonstrations at the human's current speed bin (the policy table's ``class_accel_mps2``), so its
+demonstrations at the human's current distance and speed bins (the policy table's ``class_accel_mps2``), so its
 predicted braking is as hard as the demonstrated humans' braking, not a fixed rate; it depends on the
 human's own state only, which keeps the tree factored (robot states x human states). A test runs one
 decision in SUMO with the human doing what the model predicts and compares both cars' positions and
@@ -163,7 +163,7 @@ class SearchModel:
     probs: np.ndarray  # (n_cells, n_intentions, 3)
     guide_speed: np.ndarray  # (n_states, 3): p_G of the speed actions (ones for IPL)
     past_probs: np.ndarray  # (n_speed, 3): a car past the point, by the human's speed bin (both intentions)
-    class_accel: np.ndarray  # (n_speed, 3): a predicted class's acceleration [m/s^2], by the human's speed bin
+    class_accel: np.ndarray  # (n_distance, n_speed, 3): a predicted class's acceleration [m/s^2], by the human's bins
     reward: Reward
     config: SearchConfig
     beta: float
@@ -206,7 +206,7 @@ class PairModels:
     probs: np.ndarray  # (n_intentions, n_tables * n_cells, 3): intention first, each plane contiguous
     guide_speed: np.ndarray  # (n_tables * n_states, 3)
     past_probs: np.ndarray  # (n_tables * n_speed, 3)
-    class_accel: np.ndarray  # (n_tables * n_speed, 3)
+    class_accel: np.ndarray  # (n_tables * n_distance * n_speed, 3)
     state_offset: np.ndarray  # (P, 1) int
     speed_offset: np.ndarray  # (P, 1) int
     reward: Reward
@@ -242,12 +242,14 @@ class PairModels:
             which.append(t)
         which = np.array(which, dtype=np.int64)[:, None]
         n_states, n_speed = first.guide_speed.shape[0], first.past_probs.shape[0]
+        n_dv = n_speed * first.index.n_d
         cms = [m.cm for m in models]
         out = cls(ConflictModel.stack(cms, 1), ConflictModel.stack(cms, 3),
                   first.index, np.ascontiguousarray(np.concatenate([m.probs for m in tables]).transpose(1, 0, 2)),
                   np.concatenate([m.guide_speed for m in tables]), np.concatenate([m.past_probs for m in tables]),
-                  np.concatenate([m.class_accel for m in tables]), which * n_states, which * n_speed, first.reward, first.config,
-                  first.beta, np.concatenate([_guide_switch(m) for m in tables]))
+                  np.concatenate([np.reshape(m.class_accel, (n_dv, 3)) for m in tables]), which * n_states,
+                  which * n_speed, first.reward, first.config, first.beta,
+                  np.concatenate([_guide_switch(m) for m in tables]))
         for k in range(len(first.config.level_decisions)):  # a full tree: 3^k robot and human states per pair
             out.motion_rows(3 ** k, 3 ** k)
         return out
@@ -266,10 +268,13 @@ class PairModels:
             self._rows[key] = (a, brakes, v_max)
         return self._rows[key]
 
-    def human_accel(self, vh: np.ndarray) -> np.ndarray:
-        """The predicted human's acceleration per class (P * n_h, 3) [m/s^2] at speeds ``vh`` (P, n_h): what
-        each class means at the speed bin of each human state, in each pair's own table."""
-        return self.class_accel[(np.searchsorted(self.index.speed_edges, vh, "right") + self.speed_offset).reshape(-1)]
+    def human_accel(self, dh: np.ndarray, vh: np.ndarray) -> np.ndarray:
+        """The predicted human's acceleration per class (P * n_h, 3) [m/s^2] at distances ``dh`` and speeds
+        ``vh`` (P, n_h): what each class means at the distance and speed bins of each human state, in each
+        pair's own table (its rows start at ``speed_offset * n_d``: n_d rows of n_v per table)."""
+        ix = self.index
+        row = np.searchsorted(ix.distance_edges, dh, "right") * ix.n_v + np.searchsorted(ix.speed_edges, vh, "right")
+        return self.class_accel[(row + self.speed_offset * ix.n_d).reshape(-1)]
 
 
 @dataclass(frozen=True)
@@ -299,7 +304,7 @@ def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None):
     (integrated apart: the human has no leader here)."""
     (p, n_r), n_h = dr.shape, dh.shape[1]
     a_r, brakes, v_max = model.motion_rows(n_r, n_h)
-    a_h = model.human_accel(vh)
+    a_h = model.human_accel(dh, vh)
     if leader is not None:
         n, room = p * n_r, dr.reshape(-1, 1) if model.cm.kind == LANE_SWITCH else None
         v_r, x_r = euler_steps(vr.reshape(-1, 1), a_r, steps, model.cm.dt_s, v_max[:n], room,
