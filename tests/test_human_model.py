@@ -394,3 +394,23 @@ def test_a_slow_table_human_past_the_point_is_not_predicted_to_stay_stopped():
     for name in ("intersection", "lane_merge", "lane_switch"):
         table = load_policy(ROOT / "models" / f"{name}.policy.npz")
         assert np.all(table.past_probs[:, 2] >= table.past_probs[:, 0]), (name, table.past_probs)
+
+
+def test_what_a_class_means_is_measured_per_distance_and_speed_bin_with_fallbacks():
+    """class_accel: the mean a_H of a class's rows in each (distance, speed) bin; a bin with fewer than 5
+    rows falls back to its speed bin's mean over all distances, then to the class's over everything, and a
+    held row (its leader's doing) is not counted."""
+    from sumo_ipl.demos.train import class_accel
+
+    def rows(d_h, a, n, held=False):
+        return pd.DataFrame({"d_H_m": d_h, "d_R_m": 30.0, "v_H_mps": 3.0, "a_H_mps2": [a] * n, "held": held})
+
+    df = pd.concat([rows(10.0, -1.5, 6), rows(40.0, -0.4, 6), rows(40.0, -9.0, 20, held=True),
+                    rows(40.0, 0.0, 5), rows(40.0, 1.0, 5)], ignore_index=True)
+    bins = Bins()
+    out = class_accel(df, bins)
+    assert out.shape == (3, 3, 3)
+    mid, far, near, speed = 1, 2, 0, int(bins.speed_bin(3.0))
+    assert out[mid, speed, 0] == pytest.approx(-1.5) and out[far, speed, 0] == pytest.approx(-0.4)
+    assert out[near, speed, 0] == pytest.approx(-0.95)  # (no rows near: the speed bin's, all distances)
+    assert out[far, 2, 0] == pytest.approx(-0.95) and out[mid, speed, 2] == pytest.approx(1.0)  # the class's
