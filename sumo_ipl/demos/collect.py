@@ -5,9 +5,10 @@ x 2 = 160 interactions per task, section 4.1; ours defaults to 40 participants, 
 policy table's class probabilities count each cell's demonstrations). Runs alternate between the scenario's "safe" and
 "unsafe" initial-state ranges. In a stream every human of a run is a copy of the run's person, each with
 its own random stream, and each is an interaction of its own. Each decision row of an episode's trace
-becomes one demonstration row per human (:mod:`sumo_ipl.demos.schema`): x_t, and a_R_t, a_H_t = the realised mean accelerations over
-the decision period that starts at t -- exactly the pair the co-simulation puts into the history
-at the next decision, so a learned human sees at run time what it was trained on.
+becomes one demonstration row per human (:mod:`sumo_ipl.demos.schema`): x_t, and a_R_t, a_H_t = the
+realised mean accelerations over the decision period that starts at t -- exactly the pair the
+co-simulation puts into the history at the next decision, so a learned human sees at run time what it
+was trained on.
 """
 
 from __future__ import annotations

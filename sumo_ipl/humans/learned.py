@@ -146,10 +146,10 @@ class _LearnedHuman(HumanDriver):
 class TableHuman(_LearnedHuman):
     """Drives by the policy table as the planner models it: at each decision a class with the table's
     probabilities for its intention and cell (the past table once a car is past the point), and the
-    acceleration that class means at its distance and speed bins (``class_accel_mps2``), so that it does exactly what the
-    planner's search predicts (issue 17). The class is drawn by inverse CDF from the AR(1) draw z_t,
-    u = Phi(z_t): each decision has the table's class distribution, and a cautious or bold streak lasts
-    a few seconds. ``noise="aleatoric"`` instead draws a_H ~ N(mean[theta, cell], s^2) with the GP's noise std
+    acceleration that class means at its distance and speed bins (``class_accel_mps2``), so that it does
+    exactly what the planner's search predicts (issue 17). The class is drawn by inverse CDF from the AR(1)
+    draw z_t, u = Phi(z_t): each decision has the table's class distribution, and a cautious or bold streak
+    lasts a few seconds. ``noise="aleatoric"`` instead draws a_H ~ N(mean[theta, cell], s^2) with the GP's noise std
     (a smoother driver, which the planner's class probabilities no longer describe).
     """
 
