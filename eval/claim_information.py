@@ -40,12 +40,14 @@ APPROACH_M = 5.0
 
 def kinds(d: pd.DataFrame, bins: Bins = Bins()) -> dict[str, tuple[float, int]]:
     """(KL, rows) of each kind of decision of the module docstring."""
-    d = d.sort_values([*schema.INTERACTION, "decision"]).copy()
+    keys = schema.interaction_keys(d)
+    d = d.sort_values([*keys, "decision"]).copy()
     claim = (d["a_R_mps2"] > bins.accel_mps2[-1]) | d["action_R"].str.startswith("switch")
-    shifted = {j: claim.groupby([d[c] for c in schema.INTERACTION]).shift(j) for j in (1, 2, 3, 4)}  # j decisions back
+    shifted = {j: claim.groupby([d[c] for c in keys]).shift(j) for j in (1, 2, 3, 4)}  # j decisions back
     back = {j: s.fillna(False).astype(bool) for j, s in shifted.items()}  # (none before the first decision)
     d["h"] = np.digitize(d["a_H_mps2"], [bins.accel_mps2[0], bins.accel_mps2[-1]])
-    near = (d["d_R_m"] > APPROACH_M) & (d["d_H_m"] > APPROACH_M)
+    # (the human's own answers: a row its leader held back is not one)
+    near = (d["d_R_m"] > APPROACH_M) & (d["d_H_m"] > APPROACH_M) & schema.answers(d)
     recent, earlier = back[1] | back[2], back[3] | back[4]
     masks = {"right after a claim": back[1],
              "waiting 1.5-2 s after a claim": ~recent & earlier,

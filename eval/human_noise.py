@@ -65,7 +65,8 @@ def gp_residual_lag1(d: pd.DataFrame, sc) -> dict[str, float]:
         X, y = design(rows, int(meta["k"]))
         mean, std = gp.predict(X)
         z = (y - mean) / std
-        approach = ~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float))
+        # (on the approach, the human's own answers: not held back by the car ahead)
+        approach = ~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float)) & schema.answers(rows)
         i = _consecutive(rows)
         i = i[approach[i] & approach[i + 1]]
         out[intention] = float(np.corrcoef(z[i], z[i + 1])[0, 1])

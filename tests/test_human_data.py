@@ -132,11 +132,19 @@ def test_rows_held_back_by_the_car_ahead_are_history_but_not_targets(demos):
 
     df = schema.validate(demos[0].drop(columns=["held", "human"]))
     assert not df["held"].any() and (df["human"] == "human").all()
+    from sumo_ipl.intention.tables import is_past
+
     bins, rows = Bins(), {i: df[df["intention"] == i] for i in ("aggressive", "conservative")}
     held = {i: r.assign(held=r["decision"] == 1) for i, r in rows.items()}
-    n, n_held = class_counts(rows, bins).sum(), class_counts(held, bins).sum()
-    assert 0 < n - n_held <= sum(int((r["decision"] == 1).sum()) for r in rows.values())
-    h = schema.with_history(held["aggressive"], 1)
-    assert (h.loc[h["decision"] == 2, "a_H_lag1"].to_numpy() == h.loc[h["decision"] == 1, "a_H_mps2"].to_numpy()).all()
+    # what the held rows add, each in its own cell (its history from the rows before it): exactly the difference
+    gone = np.zeros((2, bins.n_cells, bins.n_accel))
+    for j, r in enumerate(rows.values()):
+        h = schema.with_history(r, bins.history_len)
+        h = h[(h["decision"] == 1) & ~is_past(h["d_H_m"], h["d_R_m"])]
+        cell = bins.cell(*(h[c].to_numpy(float) for c in schema.STATE_COLUMNS),
+                         h[schema.history_columns(bins.history_len)].to_numpy(float))
+        np.add.at(gone[j], (cell, bins.accel_bin(h["a_H_mps2"].to_numpy(float))), 1.0)
+    assert gone.sum() > 0
+    np.testing.assert_array_equal(class_counts(rows, bins) - class_counts(held, bins), gone)
     with pytest.raises(InputError, match="held must be True or False"):
         schema.validate(df.assign(held="maybe"))

@@ -413,4 +413,5 @@ def test_what_a_class_means_is_measured_per_distance_and_speed_bin_with_fallback
     mid, far, near, speed = 1, 2, 0, int(bins.speed_bin(3.0))
     assert out[mid, speed, 0] == pytest.approx(-1.5) and out[far, speed, 0] == pytest.approx(-0.4)
     assert out[near, speed, 0] == pytest.approx(-0.95)  # (no rows near: the speed bin's, all distances)
-    assert out[far, 2, 0] == pytest.approx(-0.95) and out[mid, speed, 2] == pytest.approx(1.0)  # the class's
+    assert out[far, 2, 0] == pytest.approx(-0.95)  # (no rows at that speed: the class's over everything)
+    assert out[mid, speed, 2] == pytest.approx(1.0)  # (none in that bin: the speed bin's, all distances)

@@ -234,6 +234,8 @@ def test_a_doomed_decision_clears_a_crossing_it_cannot_stop_before_unless_the_hu
         assert o.v_r_mps ** 2 / (2 * cm.ego_decel_mps2) > o.d_r_m - cm.ego_front_m  # too late to stop
     assert p.plan(ahead).action is RobotAction.ACCELERATE
     assert p.plan(inside).action is RobotAction.DECELERATE
+    # at run 98's own state the model itself now clears (braking is -903, going -737): no rule is needed
+    assert p.plan(obs(sc, 9.74, 3.67, 7.44, 8.33)).action is RobotAction.ACCELERATE
     # a state with a safe action is the search's alone
     free = obs(sc, 30.0, 20.0, 3.0, 5.0)
     q_free, _ = p.q_values(free)

@@ -38,10 +38,10 @@ class TraceRecorder:
         self._states: dict[str, list[CarState]] = {p: [] for p in self.cars}
         self._car_lists = list(self._states.values())  # ego first, then the humans, as ``cars``
         # one tuple per row: (decision, ego_lateral_m, collision, at_goal), the (d_H, d_R) of every human,
-        # and (action_R, a_R_mps2, the a_H of every human or None)
+        # and (action_R, a_R_mps2, the a_H of every human or None, whether each was held back or None)
         self._flags: list[tuple[int, float, bool, bool]] = []
         self._distances: list[Sequence[tuple[float, float]]] = []
-        self._actions: list[tuple[str, float, Sequence[float] | None]] = []
+        self._actions: list[tuple[str, float, Sequence[float] | None, Sequence[bool] | None]] = []
         self._sparse: dict[str, dict[int, float]] = {}  # name -> {row: value}, in order of first appearance
         self._sparse_first_row: list[str] = []  # sparse columns on row 0: they come before the actions
         self.rows = 0

@@ -528,20 +528,23 @@ class EpisodeStepper:
     def _apply_humans(self) -> tuple[list[float], list[bool]]:
         """Apply each policy-driven human's held a_H for one SUMO step (through euler_step, capped behind
         its leader); NaN for a human that has left. Returns the accelerations applied, and for each human
-        whether its leader held it back (the cap was below its own a_H)."""
+        whether its leader held it back (the cap left it slower than its own a_H would have)."""
         sim, dt = self.sim, self._dt
         applied: list[float] = []
         held: list[bool] = []
         for car, h, a, away, hl in zip(self._cars, self.human_states, self._a_h, self._gone, self.human_leaders):
-            cap = math.inf
-            if hl is not None and not away:
-                cap = float(follow_accel_cap_mps2(hl[0], h.speed_mps, hl[1], dt, car.decel_mps2,
-                                                  car.emergency_decel_mps2))
-            held.append(cap < a)
             if away:
                 applied.append(math.nan)
+                held.append(False)
                 continue
-            applied.append((euler_step(h.speed_mps, min(a, cap), dt, car.max_speed_mps)[0] - h.speed_mps) / dt)
+            v = v_own = euler_step(h.speed_mps, a, dt, car.max_speed_mps)[0]
+            if hl is not None:
+                cap = float(follow_accel_cap_mps2(hl[0], h.speed_mps, hl[1], dt, car.decel_mps2,
+                                                  car.emergency_decel_mps2))
+                if cap < a:
+                    v = euler_step(h.speed_mps, cap, dt, car.max_speed_mps)[0]
+            held.append(v < v_own)
+            applied.append((v - h.speed_mps) / dt)
             sim.set_accel(car.id, applied[-1], dt)
         return applied, held
 

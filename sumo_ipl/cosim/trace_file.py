@@ -27,7 +27,7 @@ applied from that state to the next row; the last row, where the episode ended, 
 | ``nearest_id``, ``nearest_tmtc_s`` | -, s | the other car within reach of the ego with the smallest TMTC to it, and that TMTC ("", inf: none) |
 | ``collision_with`` | - | on the collision row, the car the ego touched, or ``lane_end``: the ego reached its lane's end faster than its emergencyDecel could stop it there; "" elsewhere |
 | ``collisions_other`` | - | contacts without the ego SUMO detected in the step that led to this row, ``collider>victim`` separated by ``;`` ("" when none) |
-| ``human_held`` | bool | the car ahead of the human held it back on the step from this row: its a_H was capped by the safe gap behind it (:func:`~sumo_ipl.world.state.follow_accel_cap_mps2`), not its own answer to the ego (False when SUMO drives it) |
+| ``human_held`` | bool | the car ahead of the human held it back on the step from this row: the safe gap behind it (:func:`~sumo_ipl.world.state.follow_accel_cap_mps2`) left it slower than its own a_H would have, so its a_H is not its own answer to the ego (False when SUMO drives it) |
 | ``human_left`` | bool | the human has left the network (only after passing its conflict): from then on its row keeps where it left, at rest, and its TMTC is inf |
 | ``plan_time_s`` | s | wall time of the planner's call (decision rows; NaN elsewhere) |
 | other columns | - | what the planner reported (belief, bonus, p_G, ...) on decision rows |

@@ -41,9 +41,9 @@ def _nll(p: np.ndarray, cls: np.ndarray) -> np.ndarray:
 
 
 def held_out(df: pd.DataFrame, config: TrainConfig = TrainConfig()) -> dict[str, tuple[pd.DataFrame, pd.DataFrame]]:
-    """Per intention, (training rows, held-out rows) of one scenario's demonstrations on the approach, the
-    human's own answers (:func:`schema.answers`), split as ``sumo-ipl train`` splits them (same seed, same
-    episodes)."""
+    """Per intention, (training rows, held-out rows on the approach that are the human's own answers,
+    :func:`schema.answers`) of one scenario's demonstrations, split as ``sumo-ipl train`` splits them (same
+    seed, same episodes)."""
     out = {}
     for i_int, intention in enumerate(INTENTIONS):
         rows = schema.with_history(df[df["intention"] == intention], config.bins.history_len)
@@ -51,7 +51,7 @@ def held_out(df: pd.DataFrame, config: TrainConfig = TrainConfig()) -> dict[str,
         train_eps, _ = split_episodes(rows["episode"].to_numpy(), config.test_fraction, rng)
         approach = ~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float)) & schema.answers(rows)
         is_train = rows["episode"].isin(train_eps).to_numpy()
-        out[intention] = rows[is_train & approach], rows[~is_train & approach]
+        out[intention] = rows[is_train], rows[~is_train & approach]
     return out
 
 
@@ -72,7 +72,8 @@ def log_loss(df: pd.DataFrame, models_dir: str | Path, scenario: str, config: Tr
             floor = class_probs(test["a_H_intended_mps2"].to_numpy(float), test["a_H_noise_mps2"].to_numpy(float), bins)
         else:
             floor = np.full((len(test), bins.n_accel), np.nan)
-        freq = np.bincount(bins.accel_bin(train["a_H_mps2"]), minlength=bins.n_accel) / max(1, len(train))
+        seen = train.loc[~is_past(train["d_H_m"], train["d_R_m"]) & schema.answers(train), "a_H_mps2"]
+        freq = np.bincount(bins.accel_bin(seen), minlength=bins.n_accel) / max(1, len(seen))
         probs = {"floor": floor, "table": policy.probs[i, cells], "gp": class_probs(mean, std, bins),
                  "blind": policy.probs[:, cells].mean(axis=0), "marginal": np.tile(freq, (len(test), 1))}
         claim = hist[:, -2] > bins.accel_mps2[-1] if k else np.zeros(len(test), dtype=bool)

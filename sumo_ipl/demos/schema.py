@@ -20,8 +20,8 @@ anyone with real recorded data (a driving simulator, say) writes these columns a
 
 In a stream every human's rows are its own interaction with the robot: ``episode`` numbers the run and
 the optional ``human`` names the car in it (``human``, ``human2``, ...; default ``human``), so an
-interaction is one (``scenario``, ``episode``, ``human``) and the 80/20 split of training keeps a run's
-humans together. The optional bool ``held`` (default False) marks a decision period in which the car
+interaction is one (``scenario``, ``episode``, ``human``) and the 80/20 split of training (by episode,
+per intention) keeps a run's humans of one intention together. The optional bool ``held`` (default False) marks a decision period in which the car
 ahead of that human held it back (the co-simulation's follow cap, trace column ``human_held``): its a_H is
 not the human's answer to the robot, so the row is kept for the history of the rows after it but is not
 a target of the human's model.
