@@ -21,10 +21,10 @@ anyone with real recorded data (a driving simulator, say) writes these columns a
 In a stream every human's rows are its own interaction with the robot: ``episode`` numbers the run and
 the optional ``human`` names the car in it (``human``, ``human2``, ...; default ``human``), so an
 interaction is one (``scenario``, ``episode``, ``human``) and the 80/20 split of training (by episode,
-per intention) keeps a run's humans of one intention together. The optional bool ``held`` (default False) marks a decision period in which the car
-ahead of that human held it back (the co-simulation's follow cap, trace column ``human_held``): its a_H is
-not the human's answer to the robot, so the row is kept for the history of the rows after it but is not
-a target of the human's model.
+per intention) keeps a run's humans of one intention together. The optional bool ``held`` (default
+False) marks a decision period in which the car ahead of that human held it back (the co-simulation's
+follow cap, trace column ``human_held``): its a_H is not the human's answer to the robot, so the row is
+kept for the history of the rows after it but is not a target of the human's model.
 
 Other optional columns are kept but not used for training (e.g. ``setting``). Our synthetic participants
 also write ``a_H_intended_mps2`` (what the person meant to do at t, before its execution noise) and
