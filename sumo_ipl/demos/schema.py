@@ -111,7 +111,7 @@ def validate(df: pd.DataFrame, where: str = "demonstrations") -> pd.DataFrame:
         if col not in out.columns:
             out[col] = default
         elif kind == "bool":
-            values = out[col].map({True: True, False: False, 1: True, 0: False, "True": True, "False": False})
+            values = out[col].map({True: True, False: False, "True": True, "False": False})  # (1 == True, 0 == False)
             if values.isna().any():
                 i = int(np.flatnonzero(values.isna().to_numpy())[0])
                 raise InputError(f"{where}: column {col} must be True or False (first other at row {i}: "
