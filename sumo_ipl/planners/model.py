@@ -412,10 +412,23 @@ def _merge_gap_holds(cm: ConflictModel, d_h, d_r, v_h, v_r, t_both_in, t_goal) -
 
 
 def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gamma: float) -> np.ndarray:
-    vmax, a = cm.ego_max_speed_mps, cm.ego_accel_mps2
+    # switch now: into a gap that stays open, with room to finish before the lane ends (as the search)
+    now = ~cm.switch_collides(d_h, d_r, v_h, v_r, SWITCH_TIME_S) & switch_has_room(d_r, v_r, SWITCH_TIME_S)
+    out = np.empty(now.shape)
+    out[now] = value_of_arrival(np.full(1, SWITCH_TIME_S), reward, gamma, cm.period_s)[0]
+    later = ~now
+    if not later.any():
+        return out
+    # most leaves can switch at once; the rest, gathered into one row, costs a fraction of the joint shape's
+    # passes (element-wise the same operations: the same numbers)
+    def rest(x):
+        return np.broadcast_to(x, now.shape)[later]
+
+    d_h, d_r, v_h, v_r = rest(d_h), rest(d_r), rest(v_h), rest(v_r)
+    vmax, a, b = rest(cm.ego_max_speed_mps), rest(cm.ego_accel_mps2), rest(cm.ego_decel_mps2)
     rel = d_h - d_r  # > 0: the human is behind the ego
     # get ahead: gain need_m on the human (human at constant speed) before the lane ends
-    need = np.maximum(cm.gap_ahead_m - rel, 0.0)
+    need = np.maximum(rest(cm.gap_ahead_m) - rel, 0.0)
     dv = v_r - v_h
     t_acc = (vmax - v_r) / a
     t1 = (np.sqrt(np.maximum(dv * dv + 2 * a * need, 0.0)) - dv) / a
@@ -431,8 +444,7 @@ def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gam
         room = (x_ahead <= d_r) & switch_has_room(d_r - x_ahead, v_ahead, SWITCH_TIME_S)
     t_ahead = np.where(room, t_ahead, np.inf)
     # fall behind: brake to a stop (at the lane end at the latest) and let the human pass
-    need2 = np.maximum(rel + cm.gap_behind_m, 0.0)
-    b = cm.ego_decel_mps2
+    need2 = np.maximum(rel + rest(cm.gap_behind_m), 0.0)
     t_stop = v_r / b
     dvh = v_h - v_r
     t3 = (np.sqrt(np.maximum(dvh * dvh + 2 * b * need2, 0.0)) - dvh) / b
@@ -441,11 +453,10 @@ def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gam
     # ... which needs it to stop at its lane's end at the latest: braking at its decel (its actions), it gets
     # there no faster than its emergencyDecel takes off in one step (else the co-simulation's lane-end collision;
     # continuous braking, a little short of the Euler steps' reach: it errs towards a collision)
-    can_stop = v_r * v_r - 2 * b * np.maximum(d_r, 0.0) <= (cm.ego_emergency_decel_mps2 * cm.dt_s) ** 2
+    can_stop = v_r * v_r - 2 * b * np.maximum(d_r, 0.0) <= (rest(cm.ego_emergency_decel_mps2) * cm.dt_s) ** 2
     t_behind = np.where(can_stop, np.where(t3 <= t_stop, t3, t4), np.inf)
-    t = np.minimum(t_ahead, t_behind)
-    # switch now: into a gap that stays open, with room to finish before the lane ends (as the search)
-    now = ~cm.switch_collides(d_h, d_r, v_h, v_r, SWITCH_TIME_S) & switch_has_room(d_r, v_r, SWITCH_TIME_S)
-    v = value_of_arrival(np.where(now, 0.0, t) + SWITCH_TIME_S, reward, gamma, cm.period_s)
-    # neither ahead nor behind nor now: it runs out of road (the co-simulation's collision with the lane's end)
-    return np.where(now | np.isfinite(t_ahead) | can_stop, v, -reward.collision)
+    # either way the switch itself then takes SWITCH_TIME_S; neither ahead nor behind: it runs out of road (the
+    # co-simulation's collision with the lane's end)
+    v = value_of_arrival(np.minimum(t_ahead, t_behind) + SWITCH_TIME_S, reward, gamma, cm.period_s)
+    out[later] = np.where(np.isfinite(t_ahead) | can_stop, v, -reward.collision)
+    return out
