@@ -416,14 +416,19 @@ def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gam
     now = ~cm.switch_collides(d_h, d_r, v_h, v_r, SWITCH_TIME_S) & switch_has_room(d_r, v_r, SWITCH_TIME_S)
     out = np.empty(now.shape)
     out[now] = value_of_arrival(np.full(1, SWITCH_TIME_S), reward, gamma, cm.period_s)[0]
-    later = ~now
-    if not later.any():
-        return out
-    # most leaves can switch at once; the rest, gathered into one row, costs a fraction of the joint shape's
-    # passes (element-wise the same operations: the same numbers)
-    def rest(x):
-        return np.broadcast_to(x, now.shape)[later]
+    # most leaves can switch at once; the rest, gathered pair by pair (a pair's rows stay in the CPU's cache),
+    # cost a fraction of the joint shape's passes (element-wise the same operations: the same numbers)
+    for i in range(now.shape[0]) if now.ndim == 3 else [...]:
+        later = ~now[i]
+        if later.any():
+            out[i][later] = _later_switch_value(cm, lambda x: np.broadcast_to(x, now.shape)[i][later], d_h, d_r, v_h,
+                                                v_r, reward, gamma)
+    return out
 
+
+def _later_switch_value(cm: ConflictModel, rest, d_h, d_r, v_h, v_r, reward: Reward, gamma: float) -> np.ndarray:
+    """:func:`_leaf_lane_switch` where the ego cannot switch at once, at the leaves ``rest`` gathers (its
+    inputs' rows): the value of getting ahead of the human or falling behind it, then switching."""
     d_h, d_r, v_h, v_r = rest(d_h), rest(d_r), rest(v_h), rest(v_r)
     vmax, a, b = rest(cm.ego_max_speed_mps), rest(cm.ego_accel_mps2), rest(cm.ego_decel_mps2)
     rel = d_h - d_r  # > 0: the human is behind the ego
@@ -458,5 +463,4 @@ def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gam
     # either way the switch itself then takes SWITCH_TIME_S; neither ahead nor behind: it runs out of road (the
     # co-simulation's collision with the lane's end)
     v = value_of_arrival(np.minimum(t_ahead, t_behind) + SWITCH_TIME_S, reward, gamma, cm.period_s)
-    out[later] = np.where(np.isfinite(t_ahead) | can_stop, v, -reward.collision)
-    return out
+    return np.where(np.isfinite(t_ahead) | can_stop, v, -reward.collision)
