@@ -342,7 +342,7 @@ def test_cell_class_probabilities_are_the_dirichlet_posterior_with_the_gp_as_pri
     table = load_policy(out / "intersection.policy.npz")
     models, _ = load_gp(out / "intersection.gp.npz")
     grid = query_grid(table.bins, table.meta["cell_points"])
-    n = class_counts({i: tr for i, (tr, _) in held_out(schema.validate(df), config).items()}, table.bins)
+    n = class_counts({i: tr for i, (tr, _) in held_out(schema.validate(df), "intersection", config).items()}, table.bins)
     assert n.sum() > 0
     for i, intention in enumerate(table.intentions):
         prior = class_probs(*models[intention].predict(grid), table.bins)

@@ -26,11 +26,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..world.state import INTENTIONS
 from . import schema
 from ..intention.gp import load_gp
 from ..intention.tables import PolicyTable, class_probs, is_past, load_policy, model_paths
-from .train import TrainConfig, design, split_episodes
+from .train import TrainConfig, design, split
 
 PROB_FLOOR = 1e-6
 MODELS = ("floor", "table", "gp", "blind", "marginal")
@@ -40,17 +39,14 @@ def _nll(p: np.ndarray, cls: np.ndarray) -> np.ndarray:
     return -np.log(np.maximum(p[np.arange(len(cls)), cls], PROB_FLOOR))
 
 
-def held_out(df: pd.DataFrame, config: TrainConfig = TrainConfig()) -> dict[str, tuple[pd.DataFrame, pd.DataFrame]]:
+def held_out(df: pd.DataFrame, scenario: str, config: TrainConfig = TrainConfig()
+             ) -> dict[str, tuple[pd.DataFrame, pd.DataFrame]]:
     """Per intention, (training rows, held-out rows on the approach that are the human's own answers,
-    :func:`schema.answers`) of one scenario's demonstrations, split as ``sumo-ipl train`` splits them (same
-    seed, same episodes)."""
+    :func:`schema.answers`) of one scenario's demonstrations, split as ``sumo-ipl train`` splits them
+    (:func:`sumo_ipl.demos.train.split`)."""
     out = {}
-    for i_int, intention in enumerate(INTENTIONS):
-        rows = schema.with_history(df[df["intention"] == intention], config.bins.history_len)
-        rng = np.random.default_rng(np.random.SeedSequence([config.seed, i_int]))
-        train_eps, _ = split_episodes(rows["episode"].to_numpy(), config.test_fraction, rng)
-        approach = ~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float)) & schema.answers(rows)
-        is_train = rows["episode"].isin(train_eps).to_numpy()
+    for intention, (rows, is_train, approach, _) in split(df, scenario, config).items():
+        rows = schema.with_history(rows, config.bins.history_len)
         out[intention] = rows[is_train], rows[~is_train & approach]
     return out
 
@@ -62,7 +58,7 @@ def log_loss(df: pd.DataFrame, models_dir: str | Path, scenario: str, config: Tr
     gps, _ = load_gp(Path(models_dir) / f"{scenario}.gp.npz")
     bins, k = policy.bins, policy.bins.history_len
     rows = []
-    for intention, (train, test) in held_out(df, config).items():
+    for intention, (train, test) in held_out(df, scenario, config).items():
         i = policy.intention_index(intention)
         cls = np.asarray(bins.accel_bin(test["a_H_mps2"].to_numpy(float)), dtype=np.int64)
         hist = test[schema.history_columns(k)].to_numpy(float)

@@ -83,19 +83,29 @@ def _fit(task: dict) -> dict:
             "test_mse": test_mse, "n_fit": int(len(task["y"])), "n_test": int(len(task["y_test"]))}
 
 
-def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[list[dict], dict, dict]:
-    """The GP fits of one scenario (each intention x each k), the rows they train on and the held-out
-    interactions (whole: on the approach and past the point), per intention."""
-    tasks, train_rows, test_rows = [], {}, {}
+def split(df: pd.DataFrame, scenario: str, config: TrainConfig
+          ) -> dict[str, tuple[pd.DataFrame, np.ndarray, np.ndarray, np.random.Generator]]:
+    """The one split of ``sumo-ipl train`` (:func:`sumo_ipl.demos.prediction.held_out` reads it too), per
+    intention: its rows, which of them are of a training interaction (the 80/20 split by episode, seeded per
+    intention), which are the human's own answers on the approach (what the GP learns and is tested on; rows
+    with a car past the point go to the past table), and the intention's generator after the split."""
+    out = {}
     for i_int, intention in enumerate(INTENTIONS):
         rows = df[df["intention"] == intention]
         if rows.empty:
             raise InputError(f"no {intention} interactions for scenario {scenario}; record both intentions")
         rng = np.random.default_rng(np.random.SeedSequence([config.seed, i_int]))
-        train_eps, test_eps = split_episodes(rows["episode"].to_numpy(), config.test_fraction, rng)
-        # the GP learns the human's own answers on the approach; rows with a car past the point go to the past table
+        train_eps, _ = split_episodes(rows["episode"].to_numpy(), config.test_fraction, rng)
         approach = ~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float)) & schema.answers(rows)
-        is_train = rows["episode"].isin(train_eps).to_numpy()
+        out[intention] = rows, rows["episode"].isin(train_eps).to_numpy(), approach, rng
+    return out
+
+
+def fit_tasks(df: pd.DataFrame, scenario: str, config: TrainConfig) -> tuple[list[dict], dict, dict]:
+    """The GP fits of one scenario (each intention x each k), the rows they train on and the held-out
+    interactions (whole: on the approach and past the point), per intention (:func:`split`)."""
+    tasks, train_rows, test_rows = [], {}, {}
+    for intention, (rows, is_train, approach, rng) in split(df, scenario, config).items():
         is_test = ~is_train & approach
         pick = np.flatnonzero(is_train & approach)
         if len(pick) > config.n_fit:
