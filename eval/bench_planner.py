@@ -14,7 +14,10 @@ each with its agreement and its median time per decision on the same states: how
 and what it costs. With ``--humans 1,2,4`` it also times a decision with N humans, one belief each: every
 sampled state gets N - 1 further humans (the pair views of the same conflict), each with the human part --
 d_H, v_H and the human's history -- of another sampled decision, and the planner decides there from fresh
-beliefs (belief update and search, as in an episode). Ends with one line of ``key=value`` figures.
+beliefs (belief update and search, as in an episode). ``--streams`` (default: the shipped stream scenarios, five
+humans each) also times every decision of real co-simulation episodes of those scenarios, the same planner against
+the same human, as it times the single-human tasks' (no agreement: a seven-level reference with five humans takes
+seconds per state). Ends with one line of ``key=value`` figures.
 
     python eval/bench_planner.py [--states 100] [--episodes 6] [--planner ipl-g] [--humans 1,2,4]
                                  [--also 1,1,1,1,1 --also 1,1,1,1,1,1]
@@ -51,6 +54,7 @@ ROOT = Path(__file__).resolve().parent.parent
 #: actions the same to this relative tolerance (an exact tie broken differently); no close call counts.
 TIE_RTOL = 1e-9
 NAMES = ("intersection", "lane_merge", "lane_switch")
+STREAMS = ("routes/intersection_platoon.scenario.toml", "routes/lane_merge_dense.scenario.toml")
 
 
 def _levels(text: str) -> tuple[int, ...]:
@@ -134,6 +138,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--scenarios", default=",".join(NAMES))
     ap.add_argument("--humans", default="", help="also time decisions with these numbers of humans, e.g. 1,2,4")
+    ap.add_argument("--streams", default=",".join(STREAMS),
+                    help="scenario files whose episodes' decisions are timed too (comma-separated; '' for none)")
     args = ap.parse_args(argv)
     args.also = args.also or [(1, 1, 2, 2)]
 
@@ -202,6 +208,13 @@ def main(argv=None) -> int:
         for b in args.also:
             all_also[b][0].extend(agree_also[b])
             all_also[b][1].extend(also_s[b])
+    for path in (p for p in args.streams.split(",") if p):
+        sc = scenario.resolve(ROOT / path)
+        times, _ = sample_states(sc, args.planner, args.human, args.episodes, sim)
+        med, p99 = np.median(times) * 1e3, np.percentile(times, 99) * 1e3
+        print(f"{sc.name}: {len(sc.pairs)} humans, {len(times)} decisions in {4 * args.episodes} episodes; plan time "
+              f"median {med:.2f} ms, p99 {p99:.2f} ms, max {times.max() * 1e3:.2f} ms", flush=True)
+        figures |= {f"{sc.name}_median_ms": f"{med:.2f}", f"{sc.name}_p99_ms": f"{p99:.2f}"}
     times, agree = np.concatenate(all_times), np.concatenate(all_agree)
     also_figures = {}
     for b, (ag, ts) in all_also.items():
