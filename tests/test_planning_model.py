@@ -161,6 +161,27 @@ def test_lane_switch_leaf(scenarios):
     assert leaf_value(cm, 20.0, 8.0, 8.0, 8.33, rw, 0.95) > -rw.collision
 
 
+
+def test_lane_switch_leaf_over_a_batch_of_pairs_is_each_node_alone(scenarios):
+    """The leaf gathers the leaves that cannot switch at once, pair by pair, and puts their values back: over
+    (pair, robot, human) arrays of two pairs with different cars, every value is the one of that node alone."""
+    import dataclasses
+
+    from sumo_ipl.planners.model import SWITCH_TIME_S
+
+    one, rw = ConflictModel.from_scenario(scenarios["lane_switch"]), Reward()
+    other = dataclasses.replace(one, ego_accel_mps2=1.5, ego_decel_mps2=3.0, gap_ahead_m=one.gap_ahead_m + 2.0)
+    cms = [one, other]
+    rng = np.random.default_rng(3)
+    d_r, v_r = rng.uniform(0.0, 45.0, (2, 9, 1)), rng.uniform(0.0, 8.3, (2, 9, 1))
+    d_h, v_h = rng.uniform(-15.0, 60.0, (2, 1, 8)), rng.uniform(0.0, 8.3, (2, 1, 8))
+    batch = leaf_value(ConflictModel.stack(cms, 3), d_h, d_r, v_h, v_r, rw, 0.95)
+    alone = np.array([[[leaf_value(cms[p], d_h[p, 0, j], d_r[p, i, 0], v_h[p, 0, j], v_r[p, i, 0], rw, 0.95)
+                        for j in range(8)] for i in range(9)] for p in range(2)])
+    assert np.array_equal(batch, alone)
+    now = value_of_arrival(SWITCH_TIME_S, rw, 0.95, one.period_s)
+    assert (batch == now).any() and (batch != now).any() and (batch[0] != batch[1]).any()  # both kinds of leaf
+
 class _Hold(Planner):
     """A planner that holds one speed action (the prediction test's robot)."""
 
