@@ -392,21 +392,21 @@ def _merge_gap_holds(cm: ConflictModel, d_h, d_r, v_h, v_r, t_both_in, t_goal) -
     in the merge zone, from ``t_both_in`` until the ego's goal -- the ego a car length (and the margin)
     ahead all along, or behind the human all along? The gap changes at v_R(t) - v_H, which never falls (the
     ego only speeds up), so it is convex in t: its least value is where v_R(t) = v_H clipped to the
-    interval, its greatest at an end."""
+    interval, its greatest at an end. Where it matters (both fronts in the zone before the ego's goal,
+    ``t_both_in < t_goal``) the interval ends at ``t_goal``, which depends on the robot only: so the gap there
+    costs one pass over the joint shape instead of a dozen."""
     acc, vmax = cm.ego_accel_mps2, cm.ego_max_speed_mps
     v0 = np.minimum(v_r, vmax)
     t_top = (vmax - v0) / acc
     with np.errstate(invalid="ignore"):  # (inf - inf where neither ever enters: no overlap, held below)
-        t1 = np.maximum(t_goal, t_both_in)
-
         def gap(t):
             t = np.where(np.isfinite(t), t, 0.0)
             x_r = np.where(t <= t_top, v0 * t + acc * t * t / 2,
                            v0 * t_top + acc * t_top * t_top / 2 + vmax * (t - t_top))
             return (d_h - v_h * t) - (d_r - x_r)
 
-        least = gap(np.clip(np.maximum(v_h - v0, 0.0) / acc, t_both_in, t1))
-        most = np.maximum(gap(t_both_in), gap(t1))
+        least = gap(np.clip(np.maximum(v_h - v0, 0.0) / acc, t_both_in, t_goal))
+        most = np.maximum(gap(t_both_in), gap(t_goal))
     ahead_m = cm.gap_ahead_m + MERGE_HEADWAY_S * v_h  # the human behind must have room to answer
     return (t_both_in >= t_goal) | (least >= ahead_m) | (most <= -cm.gap_behind_m)
 
