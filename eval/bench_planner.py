@@ -20,7 +20,7 @@ the same human, as it times the single-human tasks' (no agreement: a seven-level
 seconds per state). Ends with one line of ``key=value`` figures.
 
     python eval/bench_planner.py [--states 100] [--episodes 6] [--planner ipl-g] [--humans 1,2,4]
-                                 [--also 1,1,1,1,1 --also 1,1,1,1,1,1]
+                                 [--also 1,1,1,1,1 --also 1,1,1,1,1,1] [--streams FILE,FILE]
 
 One core: run it alone (``taskset -c 0`` to pin it); numpy's thread pools are limited to one thread.
 """

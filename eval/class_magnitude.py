@@ -56,11 +56,11 @@ def errors(df: pd.DataFrame, table, scenario: str, config: TrainConfig) -> list[
         dv = bins.distance_bin(d["d_H_m"].to_numpy(float)) * bins.n_speed + bins.speed_bin(d["v_H_mps"].to_numpy(float))
         own = np.zeros(len(d), dtype=np.int64)
         for col in hist_cols[1::2]:  # the human's own classes, oldest first
-            own = own * 3 + bins.accel_bin(d[col].to_numpy(float))
+            own = own * bins.n_accel + bins.accel_bin(d[col].to_numpy(float))
         cell = bins.cell(*(d[c].to_numpy(float) for c in schema.STATE_COLUMNS), d[hist_cols].to_numpy(float))
-        return {"bins": dv, "+ own history": dv * 3 ** k + own, "cell": cell}
+        return {"bins": dv, "+ own history": dv * bins.n_accel ** k + own, "cell": cell}
 
-    sizes = {"+ own history": bins.n_distance * bins.n_speed * 3 ** k, "cell": bins.n_cells}
+    sizes = {"+ own history": bins.n_distance * bins.n_speed * bins.n_accel ** k, "cell": bins.n_cells}
     train = pd.concat([tr for tr, _ in split.values()])
     train = train[~is_past(train["d_H_m"].to_numpy(float), train["d_R_m"].to_numpy(float)) & schema.answers(train)]
     a = train["a_H_mps2"].to_numpy(float)

@@ -161,7 +161,6 @@ def test_lane_switch_leaf(scenarios):
     assert leaf_value(cm, 20.0, 8.0, 8.0, 8.33, rw, 0.95) > -rw.collision
 
 
-
 def test_lane_switch_leaf_over_a_batch_of_pairs_is_each_node_alone(scenarios):
     """The leaf gathers the leaves that cannot switch at once, pair by pair, and puts their values back: over
     (pair, robot, human) arrays of two pairs with different cars, every value is the one of that node alone."""
@@ -181,6 +180,7 @@ def test_lane_switch_leaf_over_a_batch_of_pairs_is_each_node_alone(scenarios):
     assert np.array_equal(batch, alone)
     now = value_of_arrival(SWITCH_TIME_S, rw, 0.95, one.period_s)
     assert (batch == now).any() and (batch != now).any() and (batch[0] != batch[1]).any()  # both kinds of leaf
+
 
 class _Hold(Planner):
     """A planner that holds one speed action (the prediction test's robot)."""
