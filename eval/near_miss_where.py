@@ -3,7 +3,8 @@
 Runs ``--runs`` episodes (seeds 0, 1, ...) of one scenario, planner, human and setting, and for every episode with a
 near-miss (least TMTC below 1 s, the evaluator's) takes the SUMO step and the human of the least TMTC over all
 humans, and reports there: whether that human is ahead of the ego (nearer its colliding point, d_H < d_R) or behind
-it, whether the ego is still before its point, and both cars' speeds. Counts by class and the median speeds per
+it, how far apart the two are along their paths (|d_H - d_R|), whether the ego is still before its point, and
+both cars' speeds. Counts by class and the median speeds per
 class are printed, then one ``key=value`` line. Each episode is a real co-simulation (about 0.1 s)::
 
     python eval/near_miss_where.py [--scenario routes/lane_merge_dense.scenario.toml] [--planner ipl-g]
@@ -49,7 +50,7 @@ def main(argv=None) -> int:
     sc = scenario.resolve(spec, networks_dir=ROOT / "networks")
     n = len(sc.pairs)
     sim = Sumo()
-    classes: dict[tuple[str, str], list[tuple[float, float, float]]] = collections.defaultdict(list)
+    classes: dict[tuple[str, str], list[tuple[float, float, float, float]]] = collections.defaultdict(list)
     near = 0
     for seed in range(args.runs):
         ep = cosim.run_episode(sc, PLANNERS[args.planner](), make_human(args.human), setting=args.setting,
@@ -62,12 +63,12 @@ def main(argv=None) -> int:
         d_h, d_r = float(r[human_column("d_H_m", i)]), float(r[human_column("d_R_m", i)])
         key = ("human ahead of the ego" if d_h < d_r else "human behind the ego",
                "ego before its point" if d_r > 0 else "ego past its point")
-        classes[key].append((tmtc, float(r["ego_speed_mps"]), float(r[f"{human_role(i)}_speed_mps"])))
+        classes[key].append((tmtc, float(r["ego_speed_mps"]), float(r[f"{human_role(i)}_speed_mps"]), abs(d_h - d_r)))
     print(f"{sc.name}, {args.planner} against {args.human}, {args.setting}: {near} near-misses in {args.runs} runs")
     for key, vals in sorted(classes.items(), key=lambda kv: -len(kv[1])):
         v = np.array(vals)
         print(f"  {key[0]}, {key[1]}: {len(v)}; median TMTC {np.median(v[:, 0]):.2f} s, ego {np.median(v[:, 1]):.1f} "
-              f"m/s, human {np.median(v[:, 2]):.1f} m/s")
+              f"m/s, human {np.median(v[:, 2]):.1f} m/s, apart {np.median(v[:, 3]):.1f} m (at most {v[:, 3].max():.1f})")
     print(f"near_misses={near} runs={args.runs} " + " ".join(
         f"{k[0].split()[1]}_{k[1].split()[1]}={len(v)}" for k, v in sorted(classes.items())))
     return 0
