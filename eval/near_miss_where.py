@@ -5,7 +5,8 @@ near-miss (least TMTC below 1 s, the evaluator's) takes the SUMO step and the hu
 humans, and reports there: whether that human is ahead of the ego (nearer its colliding point, d_H < d_R) or behind
 it, how far apart the two are along their paths (|d_H - d_R|), whether the ego is still before its point, and
 both cars' speeds. Counts by class and the median speeds per
-class are printed (a near-miss with a background car only is counted apart), then one ``key=value`` line. Each episode is a real co-simulation (about 0.1 s)::
+class are printed (a near-miss with a background car only is counted apart), then one ``key=value`` line.
+Each episode is a real co-simulation (about 0.1 s)::
 
     python eval/near_miss_where.py [--scenario routes/lane_merge_dense.scenario.toml] [--planner ipl-g]
                                    [--human table] [--setting unsafe] [--runs 40]
@@ -73,7 +74,8 @@ def main(argv=None) -> int:
     for key, vals in sorted(classes.items(), key=lambda kv: -len(kv[1])):
         v = np.array(vals)
         print(f"  {key[0]}, {key[1]}: {len(v)}; median TMTC {np.median(v[:, 0]):.2f} s, ego {np.median(v[:, 1]):.1f} "
-              f"m/s, human {np.median(v[:, 2]):.1f} m/s, apart {np.median(v[:, 3]):.1f} m (at most {v[:, 3].max():.1f})")
+              f"m/s, human {np.median(v[:, 2]):.1f} m/s, apart {np.median(v[:, 3]):.1f} m "
+              f"(at most {v[:, 3].max():.1f})")
     print(f"near_misses={near} background={background} runs={args.runs} " + " ".join(
         f"{k[0].split()[1]}_{k[1].split()[1]}={len(v)}" for k, v in sorted(classes.items())))
     return 0
