@@ -11,6 +11,7 @@ from sumo_ipl.errors import InputError, ModelError
 from sumo_ipl.intention.tables import SafeTable, model_paths, save_policy
 from sumo_ipl.planners import PLANNERS, make_planner
 from sumo_ipl.planners.ipl import IntentionPlanner
+from sumo_ipl.planners.model import euler_steps, value_of_arrival
 from sumo_ipl.intention.synthetic import synthetic_class_accel, synthetic_policy, synthetic_safe
 from sumo_ipl.world.population import ReactionTimes
 from sumo_ipl.world.state import Observation, RobotAction
@@ -473,3 +474,24 @@ def test_the_lane_switch_is_a_probe_weighted_by_its_own_p_g(scenarios, d_h, clai
     # a switch that is over before the next decision (the ego 1.45 m over at 1 m/s: about 0.2 s left) reveals nothing
     _, extra_end = p.q_values(dataclasses.replace(o, ego_lateral_m=1.45, ego_lateral_speed_mps=1.0))
     assert extra_end["r_b"][goal] == 0.0 and extra_end["bonus_value"][goal] == 0.0
+
+
+@pytest.mark.parametrize("net", ["intersection", "lane_merge"])
+def test_the_goal_is_worth_its_arrival_at_the_sumo_step_it_is_reached(scenarios, net):
+    """Near the goal every speed action reaches it within the first decision, braking a SUMO step later than
+    accelerating: each is worth the discounted time cost until its step and the goal then (``value_of_arrival``,
+    as the leaf values an arrival), so the sooner is the better. A goal valued at the end of its decision would
+    tie them."""
+    sc = scenarios[net]
+    p = planner(sc, "myopic")
+    cm = p.humans_[0].model.cm
+    d_r, v_r = cm.goal_d_r_m + 2.25, 8.0  # accelerate and keep reach it in the third step, brake in the fourth
+    q, _ = p.q_values(obs(sc, 60.0, d_r, 0.0, v_r))
+    for a in (RobotAction.ACCELERATE, RobotAction.KEEP, RobotAction.DECELERATE):
+        _, dist = euler_steps(np.array([v_r]), a.accel_mps2(sc.ego), cm.steps_per_decision, cm.dt_s,
+                              cm.ego_max_speed_mps)
+        step = int(np.argmax(d_r - dist[0] <= cm.goal_d_r_m))
+        assert d_r - dist[0, step] <= cm.goal_d_r_m  # reached within the decision
+        expected = value_of_arrival((step + 1) * cm.dt_s, p.reward, p.config.gamma, sc.decision_period_s)
+        assert q[a] == pytest.approx(float(expected), rel=1e-12)
+    assert q[RobotAction.ACCELERATE] == q[RobotAction.KEEP] > q[RobotAction.DECELERATE]

@@ -32,7 +32,12 @@ Robot reward r_R (per decision, discounted by ``gamma`` per decision):
   spent waiting costs the same.
 - goal: ``+GOAL_REWARD`` once, on reaching the goal. With time alone, never arriving would only cost
   ``TIME_COST_PER_S * period / (1 - gamma)`` (10 with the defaults); the goal reward makes arriving
-  worth it even when the discount makes far-off time costs small.
+  worth it even when the discount makes far-off time costs small. An arrival is valued at the SUMO step
+  it happens, as the evaluator's T(goal) is measured (:func:`value_of_arrival`: the time cost until then,
+  then the goal, discounted to that moment), in the search's tree as in the leaf estimate. Valued at the
+  end of its decision instead, every action that arrives within one decision would be worth the same, and
+  a tree that reaches the goal inside its horizon would value an arrival otherwise than one that reaches it
+  beyond (what that did to the agreement with a deeper search: docs/benchmarks.md).
 - collision: ``-COLLISION_COST`` once, and the episode ends. It is chosen so that a collision is never
   worth the risk: the most any plan can gain in r_R plus the exploration bonus is below
   ``GOAL_REWARD + TIME_COST_PER_S * period / (1 - gamma) + beta * 2 / (1 - gamma)``, so a collision

@@ -20,7 +20,8 @@ robot's 3 speed actions x the human's 3 acceleration classes for every node of t
 held for ``m`` decisions (``level_decisions``; m = 1 is one decision). Robot and human motion are
 integrated separately (each depends only on its own action) with the SUMO update rule, then combined for
 the collision check at every SUMO step. Terminal children (goal, collision) are dropped from the next
-level.
+level; a child that reaches the goal is worth its arrival at that SUMO step (:func:`~.model.value_of_arrival`,
+as the leaf estimate values one), not at the end of its level.
 
 The model's physics is the simulated cars'. The robot's accelerate / keep / decelerate are its vType's
 +accel / 0 / -decel (:meth:`sumo_ipl.world.state.RobotAction.accel_mps2`, held through the same Euler update
@@ -375,12 +376,12 @@ def _events(model: PairModels, dr_t, dh_t, vr, vr_t):
     if model.cm.kind == LANE_SWITCH:
         none = np.zeros((n_p, R, H), dtype=bool)
         if dr_t.min() > 1e-6:  # no robot child got to its lane's end: none was stopped there
-            return none, none
+            return none, none, None
         start = np.broadcast_to(vr[:, :, None, None], vr_t.shape[:3] + (1,))
         before = np.concatenate([start, vr_t[..., :-1]], axis=-1)  # each step's speed before it
         crash = stopped_too_hard(before, vr_t, model.cm.dt_s,
                                  np.reshape(model.cm.ego_emergency_decel_mps2, (-1, 1, 1, 1))).any(axis=-1)
-        return np.broadcast_to(crash.reshape(n_p, R, 1), (n_p, R, H)), none
+        return np.broadcast_to(crash.reshape(n_p, R, 1), (n_p, R, H)), none, None
     drf, dhf = dr_t.reshape(n_p, R, steps), dh_t.reshape(n_p, H, steps)
     first_goal = _count(drf > cmj.goal_d_r_m)  # distances only fall: a count is the first index
     if model.cm.kind == CROSSING:  # each car is in the zone over one run of steps [enter, leave)
@@ -394,7 +395,7 @@ def _events(model: PairModels, dr_t, dh_t, vr, vr_t):
         drf_upto = np.where(np.arange(steps) <= first_goal[:, :, None], drf, np.inf)
         col = cmj.collide(np.ascontiguousarray(dhf.transpose(2, 0, 1))[:, :, None, :],
                           np.ascontiguousarray(drf_upto.transpose(2, 0, 1))[:, :, :, None]).any(axis=0)
-    return col, (first_goal < steps)[:, :, None] & ~col
+    return col, (first_goal < steps)[:, :, None] & ~col, first_goal
 
 
 def _blocked(model: PairModels, dr_t, t0_s: float, windows_s) -> np.ndarray:
@@ -517,12 +518,15 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
         leader = None if lead_d is None else (lead_d - leader_speed_mps * t_level, leader_speed_mps)
         vr_t, dr_t, vh_t, dh_t = _motion(vr, dr, vh, dh, steps, model, leader)
         t_level += steps * cm.dt_s
-        col, goal = _events(model, dr_t, dh_t, vr, vr_t)
+        col, goal, first_goal = _events(model, dr_t, dh_t, vr, vr_t)
         if block_windows_s is not None and cm.kind == CROSSING:
             hit = _blocked(model, dr_t, t_level - steps * cm.dt_s, block_windows_s)[:, :, None]
             col, goal = col | hit, goal & ~hit
         time_cost = -rw.time_cost_per_s * period * sum(gamma ** j for j in range(m))
-        r = time_cost + rw.goal * goal - rw.collision * col  # (P, R, H)
+        r = time_cost - rw.collision * col  # (P, R, H)
+        if first_goal is not None and goal.any():  # the goal at the SUMO step it is reached, as the leaf values it
+            arrive = value_of_arrival((first_goal + 1) * cm.dt_s, rw, gamma, period)[:, :, None]
+            r = np.where(goal, arrive, r)
         child_alive = np.repeat(np.repeat(alive, 3, axis=1), 3, axis=2) & ~(goal | col)
         c_rp, c_hp = (None, None) if horizon else _child_histories(ix, rp, hp, vr, vh, vr_t, vh_t, m, spd, period)
         t_sw = switch_left_s if not levels else SWITCH_TIME_S
