@@ -30,7 +30,7 @@ from sumo_ipl import cosim
 from sumo_ipl.demos import schema
 from sumo_ipl.demos.prediction import held_out
 from sumo_ipl.demos.train import TrainConfig
-from sumo_ipl.humans import make_human, register_human
+from sumo_ipl.humans import HUMANS, make_human, register_human
 from sumo_ipl.humans.learned import TableHuman, policy_for
 from sumo_ipl.intention.tables import is_past
 from sumo_ipl.planners import make_planner
@@ -48,10 +48,10 @@ STREAMS = ("routes/intersection_platoon.scenario.toml", "routes/lane_merge_dense
 
 def cell_means(sc, data_dir: Path, models_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """(mean a_H, rows) per (cell, class) [m/s^2] over the training split's rows on the approach."""
-    df, _ = schema.read(data_dir / f"{sc.name}.demos.parquet")
+    df, _ = schema.read(data_dir / f"{sc.model_name}.demos.parquet")  # the demonstrations its models learned from
     config = TrainConfig(bins=policy_for(sc, models_dir).bins)
     bins = config.bins
-    rows = pd.concat([tr for tr, _ in held_out(df, sc.name, config).values()])
+    rows = pd.concat([tr for tr, _ in held_out(df, sc.model_name, config).values()])
     rows = rows[~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float)) & schema.answers(rows)]
     cell = bins.cell(*(rows[c].to_numpy(float) for c in schema.STATE_COLUMNS),
                      rows[schema.history_columns(bins.history_len)].to_numpy(float))
@@ -94,7 +94,8 @@ def main(argv=None) -> int:
                     help=f"rows of a (cell, class) for its mean to be taken (default {MIN_ROWS}, as class_magnitude)")
     args = ap.parse_args(argv)
     CellMeanTableHuman.min_rows = max(args.min_rows, 1)
-    register_human("table-cell", CellMeanTableHuman, "the table human braking by its cell's class mean")
+    if "table-cell" not in HUMANS:  # (main may run twice in one process)
+        register_human("table-cell", CellMeanTableHuman, "the table human braking by its cell's class mean")
     sim = Sumo()
     figures = {}
     for path in args.scenarios:
