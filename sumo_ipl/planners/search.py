@@ -366,10 +366,10 @@ def _events(model: PairModels, dr_t, dh_t, vr, vr_t):
     """Collision and goal of every (robot, human) child over a level, as (P, n_r*3, n_h*3) matrices, from
     the level's distances to the point at each SUMO step (robot (P, n_r, 3, steps), human (P, n_h, 3,
     steps)), and the index of the step in which each robot child reaches its goal (P, n_r*3; ``steps`` if
-    it does not; None in lane-switch). A collision in the step in which the goal is reached counts, as in the co-simulation
-    (collision first). In lane-switch no goal is reached while keeping the lane (the switch is its own leaf),
-    and the one collision is the ego's with its lane's end: a step in which its lane's end stopped it harder
-    than its emergencyDecel (from the robot's speeds ``vr`` (P, n_r) at the level's start and ``vr_t``
+    it does not; None in lane-switch). A collision in the step in which the goal is reached counts, as in
+    the co-simulation (collision first). In lane-switch no goal is reached while keeping the lane (the switch
+    is its own leaf), and the one collision is the ego's with its lane's end: a step in which its lane's end
+    stopped it harder than its emergencyDecel (from the robot's speeds ``vr`` (P, n_r) at the level's start and ``vr_t``
     after each step), as the co-simulation ends such an episode."""
     cmj = model.cm_joint
     n_p, n_r, _, steps = dr_t.shape
