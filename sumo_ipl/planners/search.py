@@ -369,8 +369,8 @@ def _events(model: PairModels, dr_t, dh_t, vr, vr_t):
     it does not; None in lane-switch). A collision in the step in which the goal is reached counts, as in
     the co-simulation (collision first). In lane-switch no goal is reached while keeping the lane (the switch
     is its own leaf), and the one collision is the ego's with its lane's end: a step in which its lane's end
-    stopped it harder than its emergencyDecel (from the robot's speeds ``vr`` (P, n_r) at the level's start and ``vr_t``
-    after each step), as the co-simulation ends such an episode."""
+    stopped it harder than its emergencyDecel (from the robot's speeds ``vr`` (P, n_r) at the level's start
+    and ``vr_t`` after each step), as the co-simulation ends such an episode."""
     cmj = model.cm_joint
     n_p, n_r, _, steps = dr_t.shape
     R, H = n_r * 3, dh_t.shape[1] * 3
