@@ -4,14 +4,16 @@ For each scenario, real SUMO episodes (``cosim.run_episode``; both settings, bot
 the planner; every decision's planning time comes from the trace's ``plan_time_s`` (the co-simulation times
 each ``plan`` call; belief update included). From the decisions of those episodes a sample of states (with
 the belief the planner held there) is drawn, and the planner's choice is compared with that of the same
-planner searching much deeper (default: 7 one-decision levels, 3.5 s, 729 times the leaves of the default 4
-levels). A different choice counts as agreeing only on an exact tie in the reference's Q (``TIE_RTOL``).
+planner searching a much larger tree (default: 7 one-decision levels, 3.5 s, every level branching on the
+human: 729 times the leaves of the default, whose five levels branch on the human in the first three,
+``SearchConfig.human_levels``). A different choice counts as agreeing only on an exact tie in the reference's
+Q (``TIE_RTOL``).
 With exploration (ipl, ipl-g) a deeper search is also a different objective, as eq. 5's bonus is a reward of
 every level: so a second reference searches as deep with the bonus on the default's own levels only
 (``SearchConfig.bonus_levels``), the default's objective solved further (``agreement_same_objective``; for
-myopic the two references are one). ``--also LEVELS`` (repeatable) puts other budgets beside the default,
+myopic the two references are one). ``--also LEVELS[@H]`` (repeatable) puts other budgets beside the default,
 each with its agreement and its median time per decision on the same states: how agreement grows with depth,
-and what it costs. With ``--humans 1,2,4`` it also times a decision with N humans, one belief each: every
+and what it costs (``@H``: only the first H levels branch on the human; without it, every level). With ``--humans 1,2,4`` it also times a decision with N humans, one belief each: every
 sampled state gets N - 1 further humans (the pair views of the same conflict), each with the human part --
 d_H, v_H and the human's history -- of another sampled decision, and the planner decides there from fresh
 beliefs (belief update and search, as in an episode). ``--streams`` (default: the shipped stream scenarios, five
@@ -20,7 +22,7 @@ the same human, as it times the single-human tasks' (no agreement: a seven-level
 seconds per state). Ends with one line of ``key=value`` figures.
 
     python eval/bench_planner.py [--states 100] [--episodes 6] [--planner ipl-g] [--humans 1,2,4]
-                                 [--also 1,1,1,1,1 --also 1,1,1,1,1,1] [--streams FILE,FILE]
+                                 [--also 1,1,1,1 --also 1,1,1,1,1@3] [--streams FILE,FILE]
 
 One core: run it alone (``taskset -c 0`` to pin it); numpy's thread pools are limited to one thread.
 """
@@ -58,7 +60,24 @@ STREAMS = ("routes/intersection_platoon.scenario.toml", "routes/lane_merge_dense
 
 
 def _levels(text: str) -> tuple[int, ...]:
-    return tuple(int(x) for x in text.split(","))
+    try:
+        return tuple(int(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give decisions per level, e.g. 1,1,1,1") from None
+
+
+def _budget(text: str) -> SearchConfig:
+    """``LEVELS[@H]``: the search of those levels, the first H of them branching on the human (all without @H)."""
+    levels, _, human = text.partition("@")
+    try:
+        return SearchConfig(level_decisions=_levels(levels), human_levels=int(human) if human else None)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give LEVELS[@H], e.g. 1,1,1,1,1@3") from None
+
+
+def _name(cfg: SearchConfig) -> str:
+    text = "-".join(map(str, cfg.level_decisions))
+    return text if cfg.human_levels is None else f"{text}@{cfg.human_levels}"
 
 
 def sample_states(sc, planner_name, human_name, episodes, sim):
@@ -133,15 +152,16 @@ def main(argv=None) -> int:
     ap.add_argument("--planner", default="ipl-g", choices=("ipl-g", "ipl", "myopic"))
     ap.add_argument("--human", default="table" if "table" in HUMANS else "sumo")
     ap.add_argument("--reference", type=_levels, default=(1,) * 7, help="levels of the reference search")
-    ap.add_argument("--also", type=_levels, action="append",
-                    help="another budget to compare (repeatable; default 1,1,2,2)")
+    ap.add_argument("--also", type=_budget, action="append",
+                    help="another budget LEVELS[@H] to compare: decisions per level, the first H levels branching "
+                         "on the human (all without @H); repeatable; default 1,1,1,1 (four full levels)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--scenarios", default=",".join(NAMES))
     ap.add_argument("--humans", default="", help="also time decisions with these numbers of humans, e.g. 1,2,4")
     ap.add_argument("--streams", default=",".join(STREAMS),
                     help="scenario files whose episodes' decisions are timed too (comma-separated; '' for none)")
     args = ap.parse_args(argv)
-    args.also = args.also or [(1, 1, 2, 2)]
+    args.also = args.also or [_budget("1,1,1,1")]
 
     sim = Sumo()
     rng = np.random.default_rng(args.seed)
@@ -154,13 +174,14 @@ def main(argv=None) -> int:
         times, states = sample_states(sc, args.planner, args.human, args.episodes, sim)
         pick = rng.choice(len(states), size=min(args.states, len(states)), replace=False)
         base = PLANNERS[args.planner]()
-        ref = PLANNERS[args.planner](config=SearchConfig(level_decisions=args.reference))
+        ref = PLANNERS[args.planner](config=SearchConfig(level_decisions=args.reference, human_levels=None))
         # the default's objective: its bonus levels, which are the reference's first levels only when those have
         # the default's lengths (else the two objectives differ and there is no same-objective reference)
         n_bonus = len(default.level_decisions) - 1
-        same = PLANNERS[args.planner](config=SearchConfig(level_decisions=args.reference, bonus_levels=n_bonus)) \
+        same = PLANNERS[args.planner](config=SearchConfig(level_decisions=args.reference, human_levels=None,
+                                                          bonus_levels=n_bonus)) \
             if args.reference[:n_bonus] == default.level_decisions[:n_bonus] else None
-        also = {b: PLANNERS[args.planner](config=SearchConfig(level_decisions=b)) for b in args.also}
+        also = {b: PLANNERS[args.planner](config=b) for b in args.also}
         for p in (base, ref, *([same] if same else []), *also.values()):
             p.reset(sc, np.random.default_rng(0))
         agree, agree_also, also_s, regret, ref_s = [], {b: [] for b in args.also}, {b: [] for b in args.also}, [], []
@@ -184,7 +205,7 @@ def main(argv=None) -> int:
                 agree_also[b].append(_agrees(c, r, q_ref))
             regret.append(q_ref[r] - q_ref[a])
         agree, agree_same = np.array(agree), np.array(agree_same)
-        also_text = ", ".join(f"levels {b}: {np.mean(agree_also[b]):.1%} at {np.median(also_s[b]) * 1e3:.1f} ms"
+        also_text = ", ".join(f"levels {_name(b)}: {np.mean(agree_also[b]):.1%} at {np.median(also_s[b]) * 1e3:.1f} ms"
                               for b in args.also)
         med, p99 = np.median(times) * 1e3, np.percentile(times, 99) * 1e3
         print(f"{name}: {len(times)} decisions in {4 * args.episodes} episodes; plan time median {med:.2f} ms, "
@@ -218,10 +239,10 @@ def main(argv=None) -> int:
     times, agree = np.concatenate(all_times), np.concatenate(all_agree)
     also_figures = {}
     for b, (ag, ts) in all_also.items():
-        name = "-".join(map(str, b))
+        name = _name(b)
         also_figures |= {f"agreement_levels_{name}": f"{np.mean(ag):.3f}",
                          f"levels_{name}_median_ms": f"{np.median(ts) * 1e3:.2f}"}
-    figures = {"planner": args.planner, "levels": "-".join(map(str, default.level_decisions)),
+    figures = {"planner": args.planner, "levels": _name(default),
                "median_ms": f"{np.median(times) * 1e3:.2f}", "p99_ms": f"{np.percentile(times, 99) * 1e3:.2f}",
                **{f"humans{n}_median_ms": f"{np.median(v) * 1e3:.2f}" for n, v in all_humans.items()},
                "agreement": f"{agree.mean():.3f}",

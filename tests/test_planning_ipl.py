@@ -162,6 +162,45 @@ def test_the_bonus_levels_bound_the_objective_not_the_search(scenarios, net):
             make("ipl-g", bonus_levels=bad)
 
 
+@pytest.mark.parametrize("net", ["intersection", "lane_merge", "lane_switch"])
+def test_below_the_human_levels_the_human_keeps_its_speed_class(scenarios, net, monkeypatch):
+    """``SearchConfig.human_levels``: below its levels the tree is the full tree in which the human's keep class
+    has probability 1 (its motion the keep class's demonstrated acceleration, the bonus still what its action
+    in each cell would reveal), exactly; and no level branching on the human is the full tree itself."""
+    from sumo_ipl.planners import search
+    from sumo_ipl.planners.search import SearchConfig
+
+    sc, levels = scenarios[net], (1, 1, 1, 1)
+    cut = planner(sc, "ipl-g", config=SearchConfig(level_decisions=levels, human_levels=2))
+    full = planner(sc, "ipl-g", config=SearchConfig(level_decisions=levels, human_levels=None))
+    states = list(_random_states(sc, np.random.default_rng(4), 12))
+    q_cut = []
+    for o, b in states:
+        cut.belief_.probs = b.copy()
+        q_cut.append(cut.q_values(o)[0])
+    cells = search._cells
+
+    def keep_only(model, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None, human_branches=True):
+        mix, r_b = cells(model, belief, s_r, rp, s_h, hp, dr, dh, vh, floors)
+        if s_r.shape[1] >= 9 and s_h.shape[1] == s_r.shape[1]:  # levels 2 and 3 of the full tree (not the switch's)
+            mix = np.broadcast_to(np.array([0.0, 1.0, 0.0]), mix.shape)
+        return mix, r_b
+
+    monkeypatch.setattr(search, "_cells", keep_only)
+    changed = 0
+    for (o, b), q in zip(states, q_cut):
+        full.belief_.probs = b.copy()
+        q_keep = full.q_values(o)[0]
+        assert q_keep == q
+        monkeypatch.setattr(search, "_cells", cells)
+        full.belief_.probs = b.copy()
+        changed += full.q_values(o)[0] != q
+        monkeypatch.setattr(search, "_cells", keep_only)
+    assert changed > 0  # the human's branching below level 2 does change Q: the equality above is not vacuous
+    with pytest.raises(InputError, match="human_levels"):
+        planner(sc, "ipl-g", config=SearchConfig(human_levels=-1))
+
+
 def test_decision_info_for_the_trace(scenarios):
     sc = scenarios["intersection"]
     p = planner(sc, "ipl-g")

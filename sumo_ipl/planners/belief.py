@@ -83,16 +83,18 @@ def reward_bonus(belief: np.ndarray, probs: np.ndarray, **floors) -> np.ndarray:
 
 
 def reward_bonus_2(b0, b1, p0: np.ndarray, p1: np.ndarray, likelihood_floor: float = LIKELIHOOD_FLOOR,
-                   belief_floor: float = BELIEF_FLOOR) -> np.ndarray:
+                   belief_floor: float = BELIEF_FLOOR, mix: np.ndarray | None = None) -> np.ndarray:
     """:func:`reward_bonus` for two intentions, given apart: the belief's b0, b1 (broadcast against) each
     intention's class probabilities p0, p1 (..., n_classes). The posterior of the first after each class,
-    floored as :func:`bayes_update` does; the L1 distance of two-point distributions is twice one difference."""
+    floored as :func:`bayes_update` does; the L1 distance of two-point distributions is twice one difference.
+    ``mix``: the classes' probabilities under the belief, b0 p0 + b1 p1, where the caller has them already."""
     n0 = b0 * np.maximum(p0, likelihood_floor)
     n1 = b1 * np.maximum(p1, likelihood_floor)
     q0 = n0 / (n0 + n1)
     q0f, q1f = np.maximum(q0, belief_floor), np.maximum(1.0 - q0, belief_floor)
     l1 = 2.0 * np.abs(q0f / (q0f + q1f) - b0)
-    return ((b0 * p0 + b1 * p1) * l1).sum(axis=-1)
+    # (the expectation over the classes as an einsum: numpy's sum over a short last axis is several times slower)
+    return np.einsum("...c,...c->...", b0 * p0 + b1 * p1 if mix is None else mix, l1)
 
 
 def observed_likelihood(probs: np.ndarray, observed_class: int, v0_mps: float, v_max_mps: float, period_s: float,

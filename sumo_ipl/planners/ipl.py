@@ -108,9 +108,9 @@ class IntentionPlanner(Planner):
             raise InputError(f"level_decisions {config.level_decisions} must be positive whole numbers")
         if not 0 < config.gamma < 1:
             raise InputError(f"gamma = {config.gamma} must be in (0, 1)")
-        bl = config.bonus_levels
-        if bl is not None and (not isinstance(bl, int) or isinstance(bl, bool) or bl < 0):
-            raise InputError(f"bonus_levels = {bl!r} must be a whole number >= 0 (or None: every level)")
+        for field, value in (("bonus_levels", config.bonus_levels), ("human_levels", config.human_levels)):
+            if value is not None and (not isinstance(value, int) or isinstance(value, bool) or value < 0):
+                raise InputError(f"{field} = {value!r} must be a whole number >= 0 (or None: every level)")
         if oracle and beta != 0:
             raise InputError("an oracle knows the intention: it has nothing to explore; use beta = 0")
         if not learns and beta != 0:

@@ -283,6 +283,16 @@ def euler_steps(v_mps: np.ndarray, a_mps2, n_steps: int, dt_s: float, v_max_mps,
     x = np.zeros(shape)
     if room_m is not None and np.min(room_m) > np.max(v_max_mps) * dt_s * n_steps + 1.0:
         room_m = None  # no car gets within a metre of its lane end: the rule cannot bind, the same numbers
+    v_cap = np.asarray(v_max_mps, dtype=float)[..., None]
+    if room_m is None and leader is None and np.all(v[..., None] <= v_cap):
+        # a constant acceleration from a speed in [0, v_max]: the speeds run monotonically into a bound and stay
+        # there, so the running sums v + a dt + a dt + ..., clipped, are the loop's speeds, and the running sums of
+        # v dt its distances (both summed in the loop's order: the same numbers, in four calls)
+        seq = np.empty(shape + (n_steps + 1,))
+        seq[..., 0], seq[..., 1:] = v, adt[..., None]
+        np.cumsum(seq, axis=-1, out=seq)
+        speeds = np.minimum(np.maximum(seq[..., 1:], 0.0), v_cap)
+        return speeds, np.cumsum(speeds * dt_s, axis=-1)
     for k in range(n_steps):  # written in place: the same operations, fewer calls
         v_k, x_k = speeds[..., k], dist[..., k]
         if leader is not None:  # this step's cap, from this step's gap and speed

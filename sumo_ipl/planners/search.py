@@ -17,7 +17,13 @@ horizon (not counted, as the leaf estimate holds no bonus). Myopic is beta = 0.
 
 The tree is expanded level by level as whole numpy arrays (measured cheaper than node-by-node search): a level holds the
 robot's 3 speed actions x the human's 3 acceleration classes for every node of the level before, each
-held for ``m`` decisions (``level_decisions``; m = 1 is one decision). Robot and human motion are
+held for ``m`` decisions (``level_decisions``; m = 1 is one decision). Below the first
+``SearchConfig.human_levels`` levels (default: five one-decision levels, the first three branching on the human)
+the human is not branched: it keeps its speed class -- its "keep" class's demonstrated motion, where the leaf
+estimate holds it at constant speed -- while the robot's actions still branch, so those levels cost 3, not 9,
+times their parents' nodes; the human's answers to the robot's first actions are branched, and the deeper
+levels plan the robot's own continuation (eval/bench_planner.py: more agreement with a full seven-level tree
+than four full levels, at about their cost; docs/benchmarks.md). Robot and human motion are
 integrated separately (each depends only on its own action) with the SUMO update rule, then combined for
 the collision check at every SUMO step. Terminal children (goal, collision) are dropped from the next
 level; a child that reaches the goal is worth its arrival at that SUMO step (:func:`~.model.value_of_arrival`,
@@ -68,7 +74,15 @@ from .model import (CROSSING, LANE_SWITCH, SWITCH_TIME_S, ConflictModel, Reward,
 class SearchConfig:
     """The fixed search budget and the planner's discount."""
 
-    level_decisions: tuple[int, ...] = (1, 1, 1, 1)
+    level_decisions: tuple[int, ...] = (1, 1, 1, 1, 1)
+    #: How many levels (from the root) branch on the human's class (None: every level). Below them the human
+    #: keeps its speed -- it moves by what its "keep" class meant in the demonstrations, as the leaf estimate
+    #: holds it at constant speed -- and only the robot's actions branch: such a level has 3 times its parent's
+    #: nodes instead of 9 times. The human's answers to the robot show in the first levels (its answer to the root's
+    #: action comes at the next decision); deeper, the tree plans the robot's own continuation. Measured with
+    #: eval/bench_planner.py against a full seven-level tree: five levels of which three branch on the human
+    #: agree with it more often than four full levels, at about their cost (docs/benchmarks.md).
+    human_levels: int | None = 3
     gamma: float = 0.95
     likelihood_floor: float = LIKELIHOOD_FLOOR
     belief_floor: float = BELIEF_FLOOR
@@ -76,6 +90,10 @@ class SearchConfig:
     #: with the bonus of a shallower one's levels optimises that one's objective more exactly: the bonus is a
     #: reward of every level, so the objective itself changes with the depth (eval/bench_planner.py).
     bonus_levels: int | None = None
+
+    def human_branches(self, level: int) -> bool:
+        """Does the human's class branch at ``level`` (0: the root's)?"""
+        return self.human_levels is None or level < self.human_levels
 
     def explores(self, level: int) -> bool:
         """Does the action at ``level`` (0: the root's) earn a bonus (what its children reveal)?"""
@@ -251,8 +269,8 @@ class PairModels:
                   np.concatenate([np.reshape(m.class_accel, (n_dv, 3)) for m in tables]), which * n_states,
                   which * n_speed, first.reward, first.config, first.beta,
                   np.concatenate([_guide_switch(m) for m in tables]))
-        for k in range(len(first.config.level_decisions)):  # a full tree: 3^k robot and human states per pair
-            out.motion_rows(3 ** k, 3 ** k)
+        for k in range(len(first.config.level_decisions)):  # 3^k robot states per pair, 3^k human ones while it branches
+            out.motion_rows(3 ** k, 3 ** sum(map(first.config.human_branches, range(k))))
         return out
 
     def motion_rows(self, n_r: int, n_h: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -297,22 +315,26 @@ def _count(mask: np.ndarray) -> np.ndarray:
     return mask.sum(axis=-1)
 
 
-def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None):
+def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None, human_branches: bool = True):
     """Speeds and distances to the point of both cars over a level, robot (P, n_r, 3, steps) and human
-    (P, n_h, 3, steps): the robot's 3 speed actions and the human's 3 classes, integrated in one call
-    (rows: the pairs' robot states, then their human states). ``leader`` = (the leader's distance to
-    each pair's point (P, 1) [m] at the level's start, its speed): the robot keeps a gap behind it
-    (integrated apart: the human has no leader here)."""
+    (P, n_h, b, steps): the robot's 3 speed actions and the human's 3 classes (b = 3), or its keep class alone
+    where it does not branch (b = 1, :attr:`SearchConfig.human_levels`), integrated in one call (rows: the
+    pairs' robot states, then their human states). ``leader`` = (the leader's distance to each pair's point
+    (P, 1) [m] at the level's start, its speed): the robot keeps a gap behind it (integrated apart: the
+    human has no leader here)."""
     (p, n_r), n_h = dr.shape, dh.shape[1]
     a_r, brakes, v_max = model.motion_rows(n_r, n_h)
     a_h = model.human_accel(dh, vh)
+    b = 3 if human_branches else 1
+    if not human_branches:  # the keep class alone; its column thrice, so that one call integrates both cars
+        a_h = np.repeat(a_h[:, 1:2], 3, axis=1)
     if leader is not None:
         n, room = p * n_r, dr.reshape(-1, 1) if model.cm.kind == LANE_SWITCH else None
         v_r, x_r = euler_steps(vr.reshape(-1, 1), a_r, steps, model.cm.dt_s, v_max[:n], room,
                                ((dr - leader[0]).reshape(-1, 1), leader[1], brakes[:, :1], brakes[:, 1:]))
         v_h, x_h = euler_steps(vh.reshape(-1, 1), a_h, steps, model.cm.dt_s, v_max[n:])
         return (v_r.reshape(p, n_r, 3, steps), (dr.reshape(-1)[:, None, None] - x_r).reshape(p, n_r, 3, steps),
-                v_h.reshape(p, n_h, 3, steps), (dh.reshape(-1)[:, None, None] - x_h).reshape(p, n_h, 3, steps))
+                v_h[:, :b].reshape(p, n_h, b, steps), (dh.reshape(-1)[:, None, None] - x_h)[:, :b].reshape(p, n_h, b, steps))
     a = np.concatenate([a_r, a_h])
     v = np.concatenate([vr.reshape(-1), vh.reshape(-1)])[:, None]
     d = np.concatenate([dr.reshape(-1), dh.reshape(-1)])
@@ -324,7 +346,7 @@ def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None):
     d_t = d[:, None, None] - x_t
     n = p * n_r
     return (v_t[:n].reshape(p, n_r, 3, steps), d_t[:n].reshape(p, n_r, 3, steps),
-            v_t[n:].reshape(p, n_h, 3, steps), d_t[n:].reshape(p, n_h, 3, steps))
+            v_t[n:, :b].reshape(p, n_h, b, steps), d_t[n:, :b].reshape(p, n_h, b, steps))
 
 
 def predict_motion(model: PairModels, d_h, d_r, v_h, v_r, n_steps: int):
@@ -336,28 +358,36 @@ def predict_motion(model: PairModels, d_h, d_r, v_h, v_r, n_steps: int):
     return v_r_t[:, 0], d_r_t[:, 0], v_h_t[:, 0], d_h_t[:, 0]
 
 
-def _cells(model: PairModels, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None):
+def _cells(model: PairModels, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None, human_branches: bool = True):
     """P(c | b) (P, n_r, n_h, 3) of every (robot, human) node pair's cell (state parts ``s_r``, ``s_h``)
     under each pair's fixed belief (P, n_intentions) -- the approach table, or the past table (the same
     for both intentions) once either car is past the point -- and, given ``floors``, r_B (P, n_r, n_h)
-    there (0 past the point). The mean MDP never updates b: these are the mean model's class probabilities."""
+    there (0 past the point). The mean MDP never updates b: these are the mean model's class probabilities.
+    Where the human does not branch (``human_branches`` False) its one class has probability 1 (P, n_r, n_h, 1);
+    r_B is still what its action in the cell would reveal."""
     ix = model.index
+    if not human_branches and floors is None:  # nothing to look up
+        return np.ones(s_r.shape + s_h.shape[1:] + (1,)), None
     cell = (s_r * ix.n_hist + rp)[:, :, None] + (s_h * ix.n_hist + hp)[:, None, :]
     planes = model.probs[:, cell]  # (n_intentions, P, n_r, n_h, 3): per intention, contiguous
     b = belief.T.reshape(belief.shape[1:] + belief.shape[:1] + (1, 1, 1))  # (n_intentions, P, 1, 1, 1)
-    mix = b[0] * planes[0]
-    for i in range(1, len(planes)):
-        mix = mix + b[i] * planes[i]
+    if human_branches:
+        mix = b[0] * planes[0]
+        for i in range(1, len(planes)):
+            mix = mix + b[i] * planes[i]
+    else:
+        mix = np.ones(planes.shape[1:-1] + (1,))
     if floors is None:
         r_b = None
     elif len(planes) == 2:
-        r_b = reward_bonus_2(b[0], b[1], planes[0], planes[1], **floors)
+        r_b = reward_bonus_2(b[0], b[1], planes[0], planes[1], **floors, mix=mix if human_branches else None)
     else:
         r_b = reward_bonus(belief, np.moveaxis(planes, 0, -2), **floors)
     past = is_past(dh[:, None, :], dr[:, :, None])
     if past.any():
-        pm = model.past_probs[np.searchsorted(ix.speed_edges, vh, "right") + model.speed_offset]  # (P, n_h, 3)
-        mix = np.where(past[..., None], pm[:, None], mix)
+        if human_branches:
+            pm = model.past_probs[np.searchsorted(ix.speed_edges, vh, "right") + model.speed_offset]  # (P, n_h, 3)
+            mix = np.where(past[..., None], pm[:, None], mix)
         r_b = None if r_b is None else np.where(past, 0.0, r_b)
     return mix, r_b
 
@@ -373,7 +403,7 @@ def _events(model: PairModels, dr_t, dh_t, vr, vr_t):
     and ``vr_t`` after each step), as the co-simulation ends such an episode."""
     cmj = model.cm_joint
     n_p, n_r, _, steps = dr_t.shape
-    R, H = n_r * 3, dh_t.shape[1] * 3
+    R, H = n_r * 3, dh_t.shape[1] * dh_t.shape[2]
     if model.cm.kind == LANE_SWITCH:
         none = np.zeros((n_p, R, H), dtype=bool)
         if dr_t.min() > 1e-6:  # no robot child got to its lane's end: none was stopped there
@@ -419,10 +449,10 @@ def _blocked(model: PairModels, dr_t, t0_s: float, windows_s) -> np.ndarray:
 
 
 def _child_histories(ix: TableIndex, rp, hp, vr, vh, vr_t, vh_t, m: int, spd: int, period: float):
-    """History-code parts of the children, robot (P, n_r*3) and human (P, n_h*3): one (a_R, a_H) digit
-    per decision of the level, each the class of the speed change over that decision."""
-    n_p, R, H = vr.shape[0], vr.shape[1] * 3, vh.shape[1] * 3
-    c_rp, c_hp = np.repeat(rp, 3, axis=1), np.repeat(hp, 3, axis=1)
+    """History-code parts of the children, robot (P, n_r*3) and human (P, n_h*b, b its classes at the level):
+    one (a_R, a_H) digit per decision of the level, each the class of the speed change over that decision."""
+    n_p, R, H = vr.shape[0], vr.shape[1] * 3, vh.shape[1] * vh_t.shape[2]
+    c_rp, c_hp = np.repeat(rp, 3, axis=1), np.repeat(hp, vh_t.shape[2], axis=1)
     for j in range(m):
         last = (j + 1) * spd - 1
         v0r = vr[:, :, None] if j == 0 else vr_t[..., j * spd - 1]
@@ -457,7 +487,7 @@ def _switch_claimed_r_b(model: PairModels, belief, rp, dr, dh, vr_t, dr_t, vh_t,
         claim = ix.shift(claim, 3 * int(ix.accel_class(SWITCH_CLAIM_MPS2)))
     _, r_b = _cells(model, belief, ix.robot_state(dr_k, vr_k), claim, ix.human_state(dh_c, vh_c) + model.state_offset,
                     c_hp, dr_k, dh_c, vh_c, floors)
-    return r_b.reshape(n_p, n_r, -1, 3), claims
+    return r_b.reshape(n_p, n_r, -1, dh_t.shape[2]), claims
 
 
 def _finish_switch_r_b(level: dict, r_b_children) -> None:
@@ -473,7 +503,7 @@ def _finish_switch_r_b(level: dict, r_b_children) -> None:
     mix = level["mix"]
     n_p, n_r, n_h = mix.shape[:3]
     claimed, claims = level.pop("sw_claimed")
-    keep = r_b_children.reshape(n_p, n_r, 3, n_h, 3)[:, :, 1]
+    keep = r_b_children.reshape(n_p, n_r, 3, n_h, mix.shape[3])[:, :, 1]
     r_b = np.einsum("prhc,prhc->prh", mix, keep if claimed is None else np.where(claims, claimed, keep))
     level["r_b_sw"] = np.where(level.pop("sw_informs"), r_b, 0.0)
 
@@ -507,17 +537,18 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
     for k, m in enumerate(cfg.level_decisions):
         horizon = k + 1 == len(cfg.level_decisions)  # no cells below it: no children's histories, no r_B
         earns_bonus = bool(beta) and cfg.explores(k)
+        branches = cfg.human_branches(k)
         steps = m * spd
         s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh) + model.state_offset
         # P(a_H | b) of this level's cells, and r_B there (what the human's action here reveals,
         # credited to the parent's a_R)
-        mix, r_b = _cells(model, belief, s_r, rp, s_h, hp, dr, dh, vh, floors if parent_explores else None)
+        mix, r_b = _cells(model, belief, s_r, rp, s_h, hp, dr, dh, vh, floors if parent_explores else None, branches)
         if parent_explores:
             levels[-1]["r_b_children"] = r_b
             if "sw_claimed" in levels[-1]:
                 _finish_switch_r_b(levels[-1], r_b)
         leader = None if lead_d is None else (lead_d - leader_speed_mps * t_level, leader_speed_mps)
-        vr_t, dr_t, vh_t, dh_t = _motion(vr, dr, vh, dh, steps, model, leader)
+        vr_t, dr_t, vh_t, dh_t = _motion(vr, dr, vh, dh, steps, model, leader, branches)
         t_level += steps * cm.dt_s
         col, goal, first_goal = _events(model, dr_t, dh_t, vr, vr_t)
         if block_windows_s is not None and cm.kind == CROSSING:
@@ -528,7 +559,7 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
         if first_goal is not None and goal.any():  # the goal at the SUMO step it is reached, as the leaf values it
             arrive = value_of_arrival((first_goal + 1) * cm.dt_s, rw, gamma, period)[:, :, None]
             r = np.where(goal, arrive, r)
-        child_alive = np.repeat(np.repeat(alive, 3, axis=1), 3, axis=2) & ~(goal | col)
+        child_alive = np.repeat(np.repeat(alive, 3, axis=1), mix.shape[3], axis=2) & ~(goal | col)
         c_rp, c_hp = (None, None) if horizon else _child_histories(ix, rp, hp, vr, vh, vr_t, vh_t, m, spd, period)
         t_sw = switch_left_s if not levels else SWITCH_TIME_S
         q_sw, sw_bad = _switch_values(model, dr, vr, dh, vh, t_sw) if cm.kind == LANE_SWITCH else (None, None)
@@ -571,6 +602,19 @@ def _leaf_estimate(model: PairModels, levels, leaves, block_windows_s):
                       model.config.gamma, blocks)
 
 
+def _max_action(q: np.ndarray, bq: np.ndarray | None):
+    """V = max over the last axis of ``q`` (the actions), and ``bq`` of the maximal action (the first of equal
+    ones, as argmax; None without ``bq``): action by action, as numpy's reductions over a short last axis are
+    several times slower than a few element-wise passes."""
+    v, bv = q[..., 0], None if bq is None else bq[..., 0]
+    for a in range(1, q.shape[-1]):
+        better = q[..., a] > v
+        v = np.where(better, q[..., a], v)
+        if bq is not None:
+            bv = np.where(better, bq[..., a], bv)
+    return v, bv
+
+
 def _back_up(levels, v_next, beta: float):
     """Back up from the horizon to the root (eq. 5; IPL: p_G = 1, eq. 4): at every level
     Q(x, a_R) = beta * p_G(x, a_R) * r_B(b, x, a_R) + E_{a_H}[r_R + gamma^m * V(child)], the expectation
@@ -578,24 +622,24 @@ def _back_up(levels, v_next, beta: float):
     switch among the actions in lane-switch). ``v_next``: V at the horizon. Returns the root level's Q
     (P, n_r, n_h, actions), the bonus part of Q (None when beta = 0: myopic and its controls have no
     bonus, and no part of Q to track for it) and r_B(b, x, a_R) of every action (the switch's last)."""
-    bv_next = np.zeros_like(v_next)
+    bv_next = None  # the bonus part of V below the level: none below the horizon
     r_b_a = bonus = 0.0
     bq = None
     for lv in reversed(levels):
         mix, child_alive, disc = lv["mix"], lv["child_alive"], lv["disc"]
-        shape = lv["alive"].shape[:2] + (3,) + lv["alive"].shape[2:] + (3,)  # (P, n_r, 3, n_h, 3)
+        shape = lv["alive"].shape[:2] + (3,) + lv["alive"].shape[2:] + mix.shape[3:]  # (P, n_r, 3, n_h, b)
         if beta:
             if "r_b_children" in lv:  # eq. 5: beta * p_G(x, a_R) * E_{a_H}[r_B of the child a_R leads to]
                 r_b_c = np.where(child_alive, lv["r_b_children"], 0.0).reshape(shape)
                 r_b_a = np.einsum("prhc,prahc->prha", mix, r_b_c)
                 bonus = beta * lv["guide"] * r_b_a
             else:
-                r_b_a = bonus = np.zeros(mix.shape)
+                r_b_a = bonus = np.zeros(mix.shape[:3] + (3,))
         v_c = np.where(child_alive, disc * v_next, 0.0).reshape(shape)
         q = bonus + np.einsum("prhc,prahc->prha", mix, lv["r"].reshape(shape) + v_c)
         if beta:
-            bv_c = np.where(child_alive, disc * bv_next, 0.0).reshape(shape)
-            bq = bonus + np.einsum("prhc,prahc->prha", mix, bv_c)
+            bq = bonus if bv_next is None else bonus + np.einsum(
+                "prhc,prahc->prha", mix, np.where(child_alive, disc * bv_next, 0.0).reshape(shape))
         if lv["q_sw"] is not None:  # eq. 5 for the switch too: beta * p_G(x, switch) * r_B(b, x, switch)
             if lv["r_b_sw"] is None:  # myopic, or the horizon or beyond the bonus levels (SearchConfig)
                 r_b_sw = bonus_sw = np.zeros(mix.shape[:3])
@@ -606,9 +650,7 @@ def _back_up(levels, v_next, beta: float):
             if beta:
                 bq = np.concatenate([bq, bonus_sw[..., None]], axis=3)
                 r_b_a = np.concatenate([r_b_a, r_b_sw[..., None]], axis=3)
-        v_next = q.max(axis=3)
-        if beta:
-            bv_next = q.argmax(axis=3).choose(bq.transpose(3, 0, 1, 2))  # bq of the maximal action
+        v_next, bv_next = _max_action(q, bq)
     return q, bq, r_b_a
 
 
