@@ -265,10 +265,12 @@ def switch_sumo_s(lateral_m: float, lateral_speed_mps: float) -> float:
 
 def euler_steps(v_mps: np.ndarray, a_mps2, n_steps: int, dt_s: float, v_max_mps,
                 room_m: np.ndarray | None = None,
-                leader: tuple[np.ndarray, float, float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+                leader: tuple[np.ndarray, float, float, float] | None = None,
+                time_major: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """``n_steps`` SUMO steps of :func:`sumo_ipl.world.state.euler_step`, element-wise (broadcasting).
 
-    Returns (speeds, cumulative distances) after each step, shape ``broadcast shape + (n_steps,)``.
+    Returns (speeds, cumulative distances) after each step, shape ``broadcast shape + (n_steps,)``, or
+    ``(n_steps,) + broadcast shape`` with ``time_major`` (each step's values contiguous: the search's layout).
     ``room_m`` is the distance left to a lane end at the start (the car stops there, a collision if harder
     than its emergencyDecel: the search's ``_events``; ``inf``: no end),
     as the co-simulation passes it every step. ``leader`` = (bumper gap [m] at the start, the leader's
@@ -278,35 +280,39 @@ def euler_steps(v_mps: np.ndarray, a_mps2, n_steps: int, dt_s: float, v_max_mps,
     v, a = np.asarray(v_mps, dtype=float), np.asarray(a_mps2, dtype=float)
     shape = np.broadcast(v, a).shape
     adt = a * dt_s
-    speeds = np.empty(shape + (n_steps,))
-    dist = np.empty(shape + (n_steps,))
-    x = np.zeros(shape)
+    speeds = np.empty((n_steps,) + shape)
+    dist = np.empty((n_steps,) + shape)
     if room_m is not None and np.min(room_m) > np.max(v_max_mps) * dt_s * n_steps + 1.0:
         room_m = None  # no car gets within a metre of its lane end: the rule cannot bind, the same numbers
-    v_cap = np.asarray(v_max_mps, dtype=float)[..., None]
-    if room_m is None and leader is None and np.all(v[..., None] <= v_cap):
+    if room_m is None and leader is None and not np.logical_or.reduce(np.greater(v, v_max_mps), axis=None):
         # a constant acceleration from a speed in [0, v_max]: the speeds run monotonically into a bound and stay
-        # there, so the running sums v + a dt + a dt + ..., clipped, are the loop's speeds, and the running sums of
-        # v dt its distances (both summed in the loop's order: the same numbers, in four calls)
-        seq = np.empty(shape + (n_steps + 1,))
-        seq[..., 0], seq[..., 1:] = v, adt[..., None]
-        np.cumsum(seq, axis=-1, out=seq)
-        speeds = np.minimum(np.maximum(seq[..., 1:], 0.0), v_cap)
-        return speeds, np.cumsum(speeds * dt_s, axis=-1)
-    for k in range(n_steps):  # written in place: the same operations, fewer calls
-        v_k, x_k = speeds[..., k], dist[..., k]
-        if leader is not None:  # this step's cap, from this step's gap and speed
-            gap = leader[0] + leader[1] * (k * dt_s) - x
-            np.add(v, np.minimum(a, follow_accel_cap_mps2(gap, v, leader[1], dt_s, leader[2], leader[3])) * dt_s,
-                   out=v_k)
-        else:
-            np.add(v, adt, out=v_k)
-        np.minimum(np.maximum(v_k, 0.0, out=v_k), v_max_mps, out=v_k)
-        if room_m is not None:
-            np.minimum(v_k, np.maximum(room_m - x, 0.0) / dt_s, out=v_k)
-        np.add(x, np.multiply(v_k, dt_s, out=x_k), out=x_k)
-        v, x = v_k, x_k
-    return speeds, dist
+        # there, so the running sums v + a dt + a dt + ..., clipped once, are the loop's speeds, and the running
+        # sums of v dt its distances (both summed in the loop's order: the same numbers, in fewer calls)
+        np.add(v, adt, out=speeds[0])
+        for k in range(1, n_steps):
+            np.add(speeds[k - 1], adt, out=speeds[k])
+        np.minimum(np.maximum(speeds, 0.0, out=speeds), v_max_mps, out=speeds)
+        np.multiply(speeds, dt_s, out=dist)
+        for k in range(1, n_steps):
+            np.add(dist[k - 1], dist[k], out=dist[k])
+    else:
+        x = np.zeros(shape)
+        for k in range(n_steps):  # written in place: the same operations, fewer calls
+            v_k, x_k = speeds[k], dist[k]
+            if leader is not None:  # this step's cap, from this step's gap and speed
+                gap = leader[0] + leader[1] * (k * dt_s) - x
+                np.add(v, np.minimum(a, follow_accel_cap_mps2(gap, v, leader[1], dt_s, leader[2], leader[3])) * dt_s,
+                       out=v_k)
+            else:
+                np.add(v, adt, out=v_k)
+            np.minimum(np.maximum(v_k, 0.0, out=v_k), v_max_mps, out=v_k)
+            if room_m is not None:
+                np.minimum(v_k, np.maximum(room_m - x, 0.0) / dt_s, out=v_k)
+            np.add(x, np.multiply(v_k, dt_s, out=x_k), out=x_k)
+            v, x = v_k, x_k
+    if time_major:
+        return speeds, dist
+    return np.moveaxis(speeds, 0, -1), np.moveaxis(dist, 0, -1)
 
 
 def travel_time_s(v0_mps: np.ndarray, dist_m: np.ndarray, accel_mps2: float, v_max_mps: float) -> np.ndarray:

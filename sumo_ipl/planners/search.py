@@ -311,30 +311,37 @@ class SearchResult:
 
 
 def _count(mask: np.ndarray) -> np.ndarray:
-    """Number of True along the last axis (for a monotone trajectory: the first step where it turns False)."""
-    return mask.sum(axis=-1)
+    """Number of True along the first axis, the steps (for a monotone trajectory: the first step where it
+    turns False)."""
+    return np.add.reduce(mask, axis=0)
+
+
+def _per_row(joint: np.ndarray) -> np.ndarray:
+    """A joint (P, 1, 1) constant of ``PairModels.cm_joint`` against time-major (steps, P, rows) arrays: (P, 1)."""
+    return joint[..., 0]
 
 
 def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None, human_branches: bool = True):
-    """Speeds and distances to the point of both cars over a level, robot (P, n_r, 3, steps) and human
-    (P, n_h, b, steps): the robot's 3 speed actions and the human's 3 classes (b = 3), or its keep class alone
-    where it does not branch (b = 1, :attr:`SearchConfig.human_levels`), integrated in one call (rows: the
-    pairs' robot states, then their human states). ``leader`` = (the leader's distance to each pair's point
-    (P, 1) [m] at the level's start, its speed): the robot keeps a gap behind it (integrated apart: the
-    human has no leader here)."""
+    """Speeds and distances to the point of both cars over a level, time-major: robot (steps, P, n_r, 3) and
+    human (steps, P, n_h, b), after each SUMO step: the robot's 3 speed actions and the human's 3 classes (b =
+    3), or its keep class alone where it does not branch (b = 1, :attr:`SearchConfig.human_levels`), integrated
+    in one call (rows: the pairs' robot states, then their human states). ``leader`` = (the leader's distance
+    to each pair's point (P, 1) [m] at the level's start, its speed): the robot keeps a gap behind it
+    (integrated apart: the human has no leader here)."""
     (p, n_r), n_h = dr.shape, dh.shape[1]
     a_r, brakes, v_max = model.motion_rows(n_r, n_h)
     a_h = model.human_accel(dh, vh)
     b = 3 if human_branches else 1
     if not human_branches:  # the keep class alone; its column thrice, so that one call integrates both cars
-        a_h = np.repeat(a_h[:, 1:2], 3, axis=1)
+        a_h = a_h[:, 1:2].repeat(3, axis=1)
+    dt = model.cm.dt_s
     if leader is not None:
         n, room = p * n_r, dr.reshape(-1, 1) if model.cm.kind == LANE_SWITCH else None
-        v_r, x_r = euler_steps(vr.reshape(-1, 1), a_r, steps, model.cm.dt_s, v_max[:n], room,
-                               ((dr - leader[0]).reshape(-1, 1), leader[1], brakes[:, :1], brakes[:, 1:]))
-        v_h, x_h = euler_steps(vh.reshape(-1, 1), a_h, steps, model.cm.dt_s, v_max[n:])
-        return (v_r.reshape(p, n_r, 3, steps), (dr.reshape(-1)[:, None, None] - x_r).reshape(p, n_r, 3, steps),
-                v_h[:, :b].reshape(p, n_h, b, steps), (dh.reshape(-1)[:, None, None] - x_h)[:, :b].reshape(p, n_h, b, steps))
+        v_r, x_r = euler_steps(vr.reshape(-1, 1), a_r, steps, dt, v_max[:n], room,
+                               ((dr - leader[0]).reshape(-1, 1), leader[1], brakes[:, :1], brakes[:, 1:]), True)
+        v_h, x_h = euler_steps(vh.reshape(-1, 1), a_h, steps, dt, v_max[n:], time_major=True)
+        return (v_r.reshape(steps, p, n_r, 3), (dr.reshape(-1)[:, None] - x_r).reshape(steps, p, n_r, 3),
+                v_h[..., :b].reshape(steps, p, n_h, b), (dh.reshape(-1)[:, None] - x_h)[..., :b].reshape(steps, p, n_h, b))
     a = np.concatenate([a_r, a_h])
     v = np.concatenate([vr.reshape(-1), vh.reshape(-1)])[:, None]
     d = np.concatenate([dr.reshape(-1), dh.reshape(-1)])
@@ -342,11 +349,11 @@ def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None, human_branche
     if model.cm.kind == LANE_SWITCH:  # the ego's lane ends at the point: it stops there (the human's does not;
         # a stop harder than its emergencyDecel is a collision: _events)
         room = np.concatenate([dr.reshape(-1), np.full(p * n_h, np.inf)])[:, None]
-    v_t, x_t = euler_steps(v, a, steps, model.cm.dt_s, v_max, room)
-    d_t = d[:, None, None] - x_t
+    v_t, x_t = euler_steps(v, a, steps, dt, v_max, room, time_major=True)
+    d_t = d[:, None] - x_t
     n = p * n_r
-    return (v_t[:n].reshape(p, n_r, 3, steps), d_t[:n].reshape(p, n_r, 3, steps),
-            v_t[n:, :b].reshape(p, n_h, b, steps), d_t[n:, :b].reshape(p, n_h, b, steps))
+    return (v_t[:, :n].reshape(steps, p, n_r, 3), d_t[:, :n].reshape(steps, p, n_r, 3),
+            v_t[:, n:, :b].reshape(steps, p, n_h, b), d_t[:, n:, :b].reshape(steps, p, n_h, b))
 
 
 def predict_motion(model: PairModels, d_h, d_r, v_h, v_r, n_steps: int):
@@ -354,8 +361,7 @@ def predict_motion(model: PairModels, d_h, d_r, v_h, v_r, n_steps: int):
     robot's speeds and distances to the point (P, 3 actions, n_steps) and the human's (P, 3 classes,
     n_steps), after each step -- the first level of :func:`search`."""
     col = [np.asarray(x, dtype=float).reshape(-1, 1) for x in (d_h, d_r, v_h, v_r)]
-    v_r_t, d_r_t, v_h_t, d_h_t = _motion(col[3], col[1], col[2], col[0], n_steps, model)
-    return v_r_t[:, 0], d_r_t[:, 0], v_h_t[:, 0], d_h_t[:, 0]
+    return tuple(np.moveaxis(x[:, :, 0], 0, -1) for x in _motion(col[3], col[1], col[2], col[0], n_steps, model))
 
 
 def _cells(model: PairModels, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None, human_branches: bool = True):
@@ -393,39 +399,38 @@ def _cells(model: PairModels, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None,
 
 
 def _events(model: PairModels, dr_t, dh_t, vr, vr_t):
-    """Collision and goal of every (robot, human) child over a level, as (P, n_r*3, n_h*3) matrices, from
-    the level's distances to the point at each SUMO step (robot (P, n_r, 3, steps), human (P, n_h, 3,
-    steps)), and the index of the step in which each robot child reaches its goal (P, n_r*3; ``steps`` if
+    """Collision and goal of every (robot, human) child over a level, as (P, n_r*3, n_h*b) matrices, from
+    the level's distances to the point at each SUMO step (robot (steps, P, n_r, 3), human (steps, P, n_h,
+    b)), and the index of the step in which each robot child reaches its goal (P, n_r*3; ``steps`` if
     it does not; None in lane-switch). A collision in the step in which the goal is reached counts, as in
     the co-simulation (collision first). In lane-switch no goal is reached while keeping the lane (the switch
     is its own leaf), and the one collision is the ego's with its lane's end: a step in which its lane's end
     stopped it harder than its emergencyDecel (from the robot's speeds ``vr`` (P, n_r) at the level's start
     and ``vr_t`` after each step), as the co-simulation ends such an episode."""
     cmj = model.cm_joint
-    n_p, n_r, _, steps = dr_t.shape
-    R, H = n_r * 3, dh_t.shape[1] * dh_t.shape[2]
+    steps, n_p, n_r, _ = dr_t.shape
+    R, H = n_r * 3, dh_t.shape[2] * dh_t.shape[3]
     if model.cm.kind == LANE_SWITCH:
         none = np.zeros((n_p, R, H), dtype=bool)
         if dr_t.min() > 1e-6:  # no robot child got to its lane's end: none was stopped there
             return none, none, None
-        start = np.broadcast_to(vr[:, :, None, None], vr_t.shape[:3] + (1,))
-        before = np.concatenate([start, vr_t[..., :-1]], axis=-1)  # each step's speed before it
+        start = np.broadcast_to(vr[None, :, :, None], (1,) + vr_t.shape[1:])
+        before = np.concatenate([start, vr_t[:-1]], axis=0)  # each step's speed before it
         crash = stopped_too_hard(before, vr_t, model.cm.dt_s,
-                                 np.reshape(model.cm.ego_emergency_decel_mps2, (-1, 1, 1, 1))).any(axis=-1)
+                                 np.reshape(model.cm.ego_emergency_decel_mps2, (-1, 1, 1))).any(axis=0)
         return np.broadcast_to(crash.reshape(n_p, R, 1), (n_p, R, H)), none, None
-    drf, dhf = dr_t.reshape(n_p, R, steps), dh_t.reshape(n_p, H, steps)
-    first_goal = _count(drf > cmj.goal_d_r_m)  # distances only fall: a count is the first index
+    drf, dhf = dr_t.reshape(steps, n_p, R), dh_t.reshape(steps, n_p, H)
+    first_goal = _count(drf > _per_row(cmj.goal_d_r_m))  # distances only fall: a count is the first index
     if model.cm.kind == CROSSING:  # each car is in the zone over one run of steps [enter, leave)
-        enter_r, leave_r = _count(drf >= cmj.ego_front_m), _count(drf > -cmj.ego_back_m)
-        enter_h, leave_h = _count(dhf >= cmj.human_front_m), _count(dhf > -cmj.human_back_m)
+        enter_r, leave_r = _count(drf >= _per_row(cmj.ego_front_m)), _count(drf > -_per_row(cmj.ego_back_m))
+        enter_h, leave_h = _count(dhf >= _per_row(cmj.human_front_m)), _count(dhf > -_per_row(cmj.human_back_m))
         first_col = np.maximum(enter_r[:, :, None], enter_h[:, None, :])
         col = (first_col < np.minimum(leave_r[:, :, None], leave_h[:, None, :])) \
             & (first_col <= first_goal[:, :, None])
     else:  # a touch at a step up to the goal's (its own step too): the robot out of reach after it;
-        # the steps lead (contiguous (steps, P, R, H)): the joint tests run over whole rows
-        drf_upto = np.where(np.arange(steps) <= first_goal[:, :, None], drf, np.inf)
-        col = cmj.collide(np.ascontiguousarray(dhf.transpose(2, 0, 1))[:, :, None, :],
-                          np.ascontiguousarray(drf_upto.transpose(2, 0, 1))[:, :, :, None]).any(axis=0)
+        # the steps lead ((steps, P, R, H)): the joint tests run over whole rows
+        drf_upto = np.where(np.arange(steps)[:, None, None] <= first_goal, drf, np.inf)
+        col = cmj.collide(dhf[:, :, None, :], drf_upto[:, :, :, None]).any(axis=0)
     return col, (first_goal < steps)[:, :, None] & ~col, first_goal
 
 
@@ -436,29 +441,29 @@ def _blocked(model: PairModels, dr_t, t0_s: float, windows_s) -> np.ndarray:
     child (P, n_r*3), up to the step the goal is reached. Every level checks it, not only the leaf, so that
     the search for one human never plans a continuation (a brake, a gap) that drives into another."""
     cm = model.cm_joint
-    n_p, n_r, _, steps = dr_t.shape
-    drf = dr_t.reshape(n_p, n_r * 3, steps)
-    t = t0_s + cm.dt_s * np.arange(1, steps + 1)  # after each step, as the co-simulation checks
-    live = np.arange(steps) <= _count(drf > cm.goal_d_r_m)[..., None]
+    steps, n_p, n_r, _ = dr_t.shape
+    drf = dr_t.reshape(steps, n_p, n_r * 3)
+    t = (t0_s + cm.dt_s * np.arange(1, steps + 1))[:, None]  # after each step, as the co-simulation checks
+    live = np.arange(steps)[:, None, None] <= _count(drf > _per_row(cm.goal_d_r_m))
     w = np.asarray(windows_s, dtype=float)
-    hit = np.zeros(drf.shape[:2], dtype=bool)
+    hit = np.zeros(drf.shape[1:], dtype=bool)
     for k, (lo, hi) in enumerate(zip(cm.block_lo_m, cm.block_hi_m)):
-        there = (t >= w[:, k, :1]) & (t < w[:, k, 1:])  # (P, steps)
-        hit |= ((drf > lo) & (drf < hi) & there[:, None, :] & live).any(axis=-1)
+        there = (t >= w[:, k, 0]) & (t < w[:, k, 1])  # (steps, P)
+        hit |= ((drf > _per_row(lo)) & (drf < _per_row(hi)) & there[:, :, None] & live).any(axis=0)
     return hit
 
 
 def _child_histories(ix: TableIndex, rp, hp, vr, vh, vr_t, vh_t, m: int, spd: int, period: float):
     """History-code parts of the children, robot (P, n_r*3) and human (P, n_h*b, b its classes at the level):
     one (a_R, a_H) digit per decision of the level, each the class of the speed change over that decision."""
-    n_p, R, H = vr.shape[0], vr.shape[1] * 3, vh.shape[1] * vh_t.shape[2]
-    c_rp, c_hp = np.repeat(rp, 3, axis=1), np.repeat(hp, vh_t.shape[2], axis=1)
+    n_p, R, H = vr.shape[0], vr.shape[1] * 3, vh.shape[1] * vh_t.shape[3]
+    c_rp, c_hp = rp.repeat(3, axis=1), hp.repeat(vh_t.shape[3], axis=1)
     for j in range(m):
         last = (j + 1) * spd - 1
-        v0r = vr[:, :, None] if j == 0 else vr_t[..., j * spd - 1]
-        v0h = vh[:, :, None] if j == 0 else vh_t[..., j * spd - 1]
-        c_rp = ix.shift(c_rp, 3 * ix.accel_class(((vr_t[..., last] - v0r) / period).reshape(n_p, R)))
-        c_hp = ix.shift(c_hp, ix.accel_class(((vh_t[..., last] - v0h) / period).reshape(n_p, H)))
+        v0r = vr[:, :, None] if j == 0 else vr_t[j * spd - 1]
+        v0h = vh[:, :, None] if j == 0 else vh_t[j * spd - 1]
+        c_rp = ix.shift(c_rp, 3 * ix.accel_class(((vr_t[last] - v0r) / period).reshape(n_p, R)))
+        c_hp = ix.shift(c_hp, ix.accel_class(((vh_t[last] - v0h) / period).reshape(n_p, H)))
     return c_rp, c_hp
 
 
@@ -480,14 +485,14 @@ def _switch_claimed_r_b(model: PairModels, belief, rp, dr, dh, vr_t, dr_t, vh_t,
         return None, claims
     ix = model.index
     n_p, n_r = rp.shape
-    dr_k, vr_k = dr_t[:, :, 1, -1], vr_t[:, :, 1, -1]  # a switch keeps the speed: the keep child's motion
-    dh_c, vh_c = dh_t[..., -1].reshape(n_p, -1), vh_t[..., -1].reshape(n_p, -1)
+    dr_k, vr_k = dr_t[-1][:, :, 1], vr_t[-1][:, :, 1]  # a switch keeps the speed: the keep child's motion
+    dh_c, vh_c = dh_t[-1].reshape(n_p, -1), vh_t[-1].reshape(n_p, -1)
     claim = rp
     for _ in range(m):
         claim = ix.shift(claim, 3 * int(ix.accel_class(SWITCH_CLAIM_MPS2)))
     _, r_b = _cells(model, belief, ix.robot_state(dr_k, vr_k), claim, ix.human_state(dh_c, vh_c) + model.state_offset,
                     c_hp, dr_k, dh_c, vh_c, floors)
-    return r_b.reshape(n_p, n_r, -1, dh_t.shape[2]), claims
+    return r_b.reshape(n_p, n_r, -1, dh_t.shape[3]), claims
 
 
 def _finish_switch_r_b(level: dict, r_b_children) -> None:
@@ -559,11 +564,14 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
         if first_goal is not None and goal.any():  # the goal at the SUMO step it is reached, as the leaf values it
             arrive = value_of_arrival((first_goal + 1) * cm.dt_s, rw, gamma, period)[:, :, None]
             r = np.where(goal, arrive, r)
-        child_alive = np.repeat(np.repeat(alive, 3, axis=1), mix.shape[3], axis=2) & ~(goal | col)
+        child_alive = np.repeat(alive, 3, axis=1)
+        if branches:
+            child_alive = np.repeat(child_alive, 3, axis=2)
+        child_alive &= ~(goal | col)
         c_rp, c_hp = (None, None) if horizon else _child_histories(ix, rp, hp, vr, vh, vr_t, vh_t, m, spd, period)
         t_sw = switch_left_s if not levels else SWITCH_TIME_S
         q_sw, sw_bad = _switch_values(model, dr, vr, dh, vh, t_sw) if cm.kind == LANE_SWITCH else (None, None)
-        state = s_r[:, :, None] + s_h[:, None, :]
+        state = s_r[:, :, None] + s_h[:, None, :] if earns_bonus else None
         explores_sw = q_sw is not None and earns_bonus
         levels.append({"mix": mix, "r": r, "alive": alive,
                        "guide": model.guide_speed[state] if earns_bonus else None,
@@ -575,8 +583,8 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
                                                            m, floors)
             levels[-1]["sw_informs"] = ~sw_bad & (t_sw > m * period)
         R, H = col.shape[1:]
-        dr, vr, rp = dr_t[..., -1].reshape(n_p, R), vr_t[..., -1].reshape(n_p, R), c_rp
-        dh, vh, hp = dh_t[..., -1].reshape(n_p, H), vh_t[..., -1].reshape(n_p, H), c_hp
+        dr, vr, rp = dr_t[-1].reshape(n_p, R), vr_t[-1].reshape(n_p, R), c_rp
+        dh, vh, hp = dh_t[-1].reshape(n_p, H), vh_t[-1].reshape(n_p, H), c_hp
         alive = child_alive
         nodes += alive.sum(axis=(1, 2))
         parent_explores = earns_bonus
@@ -615,6 +623,15 @@ def _max_action(q: np.ndarray, bq: np.ndarray | None):
     return v, bv
 
 
+def _expect(mix: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """E_{a_H}[x] per robot action under the human's class probabilities ``mix`` (P, n_r, n_h, b), of values
+    ``x`` of the children (P, n_r, 3, n_h, b): (P, n_r, n_h, 3). Where the human does not branch (b = 1, its one
+    class certain) that is the children's values themselves, without the multiply-and-sum."""
+    if mix.shape[3] == 1:
+        return x[..., 0].transpose(0, 1, 3, 2)
+    return np.einsum("prhc,prahc->prha", mix, x)
+
+
 def _back_up(levels, v_next, beta: float):
     """Back up from the horizon to the root (eq. 5; IPL: p_G = 1, eq. 4): at every level
     Q(x, a_R) = beta * p_G(x, a_R) * r_B(b, x, a_R) + E_{a_H}[r_R + gamma^m * V(child)], the expectation
@@ -631,15 +648,15 @@ def _back_up(levels, v_next, beta: float):
         if beta:
             if "r_b_children" in lv:  # eq. 5: beta * p_G(x, a_R) * E_{a_H}[r_B of the child a_R leads to]
                 r_b_c = np.where(child_alive, lv["r_b_children"], 0.0).reshape(shape)
-                r_b_a = np.einsum("prhc,prahc->prha", mix, r_b_c)
+                r_b_a = _expect(mix, r_b_c)
                 bonus = beta * lv["guide"] * r_b_a
             else:
                 r_b_a = bonus = np.zeros(mix.shape[:3] + (3,))
         v_c = np.where(child_alive, disc * v_next, 0.0).reshape(shape)
-        q = bonus + np.einsum("prhc,prahc->prha", mix, lv["r"].reshape(shape) + v_c)
+        q = bonus + _expect(mix, lv["r"].reshape(shape) + v_c)
         if beta:
-            bq = bonus if bv_next is None else bonus + np.einsum(
-                "prhc,prahc->prha", mix, np.where(child_alive, disc * bv_next, 0.0).reshape(shape))
+            bq = bonus if bv_next is None else bonus + _expect(mix, np.where(child_alive, disc * bv_next, 0.0)
+                                                                .reshape(shape))
         if lv["q_sw"] is not None:  # eq. 5 for the switch too: beta * p_G(x, switch) * r_B(b, x, switch)
             if lv["r_b_sw"] is None:  # myopic, or the horizon or beyond the bonus levels (SearchConfig)
                 r_b_sw = bonus_sw = np.zeros(mix.shape[:3])
