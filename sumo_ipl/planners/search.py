@@ -132,13 +132,18 @@ class TableIndex:
         return cls(np.asarray(bins.distance_m), np.asarray(bins.speed_mps), bins.accel_mps2[0],
                    bins.accel_mps2[-1], bins.n_distance, bins.n_speed, 9 ** k, 9 ** (k - 1) if k else 1)
 
-    def robot_state(self, d_r, v_r):
-        return np.searchsorted(self.distance_edges, d_r, "right") * (self.n_v * self.n_v) \
-            + np.searchsorted(self.speed_edges, v_r, "right")
+    def bins_of(self, d, v):
+        """(distance bin, speed bin) of each (distance, speed)."""
+        return self.distance_edges.searchsorted(d, "right"), self.speed_edges.searchsorted(v, "right")
 
-    def human_state(self, d_h, v_h):
-        return np.searchsorted(self.distance_edges, d_h, "right") * (self.n_d * self.n_v * self.n_v) \
-            + np.searchsorted(self.speed_edges, v_h, "right") * self.n_v
+    def robot_state(self, d_r, v_r):
+        b_d, b_v = self.bins_of(d_r, v_r)
+        return b_d * (self.n_v * self.n_v) + b_v
+
+    def human_state(self, d_h, v_h, bins=None):
+        """The human's part of the state code; ``bins``: its :meth:`bins_of`, where known already."""
+        b_d, b_v = self.bins_of(d_h, v_h) if bins is None else bins
+        return b_d * (self.n_d * self.n_v * self.n_v) + b_v * self.n_v
 
     def state_code(self, d_h, d_r, v_h, v_r):
         """Flat state cell (equal to :meth:`sumo_ipl.intention.bins.Bins.state_cell`)."""
@@ -287,12 +292,13 @@ class PairModels:
             self._rows[key] = (a, brakes, v_max)
         return self._rows[key]
 
-    def human_accel(self, dh: np.ndarray, vh: np.ndarray) -> np.ndarray:
+    def human_accel(self, dh: np.ndarray, vh: np.ndarray, bins=None) -> np.ndarray:
         """The predicted human's acceleration per class (P * n_h, 3) [m/s^2] at distances ``dh`` and speeds
         ``vh`` (P, n_h): what each class means at the distance and speed bins of each human state, in each
         pair's own table (its rows start at ``speed_offset * n_d``: n_d rows of n_v per table)."""
         ix = self.index
-        row = np.searchsorted(ix.distance_edges, dh, "right") * ix.n_v + np.searchsorted(ix.speed_edges, vh, "right")
+        b_d, b_v = ix.bins_of(dh, vh) if bins is None else bins
+        row = b_d * ix.n_v + b_v
         return self.class_accel[(row + self.speed_offset * ix.n_d).reshape(-1)]
 
 
@@ -321,16 +327,16 @@ def _per_row(joint: np.ndarray) -> np.ndarray:
     return joint[..., 0]
 
 
-def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None, human_branches: bool = True):
+def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None, human_branches: bool = True, human_bins=None):
     """Speeds and distances to the point of both cars over a level, time-major: robot (steps, P, n_r, 3) and
     human (steps, P, n_h, b), after each SUMO step: the robot's 3 speed actions and the human's 3 classes (b =
     3), or its keep class alone where it does not branch (b = 1, :attr:`SearchConfig.human_levels`), integrated
     in one call (rows: the pairs' robot states, then their human states). ``leader`` = (the leader's distance
     to each pair's point (P, 1) [m] at the level's start, its speed): the robot keeps a gap behind it
-    (integrated apart: the human has no leader here)."""
+    (integrated apart: the human has no leader here). ``human_bins``: the human states' bins, where known."""
     (p, n_r), n_h = dr.shape, dh.shape[1]
     a_r, brakes, v_max = model.motion_rows(n_r, n_h)
-    a_h = model.human_accel(dh, vh)
+    a_h = model.human_accel(dh, vh, human_bins)
     b = 3 if human_branches else 1
     if not human_branches:  # the keep class alone; its column thrice, so that one call integrates both cars
         a_h = a_h[:, 1:2].repeat(3, axis=1)
@@ -364,13 +370,15 @@ def predict_motion(model: PairModels, d_h, d_r, v_h, v_r, n_steps: int):
     return tuple(np.moveaxis(x[:, :, 0], 0, -1) for x in _motion(col[3], col[1], col[2], col[0], n_steps, model))
 
 
-def _cells(model: PairModels, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None, human_branches: bool = True):
+def _cells(model: PairModels, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None, human_branches: bool = True,
+           human_speed_bins=None):
     """P(c | b) (P, n_r, n_h, 3) of every (robot, human) node pair's cell (state parts ``s_r``, ``s_h``)
     under each pair's fixed belief (P, n_intentions) -- the approach table, or the past table (the same
     for both intentions) once either car is past the point -- and, given ``floors``, r_B (P, n_r, n_h)
     there (0 past the point). The mean MDP never updates b: these are the mean model's class probabilities.
     Where the human does not branch (``human_branches`` False) its one class has probability 1 (P, n_r, n_h, 1);
-    r_B is still what its action in the cell would reveal."""
+    r_B is still what its action in the cell would reveal. ``human_speed_bins``: the human states' speed bins,
+    where known."""
     ix = model.index
     if not human_branches and floors is None:  # nothing to look up
         return np.ones(s_r.shape + s_h.shape[1:] + (1,)), None
@@ -392,7 +400,8 @@ def _cells(model: PairModels, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None,
     past = is_past(dh[:, None, :], dr[:, :, None])
     if past.any():
         if human_branches:
-            pm = model.past_probs[np.searchsorted(ix.speed_edges, vh, "right") + model.speed_offset]  # (P, n_h, 3)
+            b_v = ix.speed_edges.searchsorted(vh, "right") if human_speed_bins is None else human_speed_bins
+            pm = model.past_probs[b_v + model.speed_offset]  # (P, n_h, 3)
             mix = np.where(past[..., None], pm[:, None], mix)
         r_b = None if r_b is None else np.where(past, 0.0, r_b)
     return mix, r_b
@@ -544,16 +553,18 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
         earns_bonus = bool(beta) and cfg.explores(k)
         branches = cfg.human_branches(k)
         steps = m * spd
-        s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh) + model.state_offset
+        h_bins = ix.bins_of(dh, vh)
+        s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh, h_bins) + model.state_offset
         # P(a_H | b) of this level's cells, and r_B there (what the human's action here reveals,
         # credited to the parent's a_R)
-        mix, r_b = _cells(model, belief, s_r, rp, s_h, hp, dr, dh, vh, floors if parent_explores else None, branches)
+        mix, r_b = _cells(model, belief, s_r, rp, s_h, hp, dr, dh, vh, floors if parent_explores else None, branches,
+                          h_bins[1])
         if parent_explores:
             levels[-1]["r_b_children"] = r_b
             if "sw_claimed" in levels[-1]:
                 _finish_switch_r_b(levels[-1], r_b)
         leader = None if lead_d is None else (lead_d - leader_speed_mps * t_level, leader_speed_mps)
-        vr_t, dr_t, vh_t, dh_t = _motion(vr, dr, vh, dh, steps, model, leader, branches)
+        vr_t, dr_t, vh_t, dh_t = _motion(vr, dr, vh, dh, steps, model, leader, branches, h_bins)
         t_level += steps * cm.dt_s
         col, goal, first_goal = _events(model, dr_t, dh_t, vr, vr_t)
         if block_windows_s is not None and cm.kind == CROSSING:
