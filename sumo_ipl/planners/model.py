@@ -395,11 +395,16 @@ def leaf_value(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gamma: flo
         t_out = np.minimum(travel_time_s(v_r, d_r + cm.ego_back_m, acc, vmax), t_goal)
         go_ok = ~((t_in < t_h_out) & (t_h_in < t_out))
     wait_ok = stops_before_zone(cm, d_r, v_r)
-    if cm.block_lo_m:  # several humans: a wait that stands in another human's crossing (block_arrival_s)
+    if cm.block_lo_m:  # several humans: a wait that stands in another human's crossing (block_arrival_s): stopped
+        # inside a zone, the ego leaves it (from rest, once this pair's human has left) in ``clear`` seconds, too late
+        # if that zone's human comes first: come < t_h_out + clear, i.e. t_h_out > come - clear, the latest t_h_out
+        # the wait affords (robot-only: the zones' least, then one joint comparison)
         stop = d_r - v_r * v_r / (2 * dec)
+        latest = np.full(np.shape(stop), np.inf)
         for lo, hi, come in zip(cm.block_lo_m, cm.block_hi_m, block_arrival_s):
-            out = t_h_out + travel_time_s(np.zeros(()), np.maximum(stop - lo, 0.0), acc, vmax)
-            wait_ok = wait_ok & ~((stop > lo) & (stop < hi) & (come < out))
+            clear = travel_time_s(np.zeros(()), np.maximum(stop - lo, 0.0), acc, vmax)
+            latest = np.minimum(latest, np.where((stop > lo) & (stop < hi), come - clear, np.inf))
+        wait_ok = wait_ok & (t_h_out <= latest)
     v_go = value_of_arrival(t_goal, reward, gamma, cm.period_s)
     # waiting arrives at max(t_goal, t_h_out + time from the zone entry at rest); value falls with time
     t_from_entry = travel_time_s(np.zeros(()), cm.ego_front_m - cm.goal_d_r_m, acc, vmax)

@@ -370,33 +370,63 @@ def predict_motion(model: PairModels, d_h, d_r, v_h, v_r, n_steps: int):
     return tuple(np.moveaxis(x[:, :, 0], 0, -1) for x in _motion(col[3], col[1], col[2], col[0], n_steps, model))
 
 
-def _cells(model: PairModels, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None, human_branches: bool = True,
-           human_speed_bins=None):
+class _CellValues:
+    """The mean model's class probabilities P(a_H | b, x, h^k) and r_B of every (pair, cell), for one search.
+    The belief is fixed throughout (eq. 4's mean MDP), so both are functions of the cell alone, and a level's
+    thousands of nodes fall in a few hundred distinct cells: each is computed the first time a level holds it
+    (r_B only where the search explores: ``bonus``) and looked up after (element by element the same operations
+    as node by node: the same numbers)."""
+
+    def __init__(self, model: PairModels, belief: np.ndarray, floors: dict, bonus: bool):
+        n_p = model.n_pairs
+        self.model, self.belief, self.floors, self.bonus = model, np.asarray(belief, dtype=float), floors, bonus
+        self.n_cells = model.probs.shape[1] // model.n_tables
+        self.first = model.state_offset[:, 0] * model.index.n_hist  # (P,): the first cell of each pair's table
+        self.base = (np.arange(n_p) * self.n_cells - self.first)[:, None, None]  # a (pair, cell)'s row: cell + base
+        self.done = np.zeros(n_p * self.n_cells, dtype=bool)
+        self.mix = np.empty((n_p * self.n_cells, 3))
+        self.r_b = np.empty(n_p * self.n_cells) if bonus else None
+
+    def at(self, cell: np.ndarray):
+        """(P(c | b) (P, n_r, n_h, 3), r_B (P, n_r, n_h) or None) at the cells ``cell`` (P, n_r, n_h) of the
+        stacked tables (each pair's table offset included)."""
+        row = cell + self.base
+        wanted = np.zeros_like(self.done)
+        wanted[row] = True
+        new = np.flatnonzero(wanted > self.done)
+        if new.size:
+            pair = new // self.n_cells
+            planes = self.model.probs[:, new - pair * self.n_cells + self.first[pair]]  # (n_intentions, T, 3)
+            b = self.belief[pair].T[:, :, None]  # (n_intentions, T, 1)
+            mix = b[0] * planes[0]
+            for i in range(1, len(planes)):
+                mix = mix + b[i] * planes[i]
+            self.mix[new] = mix
+            if self.bonus:
+                self.r_b[new] = (reward_bonus_2(b[0], b[1], planes[0], planes[1], **self.floors, mix=mix)
+                                 if len(planes) == 2 else
+                                 reward_bonus(self.belief[pair], np.moveaxis(planes, 0, -2), **self.floors))
+            self.done[new] = True
+        return self.mix[row], None if self.r_b is None else self.r_b[row]
+
+
+def _cells(model: PairModels, values: _CellValues, s_r, rp, s_h, hp, dr, dh, vh, bonus: bool = False,
+           human_branches: bool = True, human_speed_bins=None):
     """P(c | b) (P, n_r, n_h, 3) of every (robot, human) node pair's cell (state parts ``s_r``, ``s_h``)
-    under each pair's fixed belief (P, n_intentions) -- the approach table, or the past table (the same
-    for both intentions) once either car is past the point -- and, given ``floors``, r_B (P, n_r, n_h)
-    there (0 past the point). The mean MDP never updates b: these are the mean model's class probabilities.
+    under each pair's fixed belief (``values``) -- the approach table, or the past table (the same for both
+    intentions) once either car is past the point -- and, given ``bonus``, r_B (P, n_r, n_h) there (0 past
+    the point). The mean MDP never updates b: these are the mean model's class probabilities.
     Where the human does not branch (``human_branches`` False) its one class has probability 1 (P, n_r, n_h, 1);
     r_B is still what its action in the cell would reveal. ``human_speed_bins``: the human states' speed bins,
     where known."""
     ix = model.index
-    if not human_branches and floors is None:  # nothing to look up
+    if not human_branches and not bonus:  # nothing to look up
         return np.ones(s_r.shape + s_h.shape[1:] + (1,)), None
-    cell = (s_r * ix.n_hist + rp)[:, :, None] + (s_h * ix.n_hist + hp)[:, None, :]
-    planes = model.probs[:, cell]  # (n_intentions, P, n_r, n_h, 3): per intention, contiguous
-    b = belief.T.reshape(belief.shape[1:] + belief.shape[:1] + (1, 1, 1))  # (n_intentions, P, 1, 1, 1)
-    if human_branches:
-        mix = b[0] * planes[0]
-        for i in range(1, len(planes)):
-            mix = mix + b[i] * planes[i]
-    else:
-        mix = np.ones(planes.shape[1:-1] + (1,))
-    if floors is None:
+    mix, r_b = values.at((s_r * ix.n_hist + rp)[:, :, None] + (s_h * ix.n_hist + hp)[:, None, :])
+    if not human_branches:
+        mix = np.ones(s_r.shape + s_h.shape[1:] + (1,))
+    if not bonus:
         r_b = None
-    elif len(planes) == 2:
-        r_b = reward_bonus_2(b[0], b[1], planes[0], planes[1], **floors, mix=mix if human_branches else None)
-    else:
-        r_b = reward_bonus(belief, np.moveaxis(planes, 0, -2), **floors)
     past = is_past(dh[:, None, :], dr[:, :, None])
     if past.any():
         if human_branches:
@@ -443,22 +473,25 @@ def _events(model: PairModels, dr_t, dh_t, vr, vr_t):
     return col, (first_goal < steps)[:, :, None] & ~col, first_goal
 
 
-def _blocked(model: PairModels, dr_t, t0_s: float, windows_s) -> np.ndarray:
+def _blocked(model: PairModels, dr_t, t0_s: float, windows_s, first_goal) -> np.ndarray:
     """Several humans at a crossing: does the ego's front, over a level starting ``t0_s`` after the root,
     stand in another human's crossing (``ConflictModel.block_lo_m`` < d_R < ``block_hi_m``) while that
     human is in it (``windows_s`` (P, K, 2): enter and leave, constant speed from the root)? Per robot
-    child (P, n_r*3), up to the step the goal is reached. Every level checks it, not only the leaf, so that
-    the search for one human never plans a continuation (a brake, a gap) that drives into another."""
+    child (P, n_r*3), up to the step the goal is reached (``first_goal``, from :func:`_events`). Every level
+    checks it, not only the leaf, so that the search for one human never plans a continuation (a brake, a
+    gap) that drives into another. The ego's distance only falls and the time only grows, so the ego is in a
+    zone over one run of steps and its human too: the two runs, and the steps up to the goal, overlap or not."""
     cm = model.cm_joint
     steps, n_p, n_r, _ = dr_t.shape
     drf = dr_t.reshape(steps, n_p, n_r * 3)
     t = (t0_s + cm.dt_s * np.arange(1, steps + 1))[:, None]  # after each step, as the co-simulation checks
-    live = np.arange(steps)[:, None, None] <= _count(drf > _per_row(cm.goal_d_r_m))
     w = np.asarray(windows_s, dtype=float)
+    live_end = first_goal + 1
     hit = np.zeros(drf.shape[1:], dtype=bool)
     for k, (lo, hi) in enumerate(zip(cm.block_lo_m, cm.block_hi_m)):
-        there = (t >= w[:, k, 0]) & (t < w[:, k, 1])  # (steps, P)
-        hit |= ((drf > _per_row(lo)) & (drf < _per_row(hi)) & there[:, :, None] & live).any(axis=0)
+        enters, leaves = _count(drf >= _per_row(hi)), _count(drf > _per_row(lo))  # the ego's front: [enters, leaves)
+        comes, goes = _count(t < w[:, k, 0]), _count(t < w[:, k, 1])  # the other human: [comes, goes), (P,)
+        hit |= np.maximum(enters, comes[:, None]) < np.minimum(np.minimum(leaves, goes[:, None]), live_end)
     return hit
 
 
@@ -486,7 +519,7 @@ def _switch_values(model: PairModels, dr, vr, dh, vh, t_sw: float):
     return np.where(bad, -rw.collision, value_of_arrival(t_sw, rw, gamma, model.cm.period_s)), bad
 
 
-def _switch_claimed_r_b(model: PairModels, belief, rp, dr, dh, vr_t, dr_t, vh_t, dh_t, c_hp, m: int, floors):
+def _switch_claimed_r_b(model: PairModels, values: _CellValues, rp, dr, dh, vr_t, dr_t, vh_t, dh_t, c_hp, m: int):
     """The lane switch's child cells where it claims (:func:`_finish_switch_r_b`): r_B there (P, n_r, n_h, 3;
     None where it claims at no node) and where it claims, the human behind the ego (P, n_r, n_h, 1)."""
     claims = switch_claims(dh[:, None, :], dr[:, :, None])[..., None]
@@ -499,8 +532,8 @@ def _switch_claimed_r_b(model: PairModels, belief, rp, dr, dh, vr_t, dr_t, vh_t,
     claim = rp
     for _ in range(m):
         claim = ix.shift(claim, 3 * int(ix.accel_class(SWITCH_CLAIM_MPS2)))
-    _, r_b = _cells(model, belief, ix.robot_state(dr_k, vr_k), claim, ix.human_state(dh_c, vh_c) + model.state_offset,
-                    c_hp, dr_k, dh_c, vh_c, floors)
+    _, r_b = _cells(model, values, ix.robot_state(dr_k, vr_k), claim, ix.human_state(dh_c, vh_c) + model.state_offset,
+                    c_hp, dr_k, dh_c, vh_c, True)
     return r_b.reshape(n_p, n_r, -1, dh_t.shape[3]), claims
 
 
@@ -540,7 +573,8 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
     cm, ix, cfg = model.cm, model.index, model.config
     gamma, beta, rw = cfg.gamma, model.beta, model.reward
     spd, period = cm.steps_per_decision, cm.period_s
-    floors = {"likelihood_floor": cfg.likelihood_floor, "belief_floor": cfg.belief_floor}
+    values = _CellValues(model, belief, {"likelihood_floor": cfg.likelihood_floor, "belief_floor": cfg.belief_floor},
+                         bool(beta))
     dr, vr, rp, dh, vh, hp = root
     n_p = dr.shape[0]
     alive = np.ones((n_p, 1, 1), dtype=bool)
@@ -557,8 +591,7 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
         s_r, s_h = ix.robot_state(dr, vr), ix.human_state(dh, vh, h_bins) + model.state_offset
         # P(a_H | b) of this level's cells, and r_B there (what the human's action here reveals,
         # credited to the parent's a_R)
-        mix, r_b = _cells(model, belief, s_r, rp, s_h, hp, dr, dh, vh, floors if parent_explores else None, branches,
-                          h_bins[1])
+        mix, r_b = _cells(model, values, s_r, rp, s_h, hp, dr, dh, vh, parent_explores, branches, h_bins[1])
         if parent_explores:
             levels[-1]["r_b_children"] = r_b
             if "sw_claimed" in levels[-1]:
@@ -568,7 +601,7 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
         t_level += steps * cm.dt_s
         col, goal, first_goal = _events(model, dr_t, dh_t, vr, vr_t)
         if block_windows_s is not None and cm.kind == CROSSING:
-            hit = _blocked(model, dr_t, t_level - steps * cm.dt_s, block_windows_s)[:, :, None]
+            hit = _blocked(model, dr_t, t_level - steps * cm.dt_s, block_windows_s, first_goal)[:, :, None]
             col, goal = col | hit, goal & ~hit
         time_cost = -rw.time_cost_per_s * period * sum(gamma ** j for j in range(m))
         r = time_cost - rw.collision * col  # (P, R, H)
@@ -590,8 +623,7 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
                        "guide_sw": model.guide_switch[state] if explores_sw else None})
         if explores_sw:  # the switch's r_B, finished with its children's (the next level's cells); like any
             # child that ends the episode, a switch that collides or is over before the next decision reveals nothing
-            levels[-1]["sw_claimed"] = _switch_claimed_r_b(model, belief, rp, dr, dh, vr_t, dr_t, vh_t, dh_t, c_hp,
-                                                           m, floors)
+            levels[-1]["sw_claimed"] = _switch_claimed_r_b(model, values, rp, dr, dh, vr_t, dr_t, vh_t, dh_t, c_hp, m)
             levels[-1]["sw_informs"] = ~sw_bad & (t_sw > m * period)
         R, H = col.shape[1:]
         dr, vr, rp = dr_t[-1].reshape(n_p, R), vr_t[-1].reshape(n_p, R), c_rp
@@ -601,9 +633,9 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
         parent_explores = earns_bonus
         if not alive.any():  # a pair whose tree ended earlier only adds masked (dead) levels
             if "sw_claimed" in levels[-1]:  # (the switch, a leaf, still reveals what its first decision does)
-                _finish_switch_r_b(levels[-1], _cells(model, belief, ix.robot_state(dr, vr), rp,
+                _finish_switch_r_b(levels[-1], _cells(model, values, ix.robot_state(dr, vr), rp,
                                                       ix.human_state(dh, vh) + model.state_offset, hp, dr, dh, vh,
-                                                      floors)[1])
+                                                      True)[1])
             break
     return levels, (dr, vr, dh, vh), nodes
 
