@@ -180,8 +180,8 @@ def test_below_the_human_levels_the_human_keeps_its_speed_class(scenarios, net, 
         q_cut.append(cut.q_values(o)[0])
     cells = search._cells
 
-    def keep_only(model, belief, s_r, rp, s_h, hp, dr, dh, vh, floors=None, human_branches=True):
-        mix, r_b = cells(model, belief, s_r, rp, s_h, hp, dr, dh, vh, floors)
+    def keep_only(model, values, s_r, rp, s_h, hp, dr, dh, vh, bonus=False, *_):
+        mix, r_b = cells(model, values, s_r, rp, s_h, hp, dr, dh, vh, bonus)  # (the full tree: the human branches)
         if s_r.shape[1] >= 9 and s_h.shape[1] == s_r.shape[1]:  # levels 2 and 3 of the full tree (not the switch's)
             mix = np.broadcast_to(np.array([0.0, 1.0, 0.0]), mix.shape)
         return mix, r_b
