@@ -384,6 +384,7 @@ class _CellValues:
         self.first = model.state_offset[:, 0] * model.index.n_hist  # (P,): the first cell of each pair's table
         self.base = (np.arange(n_p) * self.n_cells - self.first)[:, None, None]  # a (pair, cell)'s row: cell + base
         self.done = np.zeros(n_p * self.n_cells, dtype=bool)
+        self.slot = np.empty(n_p * self.n_cells, dtype=np.int64)
         self.mix = np.empty((n_p * self.n_cells, 3))
         self.r_b = np.empty(n_p * self.n_cells) if bonus else None
 
@@ -391,10 +392,12 @@ class _CellValues:
         """(P(c | b) (P, n_r, n_h, 3), r_B (P, n_r, n_h) or None) at the cells ``cell`` (P, n_r, n_h) of the
         stacked tables (each pair's table offset included)."""
         row = cell + self.base
-        wanted = np.zeros_like(self.done)
-        wanted[row] = True
-        new = np.flatnonzero(wanted > self.done)
-        if new.size:
+        new = row.reshape(-1)
+        new = new[~self.done[new]]
+        if new.size:  # one of each distinct row: of the nodes that write their index into a row's slot, one's stays
+            order = np.arange(new.size)
+            self.slot[new] = order
+            new = new[self.slot[new] == order]
             pair = new // self.n_cells
             planes = self.model.probs[:, new - pair * self.n_cells + self.first[pair]]  # (n_intentions, T, 3)
             b = self.belief[pair].T[:, :, None]  # (n_intentions, T, 1)
