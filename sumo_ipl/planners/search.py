@@ -656,16 +656,18 @@ def _leaf_estimate(model: PairModels, levels, leaves, block_windows_s):
                       model.config.gamma, blocks)
 
 
-def _max_action(q: np.ndarray, bq: np.ndarray | None):
+def _max_action(q: np.ndarray, bq: np.ndarray | None, last=None):
     """V = max over the last axis of ``q`` (the actions), and ``bq`` of the maximal action (the first of equal
     ones, as argmax; None without ``bq``): action by action, as numpy's reductions over a short last axis are
-    several times slower than a few element-wise passes."""
+    several times slower than a few element-wise passes. ``last`` = (Q, bonus part) of one more action after
+    them (the lane switch), given apart."""
     v, bv = q[..., 0], None if bq is None else bq[..., 0]
-    for a in range(1, q.shape[-1]):
-        better = q[..., a] > v
-        v = np.where(better, q[..., a], v)
+    more = [(q[..., a], None if bq is None else bq[..., a]) for a in range(1, q.shape[-1])]
+    for q_a, bq_a in more + ([] if last is None else [last]):
+        better = q_a > v
+        v = np.where(better, q_a, v)
         if bq is not None:
-            bv = np.where(better, bq[..., a], bv)
+            bv = np.where(better, bq_a, bv)
     return v, bv
 
 
@@ -703,18 +705,22 @@ def _back_up(levels, v_next, beta: float):
         if beta:
             bq = bonus if bv_next is None else bonus + _expect(mix, np.where(child_alive, disc * bv_next, 0.0)
                                                                 .reshape(shape))
+        switch = None
         if lv["q_sw"] is not None:  # eq. 5 for the switch too: beta * p_G(x, switch) * r_B(b, x, switch)
             if lv["r_b_sw"] is None:  # myopic, or the horizon or beyond the bonus levels (SearchConfig)
                 r_b_sw = bonus_sw = np.zeros(mix.shape[:3])
             else:
                 r_b_sw = lv["r_b_sw"]
                 bonus_sw = beta * lv["guide_sw"] * r_b_sw
-            q = np.concatenate([q, (lv["q_sw"] + bonus_sw)[..., None]], axis=3)
-            if beta:
-                bq = np.concatenate([bq, bonus_sw[..., None]], axis=3)
-                r_b_a = np.concatenate([r_b_a, r_b_sw[..., None]], axis=3)
-        v_next, bv_next = _max_action(q, bq)
-    return q, bq, r_b_a
+            switch = (lv["q_sw"] + bonus_sw, bonus_sw if beta else None)
+        if lv is levels[0]:  # the root: every action's Q, the switch's last
+            if switch is not None:
+                q = np.concatenate([q, switch[0][..., None]], axis=3)
+                if beta:
+                    bq = np.concatenate([bq, bonus_sw[..., None]], axis=3)
+                    r_b_a = np.concatenate([r_b_a, r_b_sw[..., None]], axis=3)
+            return q, bq, r_b_a
+        v_next, bv_next = _max_action(q, bq, switch)
 
 
 def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_parts,
