@@ -284,7 +284,8 @@ def euler_steps(v_mps: np.ndarray, a_mps2, n_steps: int, dt_s: float, v_max_mps,
     dist = np.empty((n_steps,) + shape)
     if room_m is not None and np.min(room_m) > np.max(v_max_mps) * dt_s * n_steps + 1.0:
         room_m = None  # no car gets within a metre of its lane end: the rule cannot bind, the same numbers
-    if room_m is None and leader is None and not np.logical_or.reduce(np.greater(v, v_max_mps), axis=None):
+    if room_m is None and leader is None and not np.logical_or.reduce(
+            np.greater(v, v_max_mps) | np.less(v, 0.0), axis=None):
         # a constant acceleration from a speed in [0, v_max]: the speeds run monotonically into a bound and stay
         # there, so the running sums v + a dt + a dt + ..., clipped once, are the loop's speeds, and the running
         # sums of v dt its distances (both summed in the loop's order: the same numbers, in fewer calls)

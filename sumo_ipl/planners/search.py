@@ -274,7 +274,8 @@ class PairModels:
                   np.concatenate([np.reshape(m.class_accel, (n_dv, 3)) for m in tables]), which * n_states,
                   which * n_speed, first.reward, first.config, first.beta,
                   np.concatenate([_guide_switch(m) for m in tables]))
-        for k in range(len(first.config.level_decisions)):  # 3^k robot states per pair, 3^k human ones while it branches
+        for k in range(len(first.config.level_decisions)):  # 3^k robot states per pair; 3^k human ones while it
+            # branches, then as many as at the last level that did
             out.motion_rows(3 ** k, 3 ** sum(map(first.config.human_branches, range(k))))
         return out
 
@@ -346,8 +347,9 @@ def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None, human_branche
         v_r, x_r = euler_steps(vr.reshape(-1, 1), a_r, steps, dt, v_max[:n], room,
                                ((dr - leader[0]).reshape(-1, 1), leader[1], brakes[:, :1], brakes[:, 1:]), True)
         v_h, x_h = euler_steps(vh.reshape(-1, 1), a_h, steps, dt, v_max[n:], time_major=True)
+        d_h_t = (dh.reshape(-1)[:, None] - x_h)[..., :b]
         return (v_r.reshape(steps, p, n_r, 3), (dr.reshape(-1)[:, None] - x_r).reshape(steps, p, n_r, 3),
-                v_h[..., :b].reshape(steps, p, n_h, b), (dh.reshape(-1)[:, None] - x_h)[..., :b].reshape(steps, p, n_h, b))
+                v_h[..., :b].reshape(steps, p, n_h, b), d_h_t.reshape(steps, p, n_h, b))
     a = np.concatenate([a_r, a_h])
     v = np.concatenate([vr.reshape(-1), vh.reshape(-1)])[:, None]
     d = np.concatenate([dr.reshape(-1), dh.reshape(-1)])
