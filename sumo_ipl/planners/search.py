@@ -372,6 +372,10 @@ def predict_motion(model: PairModels, d_h, d_r, v_h, v_r, n_steps: int):
     return tuple(np.moveaxis(x[:, :, 0], 0, -1) for x in _motion(col[3], col[1], col[2], col[0], n_steps, model))
 
 
+#: Below this many nodes a level's cells are computed node by node, not looked up (:class:`_CellValues`).
+DIRECT_CELLS = 256
+
+
 class _CellValues:
     """The mean model's class probabilities P(a_H | b, x, h^k) and r_B of every (pair, cell), for one search.
     The belief is fixed throughout (eq. 4's mean MDP), so both are functions of the cell alone, and a level's
@@ -393,6 +397,8 @@ class _CellValues:
     def at(self, cell: np.ndarray):
         """(P(c | b) (P, n_r, n_h, 3), r_B (P, n_r, n_h) or None) at the cells ``cell`` (P, n_r, n_h) of the
         stacked tables (each pair's table offset included)."""
+        if cell.size < DIRECT_CELLS:  # a small level: computing its cells costs less than finding the new ones
+            return self._values(self.model.probs[:, cell], self.belief)
         row = cell + self.base
         new = row.reshape(-1)
         new = new[~self.done[new]]
@@ -401,18 +407,25 @@ class _CellValues:
             self.slot[new] = order
             new = new[self.slot[new] == order]
             pair = new // self.n_cells
-            planes = self.model.probs[:, new - pair * self.n_cells + self.first[pair]]  # (n_intentions, T, 3)
-            b = self.belief[pair].T[:, :, None]  # (n_intentions, T, 1)
-            mix = b[0] * planes[0]
-            for i in range(1, len(planes)):
-                mix = mix + b[i] * planes[i]
-            self.mix[new] = mix
-            if self.bonus:
-                self.r_b[new] = (reward_bonus_2(b[0], b[1], planes[0], planes[1], **self.floors, mix=mix)
-                                 if len(planes) == 2 else
-                                 reward_bonus(self.belief[pair], np.moveaxis(planes, 0, -2), **self.floors))
-            self.done[new] = True
+            mix, r_b = self._values(self.model.probs[:, new - pair * self.n_cells + self.first[pair]],
+                                    self.belief[pair])
+            self.mix[new], self.done[new] = mix, True
+            if r_b is not None:
+                self.r_b[new] = r_b
         return self.mix[row], None if self.r_b is None else self.r_b[row]
+
+    def _values(self, planes: np.ndarray, belief: np.ndarray):
+        """P(c | b) and r_B (None without ``bonus``) of cells' class probabilities ``planes`` (n_intentions, N...,
+        3) under ``belief`` (N0, n_intentions), one belief per row of the cells' first axis."""
+        b = belief.T.reshape(belief.shape[1:] + belief.shape[:1] + (1,) * (planes.ndim - 2))  # (n_intentions, N0, 1...)
+        mix = b[0] * planes[0]
+        for i in range(1, len(planes)):
+            mix = mix + b[i] * planes[i]
+        if not self.bonus:
+            return mix, None
+        if len(planes) == 2:
+            return mix, reward_bonus_2(b[0], b[1], planes[0], planes[1], **self.floors, mix=mix)
+        return mix, reward_bonus(belief, np.moveaxis(planes, 0, -2), **self.floors)
 
 
 def _cells(model: PairModels, values: _CellValues, s_r, rp, s_h, hp, dr, dh, vh, bonus: bool = False,
@@ -471,10 +484,14 @@ def _events(model: PairModels, dr_t, dh_t, vr, vr_t):
         first_col = np.maximum(enter_r[:, :, None], enter_h[:, None, :])
         col = (first_col < np.minimum(leave_r[:, :, None], leave_h[:, None, :])) \
             & (first_col <= first_goal[:, :, None])
-    else:  # a touch at a step up to the goal's (its own step too): the robot out of reach after it;
-        # the steps lead ((steps, P, R, H)): the joint tests run over whole rows
-        drf_upto = np.where(np.arange(steps)[:, None, None] <= first_goal, drf, np.inf)
-        col = cmj.collide(dhf[:, :, None, :], drf_upto[:, :, :, None]).any(axis=0)
+    else:  # a touch (ConflictModel.collide) at a step up to the goal's (its own step too): the robot out of reach
+        # after it, and a car not yet in the merge zone out of reach (its distance inf: no gap falls in the band;
+        # both inf, no gap at all); the steps lead ((steps, P, R, H)): the joint tests run over whole rows
+        r_in = np.where((np.arange(steps)[:, None, None] <= first_goal) & (drf < _per_row(cmj.ego_front_m)), drf, np.inf)
+        h_in = np.where(dhf < _per_row(cmj.human_front_m), dhf, np.inf)
+        with np.errstate(invalid="ignore"):
+            gap = h_in[:, :, None, :] - r_in[:, :, :, None]
+        col = ((gap < cmj.gap_ahead_m) & (gap > -cmj.gap_behind_m)).any(axis=0)
     return col, (first_goal < steps)[:, :, None] & ~col, first_goal
 
 
