@@ -417,7 +417,7 @@ class _CellValues:
     def _values(self, planes: np.ndarray, belief: np.ndarray):
         """P(c | b) and r_B (None without ``bonus``) of cells' class probabilities ``planes`` (n_intentions, N...,
         3) under ``belief`` (N0, n_intentions), one belief per row of the cells' first axis."""
-        b = belief.T.reshape(belief.shape[1:] + belief.shape[:1] + (1,) * (planes.ndim - 2))  # (n_intentions, N0, 1...)
+        b = belief.T.reshape(belief.shape[1:] + belief.shape[:1] + (1,) * (planes.ndim - 2))  # (n_int, N0, 1...)
         mix = b[0] * planes[0]
         for i in range(1, len(planes)):
             mix = mix + b[i] * planes[i]
