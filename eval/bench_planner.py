@@ -14,12 +14,13 @@ every level: so a second reference searches as deep with the bonus on the defaul
 myopic the two references are one). ``--also LEVELS[@H]`` (repeatable) puts other budgets beside the default,
 each with its agreement and its median time per decision on the same states: how agreement grows with depth,
 and what it costs (``@H``: only the first H levels branch on the human; without it, every level). With
-``--humans 1,2,4`` it also times a decision with N humans, one belief each: every sampled state gets N - 1 further humans (the pair views of the same conflict), each with the human part --
-d_H, v_H and the human's history -- of another sampled decision, and the planner decides there from fresh
-beliefs (belief update and search, as in an episode). ``--streams`` (default: the shipped stream scenarios, five
-humans each) also times every decision of real co-simulation episodes of those scenarios, the same planner against
-the same human, as it times the single-human tasks' (no agreement: a seven-level reference with five humans takes
-seconds per state). Ends with one line of ``key=value`` figures.
+``--humans 1,2,4`` it also times a decision with N humans, one belief each: every sampled state gets N - 1
+further humans (the pair views of the same conflict), each with the human part -- d_H, v_H and the human's
+history -- of another sampled decision, and the planner decides there from fresh beliefs (belief update and
+search, as in an episode). ``--streams`` (default: the shipped stream scenarios, five humans each) also times
+every decision of real co-simulation episodes of those scenarios, the same planner against the same human, as
+it times the single-human tasks' (no agreement: a seven-level reference with five humans takes seconds per
+state). Ends with one line of ``key=value`` figures.
 
     python eval/bench_planner.py [--states 100] [--episodes 6] [--planner ipl-g] [--humans 1,2,4]
                                  [--also 1,1,1,1 --also 1,1,1,1,1@3] [--streams FILE,FILE]

@@ -487,7 +487,8 @@ def _events(model: PairModels, dr_t, dh_t, vr, vr_t):
     else:  # a touch (ConflictModel.collide) at a step up to the goal's (its own step too): the robot out of reach
         # after it, and a car not yet in the merge zone out of reach (its distance inf: no gap falls in the band;
         # both inf, no gap at all); the steps lead ((steps, P, R, H)): the joint tests run over whole rows
-        r_in = np.where((np.arange(steps)[:, None, None] <= first_goal) & (drf < _per_row(cmj.ego_front_m)), drf, np.inf)
+        reach = (np.arange(steps)[:, None, None] <= first_goal) & (drf < _per_row(cmj.ego_front_m))
+        r_in = np.where(reach, drf, np.inf)
         h_in = np.where(dhf < _per_row(cmj.human_front_m), dhf, np.inf)
         with np.errstate(invalid="ignore"):
             gap = h_in[:, :, None, :] - r_in[:, :, :, None]
