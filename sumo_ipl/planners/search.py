@@ -394,11 +394,13 @@ class _CellValues:
         self.mix = np.empty((n_p * self.n_cells, 3))
         self.r_b = np.empty(n_p * self.n_cells) if bonus else None
 
-    def at(self, cell: np.ndarray):
-        """(P(c | b) (P, n_r, n_h, 3), r_B (P, n_r, n_h) or None) at the cells ``cell`` (P, n_r, n_h) of the
-        stacked tables (each pair's table offset included)."""
+    def at(self, cell: np.ndarray, want_mix: bool = True, want_r_b: bool = True):
+        """(P(c | b) (P, n_r, n_h, 3), r_B (P, n_r, n_h)) at the cells ``cell`` (P, n_r, n_h) of the stacked tables
+        (each pair's table offset included); None for what is not asked (``want_mix``, ``want_r_b``) or not
+        computed (r_B without ``bonus``)."""
         if cell.size < DIRECT_CELLS:  # a small level: computing its cells costs less than finding the new ones
-            return self._values(self.model.probs[:, cell], self.belief)
+            m, b = self._values(self.model.probs[:, cell], self.belief)
+            return m if want_mix else None, b if want_r_b else None
         row = cell + self.base
         new = row.reshape(-1)
         new = new[~self.done[new]]
@@ -412,7 +414,7 @@ class _CellValues:
             self.mix[new], self.done[new] = mix, True
             if r_b is not None:
                 self.r_b[new] = r_b
-        return self.mix[row], None if self.r_b is None else self.r_b[row]
+        return self.mix[row] if want_mix else None, self.r_b[row] if want_r_b and self.r_b is not None else None
 
     def _values(self, planes: np.ndarray, belief: np.ndarray):
         """P(c | b) and r_B (None without ``bonus``) of cells' class probabilities ``planes`` (n_intentions, N...,
@@ -440,11 +442,9 @@ def _cells(model: PairModels, values: _CellValues, s_r, rp, s_h, hp, dr, dh, vh,
     ix = model.index
     if not human_branches and not bonus:  # nothing to look up
         return np.ones(s_r.shape + s_h.shape[1:] + (1,)), None
-    mix, r_b = values.at((s_r * ix.n_hist + rp)[:, :, None] + (s_h * ix.n_hist + hp)[:, None, :])
+    mix, r_b = values.at((s_r * ix.n_hist + rp)[:, :, None] + (s_h * ix.n_hist + hp)[:, None, :], human_branches, bonus)
     if not human_branches:
         mix = np.ones(s_r.shape + s_h.shape[1:] + (1,))
-    if not bonus:
-        r_b = None
     past = is_past(dh[:, None, :], dr[:, :, None])
     if past.any():
         if human_branches:
