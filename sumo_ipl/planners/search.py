@@ -23,7 +23,7 @@ the human is not branched: it keeps its speed class -- its "keep" class's demons
 estimate holds it at constant speed -- while the robot's actions still branch, so those levels cost 3, not 9,
 times their parents' nodes; the human's answers to the robot's first actions are branched, and the deeper
 levels plan the robot's own continuation (eval/bench_planner.py: more agreement with a full seven-level tree
-than four full levels, at 1.13-1.16 times their time; docs/benchmarks.md). Robot and human motion are
+than four full levels, at 1.1-1.2 times their time; docs/benchmarks.md). Robot and human motion are
 integrated separately (each depends only on its own action) with the SUMO update rule, then combined for
 the collision check at every SUMO step. Terminal children (goal, collision) are dropped from the next
 level; a child that reaches the goal is worth its arrival at that SUMO step (:func:`~.model.value_of_arrival`,
@@ -81,7 +81,7 @@ class SearchConfig:
     #: nodes instead of 9 times. The human's answers to the robot show in the first levels (its answer to the root's
     #: action comes at the next decision); deeper, the tree plans the robot's own continuation. Measured with
     #: eval/bench_planner.py against a full seven-level tree: five levels of which three branch on the human
-    #: agree with it more often than four full levels, at 1.13-1.16 times their time (docs/benchmarks.md).
+    #: agree with it more often than four full levels, at 1.1-1.2 times their time (docs/benchmarks.md).
     human_levels: int | None = 3
     gamma: float = 0.95
     likelihood_floor: float = LIKELIHOOD_FLOOR
