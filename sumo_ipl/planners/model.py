@@ -443,14 +443,12 @@ def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gam
     now = ~cm.switch_collides(d_h, d_r, v_h, v_r, SWITCH_TIME_S) & switch_has_room(d_r, v_r, SWITCH_TIME_S)
     out = np.empty(now.shape)
     out[now] = value_of_arrival(np.full(1, SWITCH_TIME_S), reward, gamma, cm.period_s)[0]
-    # most leaves can switch at once; the rest, gathered pair by pair (a pair's rows stay in the CPU's cache),
-    # cost a fraction of the joint shape's passes (element-wise the same operations: the same numbers); a call
-    # without the search's (pair, robot, human) axes is one block
-    for i in range(now.shape[0]) if now.ndim == 3 else [Ellipsis]:
-        later = ~now[i]
-        if later.any():
-            out[i][later] = _later_switch_value(cm, lambda x: np.broadcast_to(x, now.shape)[i][later], d_h, d_r, v_h,
-                                                v_r, reward, gamma)
+    # most leaves can switch at once; the rest, gathered, cost a fraction of the joint shape's passes
+    # (element-wise the same operations: the same numbers)
+    later = ~now
+    if later.any():
+        out[later] = _later_switch_value(cm, lambda x: np.broadcast_to(x, now.shape)[later], d_h, d_r, v_h, v_r,
+                                         reward, gamma)
     return out
 
 
