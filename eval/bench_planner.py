@@ -1,13 +1,16 @@
 """Benchmark the intention POMDP-lite planner: time per decision and agreement with a deep reference.
 
-For each scenario, real SUMO episodes (``cosim.run_episode``; both settings, both intentions) are run with
-the planner; every decision's planning time comes from the trace's ``plan_time_s`` (the co-simulation times
-each ``plan`` call; belief update included). From the decisions of those episodes a sample of states (with
-the belief the planner held there) is drawn, and the planner's choice is compared with that of the same
-planner searching a much larger tree (default: 7 one-decision levels, 3.5 s, every level branching on the
-human: 729 times the leaves of the default, whose five levels branch on the human in the first three,
-``SearchConfig.human_levels``). A different choice counts as agreeing only on an exact tie in the reference's
-Q (``TIE_RTOL``).
+For each scenario, real SUMO episodes (``cosim.run_episode``; both settings, both intentions) are run with the
+planner; every decision's planning time comes from the trace's ``plan_time_s`` (the co-simulation times each
+``plan`` call; belief update included). The episodes run ``--runs`` times over (default 3), and as the
+co-simulation is reproducible every run makes the same decisions (checked): a decision's time is the least of
+its times, what the planner costs with the shared machine's slow seconds left out (a core's speed here varies
+up to twice over from one second to the next); the first run's times are printed too, as "live". From the
+decisions of those episodes a sample of states (with the belief the planner held there) is drawn, and the
+planner's choice is compared with that of the same planner searching a much larger tree (default: 7
+one-decision levels, 3.5 s, every level branching on the human: 729 times the leaves of the default, whose
+five levels branch on the human in the first three, ``SearchConfig.human_levels``). A different choice counts
+as agreeing only on an exact tie in the reference's Q (``TIE_RTOL``).
 With exploration (ipl, ipl-g) a deeper search is also a different objective, as eq. 5's bonus is a reward of
 every level: so a second reference searches as deep with the bonus on the default's own levels only
 (``SearchConfig.bonus_levels``), the default's objective solved further (``agreement_same_objective``; for
@@ -22,7 +25,7 @@ every decision of real co-simulation episodes of those scenarios, the same plann
 it times the single-human tasks' (no agreement: a seven-level reference with five humans takes seconds per
 state). Ends with one line of ``key=value`` figures.
 
-    python eval/bench_planner.py [--states 100] [--episodes 6] [--planner ipl-g] [--humans 1,2,4]
+    python eval/bench_planner.py [--states 100] [--episodes 6] [--runs 3] [--planner ipl-g] [--humans 1,2,4]
                                  [--also 1,1,1,1 --also 1,1,1,1,1@3] [--streams FILE,FILE]
 
 One core: run it alone (``taskset -c 0`` to pin it); numpy's thread pools are limited to one thread.
@@ -81,27 +84,38 @@ def _name(cfg: SearchConfig) -> str:
     return text if cfg.human_levels is None else f"{text}@{cfg.human_levels}"
 
 
-def sample_states(sc, planner_name, human_name, episodes, sim):
-    """Run episodes; return per-decision plan times [s] and the (observation, belief) of every decision."""
-    times, states = [], []
-    for setting in ("safe", "unsafe"):
-        for intention in INTENTIONS:
-            for seed in range(episodes):
-                planner = PLANNERS[planner_name]()
-                seen = []
-                plan = planner.plan
+def sample_states(sc, planner_name, human_name, episodes, sim, runs=1):
+    """Run the episodes ``runs`` times over; return each decision's plan time [s] -- the least of its ``runs``
+    times, and its time in the first run -- and the (observation, belief, action) of every decision. The
+    co-simulation is reproducible, so every run of an episode makes the same decisions (checked): a decision's
+    least time is what the planner costs, its first time what one live run paid. (On a shared machine a core's
+    speed varies up to twice over from one second to the next, so each run goes through all the episodes.)"""
+    cases = [(s, i, seed) for s in ("safe", "unsafe") for i in INTENTIONS for seed in range(episodes)]
+    times, actions, states = [], [], []
+    for run in range(runs):
+        run_times, run_actions = [], []
+        for setting, intention, seed in cases:
+            planner = PLANNERS[planner_name]()
+            seen = []
+            plan = planner.plan
 
-                def recording_plan(obs, plan=plan, planner=planner, seen=seen):
-                    d = plan(obs)
-                    seen.append((obs, planner.belief_.probs.copy(), d.action))
-                    return d
+            def recording_plan(obs, plan=plan, planner=planner, seen=seen):
+                d = plan(obs)
+                seen.append((obs, planner.belief_.probs.copy(), d.action))
+                return d
 
-                planner.plan = recording_plan
-                ep = cosim.run_episode(sc, planner, make_human(human_name), setting=setting,
-                                       intention=intention, seed=seed, sim=sim)
-                times += list(ep.trace["plan_time_s"].dropna())
+            planner.plan = recording_plan
+            ep = cosim.run_episode(sc, planner, make_human(human_name), setting=setting,
+                                   intention=intention, seed=seed, sim=sim)
+            run_times.append(ep.trace["plan_time_s"].dropna().to_numpy())
+            run_actions += [a for _, _, a in seen]
+            if run == 0:
                 states += seen
-    return np.array(times), states
+        times.append(np.concatenate(run_times))
+        actions.append(run_actions)
+    if any(a != actions[0] for a in actions[1:]):
+        raise RuntimeError(f"{sc.name}: a repeated episode decided differently: the co-simulation is not reproducible")
+    return np.min(times, axis=0), times[0], states
 
 
 def _agrees(a, r, q_ref) -> bool:
@@ -127,22 +141,19 @@ def with_others(obs, donors):
     return dataclasses.replace(obs, others=tuple(views))
 
 
-def time_humans(sc, planner_name, states, n, rng, repeats=3):
-    """Median and p99 time [s] of one decision (``plan``: updates and search) with ``n`` humans."""
+def time_humans(sc, planner_name, states, n, rng, runs=3):
+    """Median and p99 time [s] of one decision (``plan``: updates and search) with ``n`` humans: each state's
+    least time over ``runs`` passes through all the states (as :func:`sample_states` takes its least)."""
     scn = dataclasses.replace(sc, others=tuple(sc for _ in range(n - 1)))
-    times = []
-    for i in range(len(states)):
-        obs = states[i][0]
-        donors = [states[j][0] for j in rng.choice(len(states), size=n - 1)]
-        o = with_others(obs, donors)
-        best = np.inf
-        for _ in range(repeats):
+    views = [with_others(s[0], [states[j][0] for j in rng.choice(len(states), size=n - 1)]) for s in states]
+    times = np.full(len(views), np.inf)
+    for _ in range(runs):
+        for i, o in enumerate(views):
             p = PLANNERS[planner_name]()
             p.reset(scn, np.random.default_rng(0))
             t0 = time.perf_counter()
             p.plan(o)
-            best = min(best, time.perf_counter() - t0)
-        times.append(best)
+            times[i] = min(times[i], time.perf_counter() - t0)
     return np.median(times), np.percentile(times, 99)
 
 
@@ -157,22 +168,27 @@ def main(argv=None) -> int:
                     help="another budget LEVELS[@H] to compare: decisions per level, the first H levels branching "
                          "on the human (all without @H); repeatable; default 1,1,1,1 (four full levels)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--runs", type=int, default=3,
+                    help="times each decision is timed (the episodes run again, the same decisions): its least time "
+                         "is the planner's cost, with the machine's slow seconds left out; the first is the live one")
     ap.add_argument("--scenarios", default=",".join(NAMES))
     ap.add_argument("--humans", default="", help="also time decisions with these numbers of humans, e.g. 1,2,4")
     ap.add_argument("--streams", default=",".join(STREAMS),
                     help="scenario files whose episodes' decisions are timed too (comma-separated; '' for none)")
     args = ap.parse_args(argv)
     args.also = args.also or [_budget("1,1,1,1")]
+    if args.runs < 1:
+        ap.error(f"--runs {args.runs}: give 1 or more")
 
     sim = Sumo()
     rng = np.random.default_rng(args.seed)
     default = SearchConfig()
     figures: dict[str, str] = {}
-    all_times, all_agree, all_same, all_humans = [], [], [], {}
+    all_times, all_live, all_agree, all_same, all_humans = [], [], [], [], {}
     all_also = {b: ([], []) for b in args.also}  # per budget: agreement, time per state [s]
     for name in args.scenarios.split(","):
         sc = scenario.load(ROOT / "networks" / f"{name}.net.xml")
-        times, states = sample_states(sc, args.planner, args.human, args.episodes, sim)
+        times, live, states = sample_states(sc, args.planner, args.human, args.episodes, sim, args.runs)
         pick = rng.choice(len(states), size=min(args.states, len(states)), replace=False)
         base = PLANNERS[args.planner]()
         ref = PLANNERS[args.planner](config=SearchConfig(level_decisions=args.reference, human_levels=None))
@@ -210,21 +226,24 @@ def main(argv=None) -> int:
                               for b in args.also)
         med, p99 = np.median(times) * 1e3, np.percentile(times, 99) * 1e3
         print(f"{name}: {len(times)} decisions in {4 * args.episodes} episodes; plan time median {med:.2f} ms, "
-              f"p99 {p99:.2f} ms, max {times.max() * 1e3:.2f} ms; agreement with levels {args.reference} "
+              f"p99 {p99:.2f} ms, max {times.max() * 1e3:.2f} ms (least of {args.runs} runs; live p99 "
+              f"{np.percentile(live, 99) * 1e3:.2f} ms); agreement with levels {args.reference} "
               f"on {len(pick)} states: {agree.mean():.1%} ({also_text}); with the default's bonus levels "
               f"{agree_same.mean():.1%}; "
               f"mean regret {np.mean(regret):.3f} (max {np.max(regret):.3f}) in reference Q; "
               f"reference {np.median(ref_s) * 1e3:.0f} ms/state", flush=True)
         figures |= {f"{name}_median_ms": f"{med:.2f}", f"{name}_p99_ms": f"{p99:.2f}",
+                    f"{name}_live_p99_ms": f"{np.percentile(live, 99) * 1e3:.2f}",
                     f"{name}_agreement": f"{agree.mean():.3f}",
                     f"{name}_agreement_same_objective": f"{agree_same.mean():.3f}"}
         for n in (int(x) for x in args.humans.split(",") if x):
-            med_n, p99_n = time_humans(sc, args.planner, [states[i] for i in pick], n, rng)
+            med_n, p99_n = time_humans(sc, args.planner, [states[i] for i in pick], n, rng, args.runs)
             print(f"{name}: {n} human(s): decision median {med_n * 1e3:.2f} ms, p99 {p99_n * 1e3:.2f} ms "
-                  f"(best of 3 per state, {len(pick)} states)", flush=True)
+                  f"(least of {args.runs} per state, {len(pick)} states)", flush=True)
             figures[f"{name}_humans{n}_median_ms"] = f"{med_n * 1e3:.2f}"
             all_humans.setdefault(n, []).append(med_n)
         all_times.append(times)
+        all_live.append(live)
         all_agree.append(agree)
         all_same.append(agree_same)
         for b in args.also:
@@ -232,11 +251,13 @@ def main(argv=None) -> int:
             all_also[b][1].extend(also_s[b])
     for path in (p for p in args.streams.split(",") if p):
         sc = scenario.resolve(ROOT / path)
-        times, _ = sample_states(sc, args.planner, args.human, args.episodes, sim)
+        times, live, _ = sample_states(sc, args.planner, args.human, args.episodes, sim, args.runs)
         med, p99 = np.median(times) * 1e3, np.percentile(times, 99) * 1e3
         print(f"{sc.name}: {len(sc.pairs)} humans, {len(times)} decisions in {4 * args.episodes} episodes; plan time "
-              f"median {med:.2f} ms, p99 {p99:.2f} ms, max {times.max() * 1e3:.2f} ms", flush=True)
-        figures |= {f"{sc.name}_median_ms": f"{med:.2f}", f"{sc.name}_p99_ms": f"{p99:.2f}"}
+              f"median {med:.2f} ms, p99 {p99:.2f} ms, max {times.max() * 1e3:.2f} ms (least of {args.runs} runs; "
+              f"live p99 {np.percentile(live, 99) * 1e3:.2f} ms)", flush=True)
+        figures |= {f"{sc.name}_median_ms": f"{med:.2f}", f"{sc.name}_p99_ms": f"{p99:.2f}",
+                    f"{sc.name}_live_p99_ms": f"{np.percentile(live, 99) * 1e3:.2f}"}
     times, agree = np.concatenate(all_times), np.concatenate(all_agree)
     also_figures = {}
     for b, (ag, ts) in all_also.items():
@@ -245,6 +266,7 @@ def main(argv=None) -> int:
                          f"levels_{name}_median_ms": f"{np.median(ts) * 1e3:.2f}"}
     figures = {"planner": args.planner, "levels": _name(default),
                "median_ms": f"{np.median(times) * 1e3:.2f}", "p99_ms": f"{np.percentile(times, 99) * 1e3:.2f}",
+               "live_p99_ms": f"{np.percentile(np.concatenate(all_live), 99) * 1e3:.2f}",
                **{f"humans{n}_median_ms": f"{np.median(v) * 1e3:.2f}" for n, v in all_humans.items()},
                "agreement": f"{agree.mean():.3f}",
                "agreement_same_objective": f"{np.concatenate(all_same).mean():.3f}", **also_figures,
