@@ -508,14 +508,14 @@ def _blocked(model: PairModels, dr_t, t0_s: float, windows_s, first_goal) -> np.
     steps, n_p, n_r, _ = dr_t.shape
     drf = dr_t.reshape(steps, n_p, n_r * 3)
     t = (t0_s + cm.dt_s * np.arange(1, steps + 1))[:, None]  # after each step, as the co-simulation checks
-    w = np.asarray(windows_s, dtype=float)
-    live_end = first_goal + 1
-    hit = np.zeros(drf.shape[1:], dtype=bool)
-    for k, (lo, hi) in enumerate(zip(cm.block_lo_m, cm.block_hi_m)):
-        enters, leaves = _count(drf >= _per_row(hi)), _count(drf > _per_row(lo))  # the ego's front: [enters, leaves)
-        comes, goes = _count(t < w[:, k, 0]), _count(t < w[:, k, 1])  # the other human: [comes, goes), (P,)
-        hit |= np.maximum(enters, comes[:, None]) < np.minimum(np.minimum(leaves, goes[:, None]), live_end)
-    return hit
+    w = np.asarray(windows_s, dtype=float).transpose(1, 2, 0)[:, :, None]  # (K, enter|leave, 1, P)
+    lo, hi = (np.stack([_per_row(z) for z in zones])[:, None] for zones in (cm.block_lo_m, cm.block_hi_m))
+    # every zone k at once ((K, 1, P, 1) bounds), the steps on axis 1: the ego's front in zone k over
+    # [enters, leaves) (K, P, R), its human over [comes, goes) (K, P)
+    enters, leaves = np.add.reduce(drf >= hi, axis=1), np.add.reduce(drf > lo, axis=1)
+    comes, goes = np.add.reduce(t < w[:, 0], axis=1), np.add.reduce(t < w[:, 1], axis=1)
+    ends = np.minimum(np.minimum(leaves, goes[..., None]), first_goal + 1)
+    return (np.maximum(enters, comes[..., None]) < ends).any(axis=0)
 
 
 def _child_histories(ix: TableIndex, rp, hp, vr, vh, vr_t, vh_t, m: int, spd: int, period: float):
