@@ -187,3 +187,34 @@ def test_every_level_of_the_search_keeps_out_of_another_humans_crossing(one):
     # going, the ego's front is in the second's crossing within about 1 s, while the second is there
     busy = search(model, belief, *args, block_windows_s=[[(0.5, 3.0)]])
     assert busy.q_speed[0, 0] < -100 < busy.q_speed[0, 2]
+
+
+@pytest.fixture(scope="module")
+def merge():
+    return scenario.load(NETS / "lane_merge.net.xml")
+
+
+def test_every_level_of_the_search_keeps_out_of_another_humans_band_at_a_merge(merge):
+    """Two humans of a merge, the ego in the merge zone: this pair's human stands far off (it never comes),
+    the other is 8 m behind the ego at 7 m/s. Alone, this pair's search finds every action safe; with the
+    other human (at its speed) braking lets it close into its collision band, while accelerating, or keeping
+    and then accelerating, pulls away to the goal. (The squeeze of a dense merge: the search for the human ahead used to
+    plan a brake to fall in behind it, which drove the ego into the human behind.)"""
+    from sumo_ipl.planners.search import search
+    p = make(with_humans(merge, 2), "myopic")
+    cm = p.humans_[0].model.cm
+    d_r, v_r = 11.0, 6.0
+    assert d_r < cm.ego_front_m and cm.gap_ahead_m < 8.0 < 2 * cm.gap_ahead_m
+    args = ([60.0], [d_r], [0.0], [v_r], [(0, 0)])
+    belief = np.array([p.humans_[0].belief.probs])
+    band = (cm.ego_front_m, cm.human_front_m, cm.gap_ahead_m, cm.gap_behind_m)
+    free = search(p._batch((0,)), belief, *args)
+    far = search(p._batch((0,)), belief, *args, merge_others=[[(1e4, 0.0, *band)]])  # one who never comes
+    np.testing.assert_array_equal(free.q_speed, far.q_speed)
+    assert (free.q_speed[0] > -100).all()
+    busy = search(p._batch((0,)), belief, *args, merge_others=[[(d_r + 8.0, 7.0, *band)]])
+    assert min(busy.q_speed[0, 0], busy.q_speed[0, 1]) > -100 > busy.q_speed[0, 2]  # accelerate, keep, decelerate
+    # the planner gives each pair the others as it sees them: the other human's distance in this pair's terms
+    obs = view(merge, 60.0, d_r, 0.0, v_r, others=[view(merge, d_r + 8.0, d_r, 7.0, v_r)])
+    assert p.merge_others(obs, (0,)) == [[(d_r + 8.0, 7.0, *band)]]
+    assert p.merge_others(obs, (1,)) == [[(60.0, 0.0, *band)]]

@@ -16,8 +16,7 @@ import pytest
 from sumo_ipl.world import scenario
 from sumo_ipl.errors import ModelError
 from sumo_ipl.planners.ipl import IntentionPlanner
-from sumo_ipl.planners.model import switch_remaining_s
-from sumo_ipl.planners.search import PairModels, search
+from sumo_ipl.planners.search import PairModels
 from sumo_ipl.world.state import Observation
 
 NETS = Path(__file__).resolve().parent.parent / "networks"
@@ -61,14 +60,8 @@ def random_views(sc, n, rng):
 
 
 def search_of(planner, obs, idx):
-    hs, views = [planner.humans_[i] for i in idx], [obs.pairs[i] for i in idx]
-    return search(PairModels.of([h.model for h in hs]), np.array([h.belief.probs for h in hs]),
-                  [o.d_h_m for o in views], [o.d_r_m for o in views], [o.v_h_mps for o in views],
-                  [o.v_r_mps for o in views],
-                  [h.index.history_parts(h.policy.bins.padded_history(o.history)) for h, o in zip(hs, views)],
-                  switch_remaining_s(obs.ego_lateral_m, obs.ego_lateral_speed_mps), obs.leader_gap_m,
-                  obs.leader_speed_mps,
-                  planner.block_windows(obs, tuple(idx)))
+    """The search of the pairs ``idx`` alone (or together), as the planner calls it."""
+    return planner._search(obs, tuple(idx))
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -41,7 +41,7 @@ from ..world.state import (SPEED_ACTIONS, SWITCH_CLAIM_MPS2, Observation, RobotA
                            human_column)
 from .base import Decision, Planner
 from .belief import IntentionBelief, observed_likelihood
-from .model import CROSSING, ConflictModel, Reward, crossing_overlap_s, stops_before_zone, switch_remaining_s
+from .model import CROSSING, MERGE, ConflictModel, Reward, crossing_overlap_s, stops_before_zone, switch_remaining_s
 from .search import PairModels, SearchConfig, SearchModel, TableIndex, batchable, search
 
 #: Bonus weight beta of eqs. (4)/(5). The paper picks it by a sweep for the best IPL result; 10 already
@@ -133,6 +133,7 @@ class IntentionPlanner(Planner):
                     raise ModelError(f"the humans of {scenario.name} have models of different intentions; "
                                      "one belief cannot be shared between them")
                 h.belief = self.humans_[0].belief  # the same object: every human's update moves it
+        self._merge_bands = {}  # merge pair -> [(other merge human, its offset, zone entries and band)]
         if len(self.humans_) > 1 and not scenario.lane_switch:  # waiting for one must not block another
             cms = [h.model.cm for h in self.humans_]
             s = [v.conflict.s_ego_m for v in scenario.pairs]
@@ -140,6 +141,11 @@ class IntentionPlanner(Planner):
                 others = [j for j in range(len(cms)) if j != i]
                 h.model = dataclasses.replace(h.model, cm=cms[i].blocking([cms[j] for j in others],
                                                                           [s[i] - s[j] for j in others]))
+                if cms[i].kind == MERGE:  # another human of the merge, in this pair's distances (d_R here =
+                    # d_R there + offset): its zone entries, the ego's and its own, and its gap band
+                    self._merge_bands[i] = [(j, s[i] - s[j], s[i] - s[j] + cms[j].ego_front_m,
+                                             s[i] - s[j] + cms[j].human_front_m, cms[j].gap_ahead_m,
+                                             cms[j].gap_behind_m) for j in others if cms[j].kind == MERGE]
         for i, h in enumerate(self.humans_):
             h.batch = next(j for j in range(i + 1) if batchable(self.humans_[j].model, h.model))
         self._batches: dict[tuple[int, ...], PairModels] = {}
@@ -286,7 +292,7 @@ class IntentionPlanner(Planner):
                       [o.v_r_mps for o in views],
                       [h.index.history_parts(h.policy.bins.padded_history(o.history)) for h, o in zip(hs, views)],
                       switch_remaining_s(obs.ego_lateral_m, obs.ego_lateral_speed_mps), obs.leader_gap_m,
-                      obs.leader_speed_mps, self.block_windows(obs, idx))
+                      obs.leader_speed_mps, self.block_windows(obs, idx), self.merge_others(obs, idx))
 
     def block_windows(self, obs: Observation, idx: tuple[int, ...]):
         """For the search of each pair of ``idx``: when every other human is in its zone (enter, leave)
@@ -295,6 +301,14 @@ class IntentionPlanner(Planner):
             return None
         windows = [self._zone_window_s(o, h.model.cm) for o, h in zip(obs.pairs, self.humans_)]
         return [[w for j, w in enumerate(windows) if j != i] for i in idx]
+
+    def merge_others(self, obs: Observation, idx: tuple[int, ...]):
+        """For the search of each pair of ``idx`` at a merge: every other human of the merge as that pair's
+        search sees it (:func:`~.search.search`'s ``merge_others``); None with one human or at another kind."""
+        if idx[0] not in self._merge_bands or not self._merge_bands[idx[0]]:
+            return None
+        return [[(obs.pairs[j].d_h_m + offset, obs.pairs[j].v_h_mps, *band) for j, offset, *band in
+                 self._merge_bands[i]] for i in idx]
 
     @staticmethod
     def _zone_window_s(o: Observation, cm: ConflictModel) -> tuple[float, float]:

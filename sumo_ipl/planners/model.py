@@ -371,12 +371,16 @@ def _const_speed_time(dist_m: np.ndarray, v_mps: np.ndarray) -> np.ndarray:
 
 
 def leaf_value(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gamma: float,
-               block_arrival_s=()) -> np.ndarray:
+               block_arrival_s=(), merge_others=()) -> np.ndarray:
     """The estimated r_R value of non-terminal states at the search horizon (module docstring).
 
     ``block_arrival_s``: with several humans, per zone of ``cm.block_lo_m`` the time from the horizon
     until that zone's human enters it (constant speed). A wait whose stop stands in that zone is no
     safe wait when the human comes before the ego, starting after this pair's human has passed, is out.
+    ``merge_others``: at a merge with several humans, the other humans at the horizon as this pair sees them
+    (six arrays, each (K, ...) against the states: their distances and speeds, where the ego and each enter the
+    merge zone, their gap bands: ``search.search``'s ``merge_others``): going holds only if the gap to each of
+    them, at its speed, holds too.
 
     Broadcasts its inputs; what depends on one car only is computed at that car's shape, so
     ``d_h[None, :]`` against ``d_r[:, None]`` costs one pass over the robot's and the human's states
@@ -392,6 +396,11 @@ def leaf_value(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gamma: flo
     t_goal = travel_time_s(v_r, d_r - cm.goal_d_r_m, acc, vmax)
     if cm.kind == MERGE:  # ahead of the human on the shared lane is no collision: the gap must hold
         go_ok = _merge_gap_holds(cm, d_h, d_r, v_h, v_r, np.maximum(t_in, t_h_in), t_goal)
+        if merge_others:  # all the others at once, on a leading axis
+            d_o, v_o, ego_zone, human_zone, ahead, behind = merge_others
+            t_both_in = np.maximum(travel_time_s(v_r, d_r - ego_zone, acc, vmax),
+                                   _const_speed_time(d_o - human_zone, v_o))
+            go_ok = go_ok & _merge_gap_holds(cm, d_o, d_r, v_o, v_r, t_both_in, t_goal, ahead, behind).all(axis=0)
     else:  # a crossing: the ego out of the zone before the human comes, or in it after the human left
         t_out = np.minimum(travel_time_s(v_r, d_r + cm.ego_back_m, acc, vmax), t_goal)
         go_ok = ~((t_in < t_h_out) & (t_h_in < t_out))
@@ -413,7 +422,8 @@ def leaf_value(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gamma: flo
     return np.where(go_ok, v_go, np.where(wait_ok, v_wait, -reward.collision))
 
 
-def _merge_gap_holds(cm: ConflictModel, d_h, d_r, v_h, v_r, t_both_in, t_goal) -> np.ndarray:
+def _merge_gap_holds(cm: ConflictModel, d_h, d_r, v_h, v_r, t_both_in, t_goal, gap_ahead_m=None,
+                     gap_behind_m=None) -> np.ndarray:
     """Merge, going (the ego accelerating to its goal, the human at constant speed): does the front-to-front
     gap ``d_H - d_R`` stay out of the collision band ``(-gap_behind_m, gap_ahead_m)`` while both fronts are
     in the merge zone, from ``t_both_in`` until the ego's goal -- the ego a car length (and the margin)
@@ -421,8 +431,11 @@ def _merge_gap_holds(cm: ConflictModel, d_h, d_r, v_h, v_r, t_both_in, t_goal) -
     ego only speeds up), so it is convex in t: its least value is where v_R(t) = v_H clipped to the
     interval, its greatest at an end. Where it matters (both fronts in the zone before the ego's goal,
     ``t_both_in < t_goal``) the interval ends at ``t_goal``, which depends on the robot only: so the gap there
-    costs one pass over the joint shape instead of a dozen."""
+    costs one pass over the joint shape instead of a dozen. The band is ``cm``'s unless given (another
+    human's)."""
     acc, vmax = cm.ego_accel_mps2, cm.ego_max_speed_mps
+    ahead = cm.gap_ahead_m if gap_ahead_m is None else gap_ahead_m
+    behind = cm.gap_behind_m if gap_behind_m is None else gap_behind_m
     v0 = np.minimum(v_r, vmax)
     t_top = (vmax - v0) / acc
     with np.errstate(invalid="ignore"):  # (inf - inf where neither ever enters: no overlap, held below)
@@ -434,8 +447,8 @@ def _merge_gap_holds(cm: ConflictModel, d_h, d_r, v_h, v_r, t_both_in, t_goal) -
 
         least = gap(np.clip(np.maximum(v_h - v0, 0.0) / acc, t_both_in, t_goal))
         most = np.maximum(gap(t_both_in), gap(t_goal))
-    ahead_m = cm.gap_ahead_m + MERGE_HEADWAY_S * v_h  # the human behind must have room to answer
-    return (t_both_in >= t_goal) | (least >= ahead_m) | (most <= -cm.gap_behind_m)
+    ahead_m = ahead + MERGE_HEADWAY_S * v_h  # the human behind must have room to answer
+    return (t_both_in >= t_goal) | (least >= ahead_m) | (most <= -behind)
 
 
 def _leaf_lane_switch(cm: ConflictModel, d_h, d_r, v_h, v_r, reward: Reward, gamma: float) -> np.ndarray:

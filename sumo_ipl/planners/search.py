@@ -67,7 +67,7 @@ from ..errors import ModelError
 from ..intention.tables import is_past
 from ..world.state import SWITCH_CLAIM_MPS2, stopped_too_hard, switch_claims
 from .belief import BELIEF_FLOOR, LIKELIHOOD_FLOOR, reward_bonus, reward_bonus_2
-from .model import (CROSSING, LANE_SWITCH, SWITCH_TIME_S, ConflictModel, Reward, euler_steps, leaf_value,
+from .model import (CROSSING, LANE_SWITCH, MERGE, SWITCH_TIME_S, ConflictModel, Reward, euler_steps, leaf_value,
                     switch_has_room, value_of_arrival)
 
 @dataclass(frozen=True)
@@ -518,6 +518,24 @@ def _blocked(model: PairModels, dr_t, t0_s: float, windows_s, first_goal) -> np.
     return (np.maximum(enters, comes[..., None]) < ends).any(axis=0)
 
 
+def _squeezed(model: PairModels, dr_t, t0_s: float, merge_others, first_goal) -> np.ndarray:
+    """Several humans at a merge: does the ego, over a level starting ``t0_s`` after the root, come within
+    another human's collision band, both in the merge zone, up to the step its goal is reached
+    (``first_goal``, from :func:`_events`)? Each other human moves at its speed at the root (``merge_others``
+    (P, K, 6): :func:`search`). Per robot child (P, n_r*3). As :func:`_blocked` at a crossing, every level
+    checks it, so that the search for one human never plans a continuation (a brake to fall in behind it, a
+    dash to get ahead) that drives into another: the ego squeezed between two humans of a stream."""
+    steps, n_p, n_r, _ = dr_t.shape
+    drf = dr_t.reshape(steps, n_p, n_r * 3)
+    # each (K, 1, P, 1): the other human's distance and speed, the ego's and its zone entry, its band
+    o = np.asarray(merge_others, dtype=float).transpose(2, 1, 0)[:, :, None, :, None]
+    d, v, ego_zone, human_zone, ahead, behind = o
+    d_t = d - v * (t0_s + model.cm.dt_s * np.arange(1, steps + 1))[:, None, None]  # (K, steps, P, 1)
+    gap = d_t - drf
+    live = (np.arange(steps)[:, None, None] <= first_goal) & (drf < ego_zone)  # (K, steps, P, R)
+    return (live & (d_t < human_zone) & (gap < ahead) & (gap > -behind)).any(axis=(0, 1))
+
+
 def _child_histories(ix: TableIndex, rp, hp, vr, vh, vr_t, vh_t, m: int, spd: int, period: float):
     """History-code parts of the children, robot (P, n_r*3) and human (P, n_h*b, b its classes at the level):
     one (a_R, a_H) digit per decision of the level, each the class of the speed change over that decision."""
@@ -579,7 +597,7 @@ def _finish_switch_r_b(level: dict, r_b_children) -> None:
 
 
 def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leader_speed_mps: float,
-            block_windows_s=None):
+            block_windows_s=None, merge_others=None):
     """Expand the tree level by level from each pair's ``root`` (d_R, v_R, robot history part, d_H, v_H,
     human history part, each (P, 1)); return the levels (root first), the horizon's states (d_R, v_R, d_H,
     v_H) and the nodes per pair. A level holds what backing up needs: the mean model's class
@@ -591,7 +609,8 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
     integrated for 3^k robot and 3^k human states and only the cell index, the collision test and the
     values are joint. ``lead_d``: the leader's rear bumper as a distance to each pair's point (P, 1) at the
     root (None: no leader), moving at ``leader_speed_mps``. ``block_windows_s`` (P, K, 2): when each other
-    human is in its zone (:func:`_blocked`).
+    human is in its zone (:func:`_blocked`); ``merge_others`` (P, K, 6): the other humans at a merge
+    (:func:`_squeezed`).
     """
     cm, ix, cfg = model.cm, model.index, model.config
     gamma, beta, rw = cfg.gamma, model.beta, model.reward
@@ -625,6 +644,9 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
         col, goal, first_goal = _events(model, dr_t, dh_t, vr, vr_t)
         if block_windows_s is not None and cm.kind == CROSSING:
             hit = _blocked(model, dr_t, t_level - steps * cm.dt_s, block_windows_s, first_goal)[:, :, None]
+            col, goal = col | hit, goal & ~hit
+        elif merge_others is not None and cm.kind == MERGE:
+            hit = _squeezed(model, dr_t, t_level - steps * cm.dt_s, merge_others, first_goal)[:, :, None]
             col, goal = col | hit, goal & ~hit
         time_cost = -rw.time_cost_per_s * period * sum(gamma ** j for j in range(m))
         r = time_cost - rw.collision * col  # (P, R, H)
@@ -663,17 +685,21 @@ def _expand(model: PairModels, belief, root, switch_left_s: float, lead_d, leade
     return levels, (dr, vr, dh, vh), nodes
 
 
-def _leaf_estimate(model: PairModels, levels, leaves, block_windows_s):
+def _leaf_estimate(model: PairModels, levels, leaves, block_windows_s, merge_others=None):
     """V at the horizon's nodes (P, n_r, n_h): the r_R-only leaf estimate (no bonus; it leaves the leader
-    out), the other humans' zones (their entry in ``block_windows_s``) counted from the horizon on."""
+    out), the other humans' zones (their entry in ``block_windows_s``) counted from the horizon on, and at a
+    merge the other humans (``merge_others``) where they are at the horizon, at their speeds."""
     dr, vr, dh, vh = leaves
-    blocks = ()
+    horizon_s = model.cm.period_s * sum(lv["m"] for lv in levels)
+    blocks, others = (), ()
     if block_windows_s is not None:  # from the horizon on (the levels expanded): one (P, 1, 1) per zone
-        horizon_s = model.cm.period_s * sum(lv["m"] for lv in levels)
         blocks = tuple(np.asarray(block_windows_s, float)[:, k, 0, None, None] - horizon_s
                        for k in range(np.shape(block_windows_s)[1]))
+    if merge_others is not None and model.cm.kind == MERGE:  # six (K, P, 1, 1): the others on a leading axis
+        o = np.asarray(merge_others, dtype=float).transpose(2, 1, 0)[..., None, None]
+        others = (o[0] - o[1] * horizon_s, *o[1:])
     return leaf_value(model.cm_joint, dh[:, None, :], dr[:, :, None], vh[:, None, :], vr[:, :, None], model.reward,
-                      model.config.gamma, blocks)
+                      model.config.gamma, blocks, others)
 
 
 def _max_action(q: np.ndarray, bq: np.ndarray | None, last=None):
@@ -745,7 +771,7 @@ def _back_up(levels, v_next, beta: float):
 
 def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_parts,
            switch_left_s: float = SWITCH_TIME_S, leader_gap_m: float = np.inf,
-           leader_speed_mps: float = 0.0, block_windows_s=None) -> SearchResult:
+           leader_speed_mps: float = 0.0, block_windows_s=None, merge_others=None) -> SearchResult:
     """Solve the mean MDP of each pair's belief from each pair's state by level-by-level expectimax:
     :func:`_expand` the tree, take the :func:`_leaf_estimate` at its horizon, :func:`_back_up` to the root.
 
@@ -763,6 +789,12 @@ def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_pa
     the other humans enters and leaves its zone (``ConflictModel.block_lo_m``): at a crossing every level
     counts the ego's front in that zone meanwhile as a collision (:func:`_blocked`), and the leaf
     estimate's wait must not stand in a zone whose human comes first (:func:`~.model.leaf_value`).
+
+    ``merge_others`` (P, K, 6), with several humans at a merge: per pair, each other human as this pair sees
+    it -- its distance to this pair's point and its speed (the constant speed it is predicted at), where the
+    ego's front and its own enter its merge zone (in the same distances), and its band ``gap_ahead_m``,
+    ``gap_behind_m``: every level counts the ego within that band of it, both in the zone, as a collision
+    (:func:`_squeezed`), and the leaf estimate's go must keep the gap to it too.
     """
     belief = np.asarray(belief, dtype=float)
     hist = np.asarray(history_parts, dtype=np.int64)
@@ -771,9 +803,10 @@ def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_pa
     n_p = root[0].shape[0]
     # the leader's rear bumper as a distance to each pair's point, moving at its speed
     lead_d = np.asarray(d_r, float)[:, None] - leader_gap_m if np.isfinite(leader_gap_m) else None
-    levels, leaves, nodes = _expand(model, belief, root, switch_left_s, lead_d, leader_speed_mps, block_windows_s)
+    levels, leaves, nodes = _expand(model, belief, root, switch_left_s, lead_d, leader_speed_mps, block_windows_s,
+                                    merge_others)
     beta = model.beta
-    q, bq, r_b_a = _back_up(levels, _leaf_estimate(model, levels, leaves, block_windows_s), beta)
+    q, bq, r_b_a = _back_up(levels, _leaf_estimate(model, levels, leaves, block_windows_s, merge_others), beta)
     q0 = q[:, 0, 0]
     bq0 = bq[:, 0, 0] if beta else np.zeros_like(q0)
     r_b0 = r_b_a[:, 0, 0] if beta else np.zeros(q0.shape)
