@@ -43,8 +43,9 @@ every array carries a leading pair axis, the robot's too (each pair's colliding 
 d_R along the ego's path), and each pair's belief, conflict constants and tables are its own, so every
 pair gets exactly the numbers it would get searched alone; only the numpy calls are shared. With
 several humans at a crossing each pair's tree also keeps the ego out of the other humans' crossings while
-they are in them, each at its current speed, at every level (:func:`_blocked`), so that the search for
-one human never plans a continuation that drives into another.
+they are in them, each at its current speed, at every level (:func:`_blocked`), and at a merge out of the
+other humans' collision bands (:func:`_squeezed`), so that the search for one human never plans a
+continuation that drives into another.
 In lane-switch the switch towards the human's lane is a leaf at every node: it ends the episode
 at the goal, or in a collision when the gap is too small for the closing speed
 (:meth:`~sumo_ipl.planners.model.ConflictModel.switch_collides`) or the lane ends before the switch does.
