@@ -798,6 +798,9 @@ def search(model: PairModels, belief: np.ndarray, d_h, d_r, v_h, v_r, history_pa
     (:func:`_squeezed`), and the leaf estimate's go must keep the gap to it too.
     """
     belief = np.asarray(belief, dtype=float)
+    # the other humans as arrays once, not at every level that tests them
+    block_windows_s, merge_others = (None if x is None else np.asarray(x, dtype=float) for x in (block_windows_s,
+                                                                                                 merge_others))
     hist = np.asarray(history_parts, dtype=np.int64)
     root = (np.asarray(d_r, float)[:, None], np.asarray(v_r, float)[:, None], hist[:, :1],
             np.asarray(d_h, float)[:, None], np.asarray(v_h, float)[:, None], hist[:, 1:])
