@@ -305,7 +305,7 @@ class IntentionPlanner(Planner):
     def merge_others(self, obs: Observation, idx: tuple[int, ...]):
         """For the search of each pair of ``idx`` at a merge: every other human of the merge as that pair's
         search sees it (:func:`~.search.search`'s ``merge_others``); None with one human or at another kind."""
-        if idx[0] not in self._merge_bands or not self._merge_bands[idx[0]]:
+        if not self._merge_bands.get(idx[0]):
             return None
         return [[(obs.pairs[j].d_h_m + offset, obs.pairs[j].v_h_mps, *band) for j, offset, *band in
                  self._merge_bands[i]] for i in idx]
