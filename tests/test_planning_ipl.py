@@ -405,7 +405,7 @@ def test_only_the_oracles_see_the_intention(scenarios):
     """Issue 17: cosim reveals the true intentions to every planner after reset; only oracle-rule and
     oracle-myopic may act on them. Every other registered planner decides the same sequence of states
     identically whatever it is told; oracle-rule claims against a conservative human and waits for an
-    aggressive one."""
+    aggressive one (here by holding its speed, with which it passes behind it)."""
     sc = scenarios["intersection"]
     states = [obs(sc, 30.0 - 2 * t, 28.0 - 1.5 * t, 5.0, 2.0 + 0.3 * t, history=((1.0, -0.5),) if t else (), decision=t)
               for t in range(6)]
@@ -419,7 +419,7 @@ def test_only_the_oracles_see_the_intention(scenarios):
     for name in sorted(set(PLANNERS) - {"oracle-rule", "oracle-myopic"}):
         assert decisions(name, "aggressive") == decisions(name, "conservative"), name
     rule = {i: decisions("oracle-rule", i) for i in ("aggressive", "conservative")}
-    assert rule["aggressive"][0] is RobotAction.DECELERATE and rule["conservative"][0] is RobotAction.ACCELERATE
+    assert rule["aggressive"][0] is RobotAction.KEEP and rule["conservative"][0] is RobotAction.ACCELERATE
 
 
 def test_oracle_rule_goes_first_only_ahead_of_an_aggressive_human_it_clears_in_the_worst_case(scenarios):
@@ -439,7 +439,38 @@ def test_oracle_rule_goes_first_only_ahead_of_an_aggressive_human_it_clears_in_t
     assert p.plan(obs(sc, 22.0, 14.0, 5.0, 3.0)).action is RobotAction.DECELERATE  # first, if it speeds up
     clear_s = travel_time_s(np.array(3.0), np.array(14.0 + cm.ego_back_m), sc.ego.accel_mps2, cm.ego_max_speed_mps)
     assert (22.0 - cm.human_front_m) / 5.0 > clear_s  # at constant speed it would come after the ego
-    assert p.plan(obs(sc, 12.0, 30.0, 6.0, 2.0)).action is RobotAction.DECELERATE  # near and fast: wait for it
+    assert p.plan(obs(sc, 12.0, 12.0, 6.0, 5.0)).action is RobotAction.DECELERATE  # near and fast: wait for it
+
+
+def test_oracle_rule_waits_for_an_aggressive_human_by_passing_behind_it(scenarios):
+    """oracle-rule braked for an aggressive human it could not go ahead of, however early that human would be
+    gone: the wait cost it time the intention does not ask for (oracle-myopic, which does not brake for it,
+    was 5 s faster with an aggressive head in the safe platoon). Now it holds the fastest of accelerate and
+    keep with which the ego is not in the zone until a decision period after the human, at its speed, has
+    left it, and brakes only where neither does."""
+    from sumo_ipl.planners.model import travel_time_s
+
+    sc = scenarios["intersection"]
+    p = make_planner("oracle-rule")
+    p.reset(sc, np.random.default_rng(0))
+    p.reveal("aggressive")
+    cm = p.cms[0]
+    d_h, v_h = 12.0, 6.0
+    free_s = (d_h + cm.human_back_m) / v_h + sc.decision_period_s  # the human gone, and a period more
+
+    def enters_s(d_r, v_r, a):  # when the ego's front is in the zone, holding acceleration a
+        return travel_time_s(np.array(v_r), np.array(d_r - cm.ego_front_m), a, cm.ego_max_speed_mps) if a else \
+            (d_r - cm.ego_front_m) / v_r
+    accel = sc.ego.accel_mps2
+    assert enters_s(30.0, 2.0, accel) > free_s  # far back: accelerating, it comes after the human has gone
+    assert p.plan(obs(sc, d_h, 30.0, v_h, 2.0)).action is RobotAction.ACCELERATE
+    assert enters_s(22.0, 2.0, accel) < free_s < enters_s(22.0, 2.0, 0.0)  # nearer: only holding its speed does
+    assert p.plan(obs(sc, d_h, 22.0, v_h, 2.0)).action is RobotAction.KEEP
+    assert enters_s(12.0, 5.0, 0.0) < free_s  # near and fast: neither does
+    assert p.plan(obs(sc, d_h, 12.0, v_h, 5.0)).action is RobotAction.DECELERATE
+    assert p.plan(obs(sc, d_h, 30.0, 0.0, 2.0)).action is RobotAction.DECELERATE  # standing: it may start
+    p.reveal("conservative")
+    assert p.plan(obs(sc, d_h, 22.0, v_h, 2.0)).action is not RobotAction.KEEP  # a conservative one is claimed
 
 
 @pytest.mark.sumo  # scenario.load reads the cars' vTypes through SUMO

@@ -12,6 +12,7 @@ from sumo_ipl.humans import HUMANS, make_human
 from sumo_ipl.humans.base import HumanDriver
 from sumo_ipl.intention.tables import model_paths, save_policy, save_safe
 from sumo_ipl.planners import make_planner
+from sumo_ipl.planners.model import ConflictModel
 from sumo_ipl.intention.synthetic import synthetic_policy, synthetic_safe
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -125,9 +126,12 @@ def test_oracle_rule_waits_for_a_human_it_braked_for_instead_of_going_and_brakin
 
 def test_oracle_rule_goes_first_ahead_of_an_aggressive_participant_only_where_it_is_through_first(scenarios):
     """In the safe intersection (the ego far and slow) against aggressive participants, oracle-rule goes ahead
-    of the human in some runs, never colliding, and those runs reach the goal seconds before yield's; yield
-    never goes first."""
+    of the human in some runs and passes behind it in the others, never colliding, and every run reaches the
+    goal seconds before yield's; yield never goes first. Behind the human the rule waits by holding its speed
+    and then accelerating, not by braking to a stop as yield does: its front enters the zone only after the
+    human's rear has left it."""
     sc = scenarios["intersection"]
+    cm = ConflictModel.from_scenario(sc)
 
     def run(planner, seed):
         ep = cosim.run_episode(sc, make_planner(planner), make_human("participant"), setting="safe",
@@ -135,13 +139,18 @@ def test_oracle_rule_goes_first_ahead_of_an_aggressive_participant_only_where_it
         assert ep.outcome == "goal", (planner, seed, ep.outcome)
         tr = ep.trace
         first = (tr["d_R_m"] <= 0) & (tr["d_H_m"] > 0)  # the ego at the point while the human is not yet
-        return ep.metrics.t_goal_s, bool(first.any())
+        ego_in = tr["time_s"][tr["d_R_m"] < cm.ego_front_m].min()
+        human_out = tr["time_s"][tr["d_H_m"] <= -cm.human_back_m].min()
+        return ep.metrics.t_goal_s, bool(first.any()), bool(human_out <= ego_in)
 
     rule, yld = [run("oracle-rule", s) for s in range(10)], [run("yield", s) for s in range(10)]
-    assert not any(f for _, f in yld)
+    assert not any(f for _, f, _ in yld)
     ahead = [s for s in range(10) if rule[s][1]]
     assert ahead, "the rule went first in none of the runs"
-    assert all(rule[s][0] < yld[s][0] - 3.0 for s in ahead)
+    behind = [s for s in range(10) if not rule[s][1]]
+    assert behind, "the rule went first in every run"
+    assert all(rule[s][2] for s in behind)  # behind it, only once it has left the zone
+    assert all(rule[s][0] < yld[s][0] - 3.0 for s in range(10))
 
 
 def test_oracle_rule_does_not_claim_against_a_human_standing_at_its_zone():

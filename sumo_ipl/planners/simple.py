@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..errors import SimulationError
@@ -179,10 +181,14 @@ class OracleRulePlanner(HeuristicPlanner):
     path (a human follows its leader through SUMO, so a yielding conservative human holds back the stream
     behind it, whatever those humans mean to do).
 
-    - An aggressive free human: wait (brake; heuristic-k's clearing once the ego cannot stop) until it has
-      passed -- unless the ego, accelerating from now on, is through the conflict ahead of it even if it
-      accelerates at its vType's accel from now on (:meth:`_goes_first`, crossing and merging): an aggressive
-      human too far back to be first is no one to wait for.
+    - An aggressive free human: wait until it has passed -- unless the ego, accelerating from now on, is
+      through the conflict ahead of it even if it accelerates at its vType's accel from now on
+      (:meth:`_goes_first`, crossing and merging): an aggressive human too far back to be first is no one to
+      wait for. At a crossing the wait passes behind it: the fastest of accelerate and keep with which the ego
+      is not in the zone until a decision period after that human, at its speed, has left it
+      (:meth:`_passes_behind`); only where neither does, it brakes (heuristic-k's clearing once the ego
+      cannot stop). Braking for a human that will be gone by the time the ego gets there is time lost that the
+      intention does not ask for (docs/human_model.md, "The adequacy gate").
     - Every free human conservative and still able to yield (:meth:`_can_yield`): **claim** -- accelerate
       towards the conflict, which a conservative human answers by giving way. In lane-switch, heuristic-k's
       go, and while the gap is not there yet its probe (moving over a little) so that the human sees the claim.
@@ -209,6 +215,8 @@ class OracleRulePlanner(HeuristicPlanner):
     STOP_BEFORE_M = 1.0
     #: How far ahead :meth:`_goes_first` looks [s]: an ego not through the conflict by then waits.
     GO_FIRST_WITHIN_S = 10.0
+    #: Below this speed [m/s] a human is standing: :meth:`_passes_behind` does not count on it leaving.
+    MOVING_MPS = 0.5
 
     def __init__(self):
         super().__init__(k=0)
@@ -239,12 +247,17 @@ class OracleRulePlanner(HeuristicPlanner):
             if action is RobotAction.KEEP and free:
                 action = self._explore(obs)  # no gap yet: claim it
             return Decision(action)
-        if not all(self._goes_first(obs.pairs[i], self.cms[i], self.scenario.pairs[i]) for i in aggressive):
+        ahead = [i for i in aggressive if not self._goes_first(obs.pairs[i], self.cms[i], self.scenario.pairs[i])]
+        cap = next((a for a in (RobotAction.ACCELERATE, RobotAction.KEEP)
+                    if all(self._passes_behind(obs.pairs[i], self.cms[i], a) for i in ahead)), None)
+        if cap is None:
             return Decision(self._wait(obs))
         cannot = [i for i in free if i not in aggressive and not self._can_yield(obs.pairs[i], self.scenario.pairs[i])]
-        if free and not cannot:
+        if free and not cannot and not ahead:
             return Decision(RobotAction.ACCELERATE)  # claim: every free human gives way
-        return Decision(self._waiting_go(obs, cannot))  # once it brakes, it waits for those that cannot yield
+        # once it brakes, it waits for those that cannot yield and those it passes behind
+        action = self._waiting_go(obs, cannot + ahead)
+        return Decision(cap if action is RobotAction.ACCELERATE else action)
 
     def _free_humans(self, obs: Observation) -> list[int]:
         """The humans not yet passed that no conservative human, not yet passed, drives ahead of on the
@@ -280,6 +293,23 @@ class OracleRulePlanner(HeuristicPlanner):
             v_h, dx_h = euler_step(v_h, a_h, cm.dt_s, cm.human_max_speed_mps)
             d_r, d_h = d_r - dx_r, d_h - dx_h
         return False
+
+    def _passes_behind(self, o: Observation, cm: ConflictModel, action: RobotAction) -> bool:
+        """Crossing: does the ego, holding ``action`` from now on, stay out of the zone until a decision period
+        after the human's rear, at its speed, has left it? The period is the margin for a human whose speed
+        changes before the rule decides again. False at a merge, where the ego
+        behind a human follows it through SUMO and the rule waits as before, and for a human standing still."""
+        if cm.kind == MERGE or o.v_h_mps < self.MOVING_MPS:
+            return False
+        d_r, v_r = o.d_r_m, o.v_r_mps
+        a_r = action.accel_mps2(self.scenario.ego)
+        t_free = (o.d_h_m + cm.human_back_m) / o.v_h_mps + cm.period_s
+        for _ in range(math.ceil(t_free / cm.dt_s)):
+            if d_r < cm.ego_front_m:
+                return False
+            v_r, dx_r = euler_step(v_r, a_r, cm.dt_s, cm.ego_max_speed_mps)
+            d_r -= dx_r
+        return d_r >= cm.ego_front_m
 
     def _can_yield(self, o: Observation, pair) -> bool:
         """Can a human still stop before its conflict zone for a claim made now, in the worst case (it
