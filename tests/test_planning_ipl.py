@@ -473,6 +473,37 @@ def test_oracle_rule_waits_for_an_aggressive_human_by_passing_behind_it(scenario
     assert p.plan(obs(sc, d_h, 22.0, v_h, 2.0)).action is not RobotAction.KEEP  # a conservative one is claimed
 
 
+def test_oracle_rule_waits_for_an_aggressive_human_at_a_merge_by_merging_behind_it(scenarios):
+    """At a merge the wait passes behind the human too: the fastest of accelerate and keep with which the ego's
+    front reaches the merge zone with the human, at its speed, ahead of it by the collision band and 1 s of the
+    ego's speed; behind it the ego follows it through SUMO. It had braked for it however far ahead it was."""
+    from sumo_ipl.planners.model import MERGE_HEADWAY_S, travel_time_s
+
+    sc = scenarios["lane_merge"]
+    d_h, v_h = 15.0, 6.0
+
+    def plan(d_r, v_r):
+        p = make_planner("oracle-rule")  # a new one each time: a braking rule goes on waiting for the human
+        p.reset(sc, np.random.default_rng(0))
+        p.reveal("aggressive")
+        return p.plan(obs(sc, d_h, d_r, v_h, v_r)).action, p.cms[0]
+
+    def room_at_zone(d_r, v_r, a, cm):  # (d_R - d_H) - the room asked, when the ego's front reaches the zone
+        dist = d_r - cm.ego_front_m
+        t = float(travel_time_s(np.array(v_r), np.array(dist), a, cm.ego_max_speed_mps)) if a else dist / v_r
+        v_at = min(v_r + a * t, cm.ego_max_speed_mps)
+        return (cm.ego_front_m - (d_h - v_h * t)) - (cm.gap_behind_m + MERGE_HEADWAY_S * v_at)
+
+    accel = sc.ego.accel_mps2
+    action, cm = plan(40.0, 2.0)
+    assert room_at_zone(40.0, 2.0, accel, cm) > 0 and action is RobotAction.ACCELERATE
+    action, cm = plan(25.0, 2.0)
+    assert room_at_zone(25.0, 2.0, accel, cm) < 0 < room_at_zone(25.0, 2.0, 0.0, cm)
+    assert action is RobotAction.KEEP
+    action, cm = plan(20.0, 5.0)
+    assert room_at_zone(20.0, 5.0, 0.0, cm) < 0 and action is RobotAction.DECELERATE
+
+
 @pytest.mark.sumo  # scenario.load reads the cars' vTypes through SUMO
 def test_oracle_rule_in_a_stream_looks_at_the_humans_that_are_free():
     """Issue 17: in a platoon a yielding conservative human holds back every human behind it (they follow

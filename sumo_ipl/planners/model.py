@@ -92,10 +92,11 @@ CROSSING, MERGE, LANE_SWITCH = "crossing", "merge", "lane_switch"
 MERGE_HEADWAY_S = 1.0
 
 
-def merge_room_ahead_m(gap_ahead_m, v_h_mps):
-    """The least front-to-front gap d_H - d_R [m] for the ego merging ahead of a human at ``v_h_mps``: the
-    collision band's ``gap_ahead_m`` and ``MERGE_HEADWAY_S`` of the human's speed, room for it to answer."""
-    return gap_ahead_m + MERGE_HEADWAY_S * v_h_mps
+def merge_room_m(band_m, v_follower_mps):
+    """The least front-to-front gap [m] between two cars at a merge for the one behind at ``v_follower_mps``: the
+    collision band on that side (``gap_ahead_m`` with the ego ahead, ``gap_behind_m`` with it behind) and
+    ``MERGE_HEADWAY_S`` of the follower's speed, room for it to answer."""
+    return band_m + MERGE_HEADWAY_S * v_follower_mps
 
 
 @dataclass(frozen=True)
@@ -459,7 +460,7 @@ def _merge_gap_holds(cm: ConflictModel, d_h, d_r, v_h, v_r, t_both_in, t_goal, g
     t_start = np.minimum(t_both_in, t_goal)
     least = gap(np.minimum(np.maximum((v_h - v0) / acc, t_start), t_goal))  # (t_start >= 0: no clip at 0 needed)
     most = np.maximum(gap(t_start), gap(t_goal))
-    ahead_m = merge_room_ahead_m(ahead, v_h)  # the human behind must have room to answer
+    ahead_m = merge_room_m(ahead, v_h)  # the human behind must have room to answer
     return (t_both_in >= t_goal) | (least >= ahead_m) | (most <= -behind)
 
 

@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..world.state import Observation, RobotAction, euler_step
 from .base import Decision, Planner
-from .model import MERGE, ConflictModel, merge_room_ahead_m, switch_has_room, switch_remaining_s
+from .model import MERGE, ConflictModel, merge_room_m, switch_has_room, switch_remaining_s
 
 #: The policy table's "decelerate" bin edge [m/s^2]: below it the human has slowed down.
 SLOWED_DOWN_MPS2 = -0.2
@@ -184,11 +184,12 @@ class OracleRulePlanner(HeuristicPlanner):
     - An aggressive free human: wait until it has passed -- unless the ego, accelerating from now on, is
       through the conflict ahead of it even if it accelerates at its vType's accel from now on
       (:meth:`_goes_first`, crossing and merging): an aggressive human too far back to be first is no one to
-      wait for. At a crossing the wait passes behind it: the fastest of accelerate and keep with which the ego
-      is not in the zone until a decision period after that human, at its speed, has left it
-      (:meth:`_passes_behind`); only where neither does, it brakes (heuristic-k's clearing once the ego
-      cannot stop). Braking for a human that will be gone by the time the ego gets there is time lost that the
-      intention does not ask for (docs/human_model.md, "The adequacy gate").
+      wait for. The wait passes behind it: the fastest of accelerate and keep with which the ego comes to the
+      conflict only behind that human at its speed (:meth:`_passes_behind`: at a crossing a decision period
+      after it has left the zone, at a merge behind it by the band and 1 s of headway); only where neither
+      does, it brakes (heuristic-k's clearing once the ego cannot stop). Braking for a human that will be gone
+      by the time the ego gets there is time lost that the intention does not ask for (docs/human_model.md,
+      "The adequacy gate").
     - Every free human conservative and still able to yield (:meth:`_can_yield`): **claim** -- accelerate
       towards the conflict, which a conservative human answers by giving way. In lane-switch, heuristic-k's
       go, and while the gap is not there yet its probe (moving over a little) so that the human sees the claim.
@@ -275,7 +276,7 @@ class OracleRulePlanner(HeuristicPlanner):
         accelerates at its vType's accel from now on (no reaction time: the worst case for going first)?
         Crossing: the ego's rear out of the zone (or the ego at its goal) before the human's front is in it.
         Merging: until the ego's goal, whenever the human's front is in the zone the ego is ahead of it by the
-        room the leaf's go leaves a human behind (:func:`~.model.merge_room_ahead_m`).
+        room the leaf's go leaves a human behind (:func:`~.model.merge_room_m`).
         Within ``GO_FIRST_WITHIN_S``.
         (A check that only asked for no touch let the ego go where a human accelerating fully would pass first
         ahead of it: a human that did not, met it -- 1-9 collisions in 100 runs against the table.)"""
@@ -283,7 +284,7 @@ class OracleRulePlanner(HeuristicPlanner):
         a_r, a_h = RobotAction.ACCELERATE.accel_mps2(self.scenario.ego), pair.human.accel_mps2
         for _ in range(round(self.GO_FIRST_WITHIN_S / cm.dt_s)):
             if cm.kind == MERGE:
-                if d_h < cm.human_front_m and d_h - d_r < merge_room_ahead_m(cm.gap_ahead_m, v_h):
+                if d_h < cm.human_front_m and d_h - d_r < merge_room_m(cm.gap_ahead_m, v_h):
                     return False
             elif d_h < cm.human_front_m:
                 return False
@@ -295,15 +296,24 @@ class OracleRulePlanner(HeuristicPlanner):
         return False
 
     def _passes_behind(self, o: Observation, cm: ConflictModel, action: RobotAction) -> bool:
-        """Crossing: does the ego, holding ``action`` from now on, stay out of the zone until a decision period
-        after the human's rear, at its speed, has left it? The period is the margin for a human whose speed
-        changes before the rule decides again. False at a merge, where the ego
-        behind a human follows it through SUMO and the rule waits as before, and for a human standing still."""
-        if cm.kind == MERGE or o.v_h_mps < self.MOVING_MPS:
+        """Does the ego, holding ``action`` from now on, come to the conflict only behind the human at its speed?
+        Crossing: its front out of the zone until a decision period after the human's rear has left it (the period
+        is the margin for a human whose speed changes before the rule decides again). Merging: when its front
+        reaches the zone (within ``GO_FIRST_WITHIN_S``), the human ahead of it by the band and 1 s of the ego's
+        speed (:func:`~.model.merge_room_m`); behind it, the ego follows it through SUMO. False for a human
+        standing still, which may start when the ego comes."""
+        if o.v_h_mps < self.MOVING_MPS:
             return False
-        d_r, v_r = o.d_r_m, o.v_r_mps
+        d_r, v_r, d_h = o.d_r_m, o.v_r_mps, o.d_h_m
         a_r = action.accel_mps2(self.scenario.ego)
-        t_free = (o.d_h_m + cm.human_back_m) / o.v_h_mps + cm.period_s
+        if cm.kind == MERGE:
+            for _ in range(round(self.GO_FIRST_WITHIN_S / cm.dt_s)):
+                if d_r < cm.ego_front_m:
+                    return d_r - d_h >= merge_room_m(cm.gap_behind_m, v_r)
+                v_r, dx_r = euler_step(v_r, a_r, cm.dt_s, cm.ego_max_speed_mps)
+                d_r, d_h = d_r - dx_r, d_h - o.v_h_mps * cm.dt_s
+            return True
+        t_free = (d_h + cm.human_back_m) / o.v_h_mps + cm.period_s
         for _ in range(math.ceil(t_free / cm.dt_s)):
             if d_r < cm.ego_front_m:
                 return False
