@@ -247,7 +247,7 @@ def adequacy_gate(gates: dict, humans: list[str]) -> list[str]:
              "Written down before the study (docs/human_model.md, \"The adequacy gate\"). cost = T(goal), a run "
              "that does not reach the goal counted as the time limit; stake = cost(yield) − cost(oracle-rule) "
              "(oracle-rule claims while every human not held behind a conservative one is conservative, and waits "
-             "for an aggressive one it could not go ahead of, at a crossing by passing behind it); where the stake "
+             "for an aggressive one it could not go ahead of, by passing behind it); where the stake "
              f"is at least {STAKE_MIN_S:g} s oracle-myopic must realise {SHARE_MIN:.0%} of it, "
              "(cost(yield) − cost(oracle-myopic)) / stake, and it may collide no more often than yield (never "
              "when safe); oracle-rule's collisions, each counted at the time limit, show how far its stake can be "

@@ -11,7 +11,7 @@ often; every further human of a stream with its own intention, drawn with p = 0.
 - ``prior-myopic``: the belief never leaves the prior (what updating the belief adds);
 - ``yield``: wait until every human has passed (knows nothing, risks nothing);
 - ``oracle-rule``: claim against a conservative human, wait for an aggressive one it could not go ahead of
-  (at a crossing by passing behind it; sees the intention).
+  (by passing behind it; sees the intention).
 
 Check (c) (issue 9): the value of perfect information VPI = T(myopic) - T(oracle-myopic), with its 95 %
 t-interval, and what updating is worth T(prior-myopic) - T(myopic), each over the runs where both of its
