@@ -436,10 +436,11 @@ def test_oracle_rule_goes_first_only_ahead_of_an_aggressive_human_it_clears_in_t
     p.reveal("aggressive")
     cm = p.cms[0]
     assert p.plan(obs(sc, 30.0, 14.0, 5.0, 3.0)).action is RobotAction.ACCELERATE  # too far back to be first
-    assert p.plan(obs(sc, 22.0, 14.0, 5.0, 3.0)).action is RobotAction.DECELERATE  # first, if it speeds up
+    near = obs(sc, 22.0, 14.0, 5.0, 3.0)
+    assert not p._goes_first(near, cm, sc)  # first, if it speeds up
     clear_s = travel_time_s(np.array(3.0), np.array(14.0 + cm.ego_back_m), sc.ego.accel_mps2, cm.ego_max_speed_mps)
     assert (22.0 - cm.human_front_m) / 5.0 > clear_s  # at constant speed it would come after the ego
-    assert p.plan(obs(sc, 12.0, 12.0, 6.0, 5.0)).action is RobotAction.DECELERATE  # near and fast: wait for it
+    assert p.plan(near).action is RobotAction.DECELERATE  # (and too near to pass behind it: it waits)
 
 
 def test_oracle_rule_waits_for_an_aggressive_human_by_passing_behind_it(scenarios):
@@ -469,15 +470,15 @@ def test_oracle_rule_waits_for_an_aggressive_human_by_passing_behind_it(scenario
     assert enters_s(12.0, 5.0, 0.0) < free_s  # near and fast: neither does
     assert p.plan(obs(sc, d_h, 12.0, v_h, 5.0)).action is RobotAction.DECELERATE
     assert p.plan(obs(sc, d_h, 30.0, 0.0, 2.0)).action is RobotAction.DECELERATE  # standing: it may start
-    p.reveal("conservative")
-    assert p.plan(obs(sc, d_h, 22.0, v_h, 2.0)).action is not RobotAction.KEEP  # a conservative one is claimed
+    p.reveal("conservative")  # (too near to stop for a claim: the safe go, which goes)
+    assert p.plan(obs(sc, d_h, 22.0, v_h, 2.0)).action is RobotAction.ACCELERATE  # no waiting behind it
 
 
 def test_oracle_rule_waits_for_an_aggressive_human_at_a_merge_by_merging_behind_it(scenarios):
     """At a merge the wait passes behind the human too: the fastest of accelerate and keep with which the ego's
     front reaches the merge zone with the human, at its speed, ahead of it by the collision band and 1 s of the
     ego's speed; behind it the ego follows it through SUMO. It had braked for it however far ahead it was."""
-    from sumo_ipl.planners.model import MERGE_HEADWAY_S, travel_time_s
+    from sumo_ipl.planners.model import merge_room_m, travel_time_s
 
     sc = scenarios["lane_merge"]
     d_h, v_h = 15.0, 6.0
@@ -492,7 +493,7 @@ def test_oracle_rule_waits_for_an_aggressive_human_at_a_merge_by_merging_behind_
         dist = d_r - cm.ego_front_m
         t = float(travel_time_s(np.array(v_r), np.array(dist), a, cm.ego_max_speed_mps)) if a else dist / v_r
         v_at = min(v_r + a * t, cm.ego_max_speed_mps)
-        return (cm.ego_front_m - (d_h - v_h * t)) - (cm.gap_behind_m + MERGE_HEADWAY_S * v_at)
+        return (cm.ego_front_m - (d_h - v_h * t)) - merge_room_m(cm.gap_behind_m, v_at)
 
     accel = sc.ego.accel_mps2
     action, cm = plan(40.0, 2.0)

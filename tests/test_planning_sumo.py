@@ -139,9 +139,11 @@ def test_oracle_rule_goes_first_ahead_of_an_aggressive_participant_only_where_it
         assert ep.outcome == "goal", (planner, seed, ep.outcome)
         tr = ep.trace
         first = (tr["d_R_m"] <= 0) & (tr["d_H_m"] > 0)  # the ego at the point while the human is not yet
+        if first.any():
+            return ep.metrics.t_goal_s, True, None
         ego_in = tr["time_s"][tr["d_R_m"] < cm.ego_front_m].min()
         human_out = tr["time_s"][tr["d_H_m"] <= -cm.human_back_m].min()
-        return ep.metrics.t_goal_s, bool(first.any()), bool(human_out <= ego_in)
+        return ep.metrics.t_goal_s, False, (bool(human_out <= ego_in), float(tr["ego_speed_mps"].min()))
 
     rule, yld = [run("oracle-rule", s) for s in range(10)], [run("yield", s) for s in range(10)]
     assert not any(f for _, f, _ in yld)
@@ -149,7 +151,9 @@ def test_oracle_rule_goes_first_ahead_of_an_aggressive_participant_only_where_it
     assert ahead, "the rule went first in none of the runs"
     behind = [s for s in range(10) if not rule[s][1]]
     assert behind, "the rule went first in every run"
-    assert all(rule[s][2] for s in behind)  # behind it, only once it has left the zone
+    assert all(rule[s][2][0] for s in behind)  # behind it, only once it has left the zone
+    assert all(rule[s][2][1] > 0.1 for s in behind)  # and never standing
+    assert all(y[2][1] < 0.1 for y in yld)  # where yield stops
     assert all(rule[s][0] < yld[s][0] - 3.0 for s in range(10))
 
 

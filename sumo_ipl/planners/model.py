@@ -88,7 +88,8 @@ SWITCH_ACCEL_LAT_MPS2 = 1.0
 
 CROSSING, MERGE, LANE_SWITCH = "crossing", "merge", "lane_switch"
 #: A merge ahead of a human counts as safe in the leaf estimate only with this time headway [s] for the
-#: human behind, on top of a car length and the margin: the near-miss threshold (TMTC < 1 s).
+#: human behind, on top of a car length and the margin: the near-miss threshold (TMTC < 1 s). oracle-rule asks
+#: the same of a merge ahead of a human and, for the ego, of a merge behind one (:func:`merge_room_m`).
 MERGE_HEADWAY_S = 1.0
 
 

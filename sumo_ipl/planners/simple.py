@@ -184,12 +184,14 @@ class OracleRulePlanner(HeuristicPlanner):
     - An aggressive free human: wait until it has passed -- unless the ego, accelerating from now on, is
       through the conflict ahead of it even if it accelerates at its vType's accel from now on
       (:meth:`_goes_first`, crossing and merging): an aggressive human too far back to be first is no one to
-      wait for. The wait passes behind it: the fastest of accelerate and keep with which the ego comes to the
-      conflict only behind that human at its speed (:meth:`_passes_behind`: at a crossing a decision period
-      after it has left the zone, at a merge behind it by the band and 1 s of headway); only where neither
-      does, it brakes (heuristic-k's clearing once the ego cannot stop). Braking for a human that will be gone
-      by the time the ego gets there is time lost that the intention does not ask for (docs/human_model.md,
-      "The adequacy gate").
+      wait for. Crossing and merging, the wait passes behind it: the fastest of accelerate and keep with which
+      the ego comes to the conflict only behind that human at its speed (:meth:`_passes_behind`: at a crossing
+      a decision period after it has left the zone, at a merge behind it by the band and 1 s of headway);
+      where neither does, it brakes (heuristic-k's clearing once the ego cannot stop). Braking for a human that
+      will be gone by the time the ego gets there is time lost that the intention does not ask for
+      (docs/human_model.md, "The adequacy gate"). The go is heuristic-k's safe go capped at that action, whose
+      emergency check looks at an accelerating ego: where only keep passes behind it may brake still, and then
+      waits for that human as for any human it braked for. In lane-switch it waits (brakes) as before.
     - Every free human conservative and still able to yield (:meth:`_can_yield`): **claim** -- accelerate
       towards the conflict, which a conservative human answers by giving way. In lane-switch, heuristic-k's
       go, and while the gap is not there yet its probe (moving over a little) so that the human sees the claim.
@@ -214,7 +216,8 @@ class OracleRulePlanner(HeuristicPlanner):
     HUMAN_ACCEL_MPS2 = 2.0
     YIELD_DECEL_MPS2 = 2.5
     STOP_BEFORE_M = 1.0
-    #: How far ahead :meth:`_goes_first` looks [s]: an ego not through the conflict by then waits.
+    #: How far ahead :meth:`_goes_first` looks [s] (an ego not through the conflict by then waits), and
+    #: :meth:`_passes_behind` at a merge (an ego not at the zone by then is behind the human).
     GO_FIRST_WITHIN_S = 10.0
     #: Below this speed [m/s] a human is standing: :meth:`_passes_behind` does not count on it leaving.
     MOVING_MPS = 0.5
@@ -299,9 +302,11 @@ class OracleRulePlanner(HeuristicPlanner):
         """Does the ego, holding ``action`` from now on, come to the conflict only behind the human at its speed?
         Crossing: its front out of the zone until a decision period after the human's rear has left it (the period
         is the margin for a human whose speed changes before the rule decides again). Merging: when its front
-        reaches the zone (within ``GO_FIRST_WITHIN_S``), the human ahead of it by the band and 1 s of the ego's
-        speed (:func:`~.model.merge_room_m`); behind it, the ego follows it through SUMO. False for a human
-        standing still, which may start when the ego comes."""
+        reaches the zone, the human ahead of it by the band and 1 s of the ego's speed
+        (:func:`~.model.merge_room_m`), tested at that instant only (once the human is past its point the ego
+        follows it through SUMO; until then a faster ego closes in, which the safe go's check sees); True if
+        the front is not at the zone within ``GO_FIRST_WITHIN_S``. False for a human standing still, which may
+        start when the ego comes."""
         if o.v_h_mps < self.MOVING_MPS:
             return False
         d_r, v_r, d_h = o.d_r_m, o.v_r_mps, o.d_h_m
