@@ -469,6 +469,11 @@ def test_oracle_rule_waits_for_an_aggressive_human_by_passing_behind_it(scenario
     assert p.plan(obs(sc, d_h, 22.0, v_h, 2.0)).action is RobotAction.KEEP
     assert enters_s(12.0, 5.0, 0.0) < free_s  # near and fast: neither does
     assert p.plan(obs(sc, d_h, 12.0, v_h, 5.0)).action is RobotAction.DECELERATE
+    # near and slow: keeping passes behind, where the emergency check of an accelerating ego would meet the human
+    # (the go's check looks at the action the ego holds: it had braked here, and then waited for the human)
+    near = obs(sc, d_h, 12.0, v_h, 2.0)
+    assert enters_s(12.0, 2.0, 0.0) > free_s and p._meets(near, cm) and not p._meets(near, cm, RobotAction.KEEP)
+    assert p.plan(near).action is RobotAction.KEEP and not p.waiting
     assert p.plan(obs(sc, d_h, 30.0, 0.0, 2.0)).action is RobotAction.DECELERATE  # standing: it may start
     p.reveal("conservative")  # (too near to stop for a claim: the safe go, which goes)
     assert p.plan(obs(sc, d_h, 22.0, v_h, 2.0)).action is RobotAction.ACCELERATE  # no waiting behind it
@@ -503,6 +508,14 @@ def test_oracle_rule_waits_for_an_aggressive_human_at_a_merge_by_merging_behind_
     assert action is RobotAction.KEEP
     action, cm = plan(20.0, 5.0)
     assert room_at_zone(20.0, 5.0, 0.0, cm) < 0 and action is RobotAction.DECELERATE
+    # slower, keeping merges behind where an accelerating ego would meet the human: the go's check looks at keep
+    p = make_planner("oracle-rule")
+    p.reset(sc, np.random.default_rng(0))
+    p.reveal("aggressive")
+    slow = obs(sc, d_h, 20.0, v_h, 2.0)
+    assert room_at_zone(20.0, 2.0, accel, cm) < 0 < room_at_zone(20.0, 2.0, 0.0, cm)
+    assert p._meets(slow, cm) and not p._meets(slow, cm, RobotAction.KEEP)
+    assert p.plan(slow).action is RobotAction.KEEP
 
 
 @pytest.mark.sumo  # scenario.load reads the cars' vTypes through SUMO

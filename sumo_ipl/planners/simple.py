@@ -99,15 +99,16 @@ class HeuristicPlanner(_RulePlanner):
             return Decision(self._waiting_go(obs), {"exploring": 0.0})
         return Decision(self._wait(obs), {"exploring": 0.0})
 
-    def _waiting_go(self, obs: Observation, braked_for: list[int] | None = None) -> RobotAction:
-        """The safe go, which once it brakes (crossing and merging) waits for the humans it braked for until
-        they have passed: ``braked_for``, by default the humans it would meet."""
+    def _waiting_go(self, obs: Observation, braked_for: list[int] | None = None,
+                    go: RobotAction = RobotAction.ACCELERATE) -> RobotAction:
+        """The safe go (``go`` where it is safe), which once it brakes (crossing and merging) waits for the humans
+        it braked for until they have passed: ``braked_for``, by default the humans it would meet."""
         if any(not obs.pairs[i].human_passed for i in self.waiting):
             return self._wait(obs)
-        action = self._safe_go(obs)
+        action = self._safe_go(obs, go)
         if action is RobotAction.DECELERATE and not self.scenario.lane_switch:
             self.waiting.update(braked_for if braked_for is not None else
-                                (i for i, (o, cm) in enumerate(zip(obs.pairs, self.cms)) if self._meets(o, cm)))
+                                (i for i, (o, cm) in enumerate(zip(obs.pairs, self.cms)) if self._meets(o, cm, go)))
         return action
 
     def _explore(self, obs: Observation) -> RobotAction:
@@ -120,7 +121,9 @@ class HeuristicPlanner(_RulePlanner):
             return self._go(obs) if obs.ego_lateral_m < self.PROBE_LATERAL_M else RobotAction.KEEP
         return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
 
-    def _safe_go(self, obs: Observation) -> RobotAction:
+    def _safe_go(self, obs: Observation, go: RobotAction = RobotAction.ACCELERATE) -> RobotAction:
+        """Crossing and merging: ``go`` (accelerate or keep), unless going so would meet a human while the ego
+        can still stop (:meth:`_conflict_ahead`): then brake. Lane-switch: the switch into a gap."""
         if self.scenario.lane_switch:
             t_switch = switch_remaining_s(obs.ego_lateral_m, obs.ego_lateral_speed_mps)
             if self.cm.switch_collides(obs.d_h_m, obs.d_r_m, obs.v_h_mps, obs.v_r_mps, t_switch):
@@ -129,7 +132,7 @@ class HeuristicPlanner(_RulePlanner):
             if not switch_has_room(obs.d_r_m, obs.v_r_mps, t_switch):
                 return RobotAction.DECELERATE  # no room left to finish before the lane ends: slow down
             return self._go(obs)
-        return RobotAction.DECELERATE if self._conflict_ahead(obs) else RobotAction.ACCELERATE
+        return RobotAction.DECELERATE if self._conflict_ahead(obs, go) else go
 
     def _lane_end_near(self, obs: Observation) -> bool:
         """Lane-switch: would the ego, holding its speed for one more decision, no longer stop before its lane
@@ -143,17 +146,17 @@ class HeuristicPlanner(_RulePlanner):
         return all(stop_m < o.d_r_m - cm.ego_front_m for o, cm, v in zip(obs.pairs, self.cms, self.scenario.pairs)
                    if not v.at_goal(o.d_r_m, o.ego_lane_index))
 
-    def _conflict_ahead(self, obs: Observation) -> bool:
-        """Would the ego, accelerating, meet a human (keeping its last acceleration) within LOOKAHEAD_S, while
+    def _conflict_ahead(self, obs: Observation, go: RobotAction = RobotAction.ACCELERATE) -> bool:
+        """Would the ego, holding ``go``, meet a human (keeping its last acceleration) within LOOKAHEAD_S, while
         it can still stop before the conflict zones? (Once it cannot, braking would stop it in the way.)"""
         if self.scenario.lane_switch or not self._can_stop(obs):
             return False  # lane-switch: the ego is not on the human's lane before it switches
-        return any(self._meets(o, cm) for o, cm in zip(obs.pairs, self.cms))
+        return any(self._meets(o, cm, go) for o, cm in zip(obs.pairs, self.cms))
 
-    def _meets(self, obs: Observation, cm: ConflictModel) -> bool:
+    def _meets(self, obs: Observation, cm: ConflictModel, go: RobotAction = RobotAction.ACCELERATE) -> bool:
         d_r, d_h, v_r, v_h = obs.d_r_m, obs.d_h_m, obs.v_r_mps, obs.v_h_mps
         a_h = obs.history[-1][1] if obs.history else 0.0  # the human keeps its last acceleration
-        a_r = RobotAction.ACCELERATE.accel_mps2(self.scenario.ego)
+        a_r = go.accel_mps2(self.scenario.ego)
         d_rs, d_hs = [], []
         for _ in range(round(self.LOOKAHEAD_S / cm.dt_s)):  # the motion step by step, then one collision test
             v_r, dx = euler_step(v_r, a_r, cm.dt_s, cm.ego_max_speed_mps)
@@ -189,9 +192,9 @@ class OracleRulePlanner(HeuristicPlanner):
       a decision period after it has left the zone, at a merge behind it by the band and 1 s of headway);
       where neither does, it brakes (heuristic-k's clearing once the ego cannot stop). Braking for a human that
       will be gone by the time the ego gets there is time lost that the intention does not ask for
-      (docs/human_model.md, "The adequacy gate"). The go is heuristic-k's safe go capped at that action, whose
-      emergency check looks at an accelerating ego: where only keep passes behind it may brake still, and then
-      waits for that human as for any human it braked for. In lane-switch it waits (brakes) as before.
+      (docs/human_model.md, "The adequacy gate"). The go is heuristic-k's safe go at that action, whose
+      emergency check looks at the ego holding it; where it brakes, it waits for that human as for any human
+      it braked for. In lane-switch it waits (brakes) as before.
     - Every free human conservative and still able to yield (:meth:`_can_yield`): **claim** -- accelerate
       towards the conflict, which a conservative human answers by giving way. In lane-switch, heuristic-k's
       go, and while the gap is not there yet its probe (moving over a little) so that the human sees the claim.
@@ -259,9 +262,10 @@ class OracleRulePlanner(HeuristicPlanner):
         cannot = [i for i in free if i not in aggressive and not self._can_yield(obs.pairs[i], self.scenario.pairs[i])]
         if free and not cannot and not ahead:
             return Decision(RobotAction.ACCELERATE)  # claim: every free human gives way
-        # once it brakes, it waits for those that cannot yield and those it passes behind
-        action = self._waiting_go(obs, cannot + ahead)
-        return Decision(cap if action is RobotAction.ACCELERATE else action)
+        # the safe go at the capped action (its emergency check looks at that action); once it brakes, it waits
+        # for those that cannot yield and those it passes behind. Where the ego can no longer stop, the clearing
+        # is the capped action too: accelerating would not pass behind the humans the cap was found for.
+        return Decision(self._waiting_go(obs, cannot + ahead, cap))
 
     def _free_humans(self, obs: Observation) -> list[int]:
         """The humans not yet passed that no conservative human, not yet passed, drives ahead of on the
