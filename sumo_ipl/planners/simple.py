@@ -264,8 +264,10 @@ class OracleRulePlanner(HeuristicPlanner):
             return Decision(RobotAction.ACCELERATE)  # claim: every free human gives way
         # the safe go at the capped action (its emergency check looks at that action); once it brakes, it waits
         # for those that cannot yield and those it passes behind. Where the ego can no longer stop, the clearing
-        # is the capped action too: accelerating would not pass behind the humans the cap was found for.
-        return Decision(self._waiting_go(obs, cannot + ahead, cap))
+        # (the safe go's, or the wait's) is the capped action too: accelerating would not pass behind the humans
+        # the cap was found for.
+        action = self._waiting_go(obs, cannot + ahead, cap)
+        return Decision(cap if action is RobotAction.ACCELERATE else action)
 
     def _free_humans(self, obs: Observation) -> list[int]:
         """The humans not yet passed that no conservative human, not yet passed, drives ahead of on the
