@@ -492,7 +492,7 @@ def test_oracle_rule_waits_for_an_aggressive_human_at_a_merge_by_merging_behind_
         p = make_planner("oracle-rule")  # a new one each time: a braking rule goes on waiting for the human
         p.reset(sc, np.random.default_rng(0))
         p.reveal("aggressive")
-        return p.plan(obs(sc, d_h, d_r, v_h, v_r)).action, p.cms[0]
+        return p.plan(obs(sc, d_h, d_r, v_h, v_r)).action, p.cms[0], p
 
     def room_at_zone(d_r, v_r, a, cm):  # (d_R - d_H) - the room asked, when the ego's front reaches the zone
         dist = d_r - cm.ego_front_m
@@ -501,21 +501,44 @@ def test_oracle_rule_waits_for_an_aggressive_human_at_a_merge_by_merging_behind_
         return (cm.ego_front_m - (d_h - v_h * t)) - merge_room_m(cm.gap_behind_m, v_at)
 
     accel = sc.ego.accel_mps2
-    action, cm = plan(40.0, 2.0)
+    action, cm, _ = plan(40.0, 2.0)
     assert room_at_zone(40.0, 2.0, accel, cm) > 0 and action is RobotAction.ACCELERATE
-    action, cm = plan(25.0, 2.0)
+    action, cm, _ = plan(25.0, 2.0)
     assert room_at_zone(25.0, 2.0, accel, cm) < 0 < room_at_zone(25.0, 2.0, 0.0, cm)
     assert action is RobotAction.KEEP
-    action, cm = plan(20.0, 5.0)
+    action, cm, _ = plan(20.0, 5.0)
     assert room_at_zone(20.0, 5.0, 0.0, cm) < 0 and action is RobotAction.DECELERATE
     # slower, keeping merges behind where an accelerating ego would meet the human: the go's check looks at keep
+    slow = obs(sc, d_h, 20.0, v_h, 2.0)
+    assert room_at_zone(20.0, 2.0, accel, cm) < 0 < room_at_zone(20.0, 2.0, 0.0, cm)
+    assert meets_only_accelerating(sc, slow)
+    action, _, p = plan(20.0, 2.0)
+    assert action is RobotAction.KEEP and not p.waiting
+
+
+def meets_only_accelerating(sc, view) -> bool:
+    """Does heuristic-k's emergency check meet the human for an accelerating ego, and not for one keeping its speed?"""
+    p = make_planner("oracle-rule")
+    p.reset(sc, np.random.default_rng(0))
+    return p._meets(view, p.cms[0]) and not p._meets(view, p.cms[0], RobotAction.KEEP)
+
+
+def test_oracle_rules_clearing_while_it_waits_keeps_the_pass_behind_cap(scenarios, monkeypatch):
+    """Waiting for a human it braked for, once the ego can no longer stop before the zone the wait clears it
+    (accelerates). Passing behind an aggressive human only by keeping its speed, the clearing keeps it too:
+    accelerating would not pass behind that human."""
+    sc = scenarios["intersection"]
     p = make_planner("oracle-rule")
     p.reset(sc, np.random.default_rng(0))
     p.reveal("aggressive")
-    slow = obs(sc, d_h, 20.0, v_h, 2.0)
-    assert room_at_zone(20.0, 2.0, accel, cm) < 0 < room_at_zone(20.0, 2.0, 0.0, cm)
-    assert p._meets(slow, cm) and not p._meets(slow, cm, RobotAction.KEEP)
-    assert p.plan(slow).action is RobotAction.KEEP
+    near = obs(sc, 6.0, 5.0, 6.0, 7.0)  # the ego 5 m from the point at 7 m/s
+    assert not p._can_stop(near) and not p._goes_first(near, p.cms[0], sc)
+    p.waiting = {0}  # it has braked for the human
+    # the premise, set: keeping passes behind the human, accelerating does not
+    monkeypatch.setattr(p, "_passes_behind", lambda o, cm, action: action is RobotAction.KEEP)
+    assert p.plan(near).action is RobotAction.KEEP
+    monkeypatch.setattr(p, "_passes_behind", lambda o, cm, action: True)
+    assert p.plan(near).action is RobotAction.ACCELERATE  # (where accelerating passes behind too, it clears so)
 
 
 @pytest.mark.sumo  # scenario.load reads the cars' vTypes through SUMO
