@@ -472,7 +472,7 @@ def test_oracle_rule_waits_for_an_aggressive_human_by_passing_behind_it(scenario
     # near and slow: keeping passes behind, where the emergency check of an accelerating ego would meet the human
     # (the go's check looks at the action the ego holds: it had braked here, and then waited for the human)
     near = obs(sc, d_h, 12.0, v_h, 2.0)
-    assert enters_s(12.0, 2.0, 0.0) > free_s and p._meets(near, cm) and not p._meets(near, cm, RobotAction.KEEP)
+    assert enters_s(12.0, 2.0, 0.0) > free_s and meets_only_accelerating(sc, near)
     assert p.plan(near).action is RobotAction.KEEP and not p.waiting
     assert p.plan(obs(sc, d_h, 30.0, 0.0, 2.0)).action is RobotAction.DECELERATE  # standing: it may start
     p.reveal("conservative")  # (too near to stop for a claim: the safe go, which goes)
