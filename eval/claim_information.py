@@ -16,9 +16,14 @@ lasting effect of one); the third kind says what waiting alone reveals. docs/hum
 population beside published driver data", compares the shipped population with one whose reaction times
 are Johansson & Rumar's (a scenario's ``[participants]`` section).
 
-    .venv/bin/python eval/claim_information.py [DEMOS.parquet ...]   # default: data/*.demos.parquet
+With ``--by-role`` the decisions of a stream are split by the human's place in it: the **head** (of the
+humans of its run not yet past their point, the nearest to it: the one a claim reaches first) and the
+**followers** (another human between it and the point). The streams' humans share one lane and one point;
+in a single-human task every decision is the head's.
 
-A few seconds; no SUMO. Prints one line per file.
+    .venv/bin/python eval/claim_information.py [--by-role] [DEMOS.parquet ...]   # default: data/*.demos.parquet
+
+A few seconds; no SUMO. Prints one line per file (per file and role with ``--by-role``).
 """
 
 from __future__ import annotations
@@ -38,8 +43,19 @@ ROOT = Path(__file__).resolve().parent.parent
 APPROACH_M = 5.0
 
 
-def kinds(d: pd.DataFrame, bins: Bins = Bins()) -> dict[str, tuple[float, int]]:
-    """(KL, rows) of each kind of decision of the module docstring."""
+def heads(d: pd.DataFrame) -> np.ndarray:
+    """Per row: is its human the head of its run's stream at that decision (module docstring)?"""
+    run = [c for c in schema.interaction_keys(d) if c != "human"]
+    ahead = d["d_H_m"].where(d["d_H_m"] >= 0)  # (a human past its point is ahead of nobody)
+    nearest = ahead.groupby([d[c] for c in run] + [d["decision"]]).transform("min")
+    return ((d["d_H_m"] < 0) | (d["d_H_m"] <= nearest)).to_numpy()
+
+
+def kinds(d: pd.DataFrame, bins: Bins = Bins(), rows=None) -> dict[str, tuple[float, int]]:
+    """(KL, rows) of each kind of decision of the module docstring, of the rows ``rows`` (bool per row of
+    ``d``; None: all)."""
+    if rows is not None:
+        d = d.assign(_rows=rows)
     keys = schema.interaction_keys(d)
     d = d.sort_values([*keys, "decision"]).copy()
     claim = (d["a_R_mps2"] > bins.accel_mps2[-1]) | d["action_R"].str.startswith("switch")
@@ -48,6 +64,8 @@ def kinds(d: pd.DataFrame, bins: Bins = Bins()) -> dict[str, tuple[float, int]]:
     d["h"] = np.digitize(d["a_H_mps2"], [bins.accel_mps2[0], bins.accel_mps2[-1]])
     # (the human's own answers: a row its leader held back is not one)
     near = (d["d_R_m"] > APPROACH_M) & (d["d_H_m"] > APPROACH_M) & schema.answers(d)
+    if rows is not None:
+        near &= d["_rows"]
     recent, earlier = back[1] | back[2], back[3] | back[4]
     masks = {"right after a claim": back[1],
              "waiting 1.5-2 s after a claim": ~recent & earlier,
@@ -64,15 +82,22 @@ def kinds(d: pd.DataFrame, bins: Bins = Bins()) -> dict[str, tuple[float, int]]:
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("demos", nargs="*", type=Path, help="demonstration files (default: data/*.demos.parquet)")
-    files = ap.parse_args(argv).demos or sorted((ROOT / "data").glob("*.demos.parquet"))
+    ap.add_argument("--by-role", action="store_true", help="split a stream's decisions: head and followers")
+    args = ap.parse_args(argv)
+    files = args.demos or sorted((ROOT / "data").glob("*.demos.parquet"))
     missing = [str(f) for f in files if not f.is_file()]
     if missing:
         print(f"claim_information: {', '.join(missing)} not found; give .demos.parquet files "
               "(`sumo-ipl collect` writes them)", file=sys.stderr)
         return 2
     for f in files:
-        res = kinds(pd.read_parquet(f))
-        print(f"{f.name:34s} " + "; ".join(f"{k}: {kl:.3f} nats ({n} rows)" for k, (kl, n) in res.items()))
+        d = pd.read_parquet(f)
+        head = heads(d) if args.by_role else None
+        for role, rows in ((("head", head), ("followers", ~head)) if args.by_role else (("", None),)):
+            res = kinds(d, rows=rows)
+            if rows is not None and not rows.any():  # (a single-human task has no followers)
+                continue
+            print(f"{f.name:34s} {role:9s} " + "; ".join(f"{k}: {kl:.3f} nats ({n} rows)" for k, (kl, n) in res.items()))
     return 0
 
 
