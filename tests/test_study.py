@@ -363,6 +363,8 @@ def test_a_finding_where_the_gate_does_not_pass_is_not_testable_here():
     cells = [("big", "h"), ("small", "h"), ("crash", "h")]
     gates = _gates(df, cells)
     assert [gates[c, "safe"][2] for c in cells][:2] == ["pass", "not testable: stake 0.50 s < 1 s"]
+    assert gates[("big", "h"), "safe"][3] == pytest.approx((1.1, 1.1))  # four alike runs: the share's interval is the share
+    assert any(r.startswith("| big | safe |") and "| 110% (110% to 110%) |" in r for r in adequacy_gate(gates, ["h"]))
     rows = _finding("f", [(c, True, "evidence") for c in cells], ["h"], "safe", gates)
     assert rows[4] == "| big | **holds** | evidence |"
     assert rows[5] == "| small | not testable here (stake 0.50 s < 1 s) | evidence |"
@@ -398,3 +400,22 @@ def test_ipl_is_the_fastest_only_alone():
         df = episodes_frame(recs(t_ipl))
         (cell, ok, evidence), = _unsafe_ipl_is_fastest(df, summary_table(recs(t_ipl)), [("x", "h")], {"myopic", "ipl"})
         assert ok is holds, evidence
+
+
+def test_the_gate_share_interval_resamples_whole_runs_and_is_seeded():
+    """The share's 95 % interval (the gate prints it beside the share it reads): a bootstrap over runs, a run's
+    gain and stake drawn together, so a stake that moves with the gain from run to run gives a narrower
+    interval than the same figures unpaired; the same runs and seed give the same interval."""
+    import numpy as np
+
+    from sumo_ipl.study.paired import share_ci
+
+    rng = np.random.default_rng(3)
+    stake = rng.normal(8.0, 3.0, 40)
+    gain = 0.75 * stake + rng.normal(0.0, 0.5, 40)  # oracle-myopic takes three quarters of each run's stake
+    low, high = share_ci(gain, stake)
+    assert low < gain.mean() / stake.mean() < high and high - low < 0.15
+    shuffled_low, shuffled_high = share_ci(gain, rng.permutation(stake))
+    assert shuffled_high - shuffled_low > 2 * (high - low)
+    assert share_ci(gain, stake) == (low, high) and share_ci(gain, stake, seed=1) != (low, high)
+    assert all(np.isnan(share_ci([1.0], [2.0]))) and all(np.isnan(share_ci([1.0, 2.0], [-1.0, -2.0])))

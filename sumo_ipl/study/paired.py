@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from scipy import stats
@@ -15,6 +16,26 @@ def mean_ci(d) -> tuple[float, float]:
     if len(d) < 2:
         return (float(d.mean()) if len(d) else math.nan), math.nan
     return float(d.mean()), float(stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d)))
+
+
+def share_ci(gain, stake, seed: int = 0, n_resamples: int = 2000) -> tuple[float, float]:
+    """95 % interval of the share mean(gain) / mean(stake) over paired runs (the gate's oracle share: gain =
+    cost(yield) - cost(oracle-myopic), stake = cost(yield) - cost(oracle-rule), run by run): a percentile
+    bootstrap that resamples the runs, both figures of a run together, seeded (the same runs give the same
+    interval). NaN with fewer than 2 runs or without a stake."""
+    gain, stake = np.asarray(gain, dtype=float), np.asarray(stake, dtype=float)
+    if len(gain) < 2 or not stake.mean() > 0:
+        return math.nan, math.nan
+
+    def share(g, s, axis=-1):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return g.mean(axis=axis) / s.mean(axis=axis)
+
+    with warnings.catch_warnings():  # (all runs alike: a zero-width interval, which scipy warns about)
+        warnings.simplefilter("ignore")
+        ci = stats.bootstrap((gain, stake), share, paired=True, vectorized=True, n_resamples=n_resamples,
+                             method="percentile", random_state=np.random.default_rng(seed)).confidence_interval
+    return float(ci.low), float(ci.high)
 
 
 def signed_rank_p(d) -> float:

@@ -13,7 +13,7 @@ import pandas as pd
 
 from .choose import episode_cost
 from .figures import DAILY_TRAFFIC_NEAR_MISS
-from .paired import mcnemar_p, mean_ci, signed_rank_p
+from .paired import mcnemar_p, mean_ci, share_ci, signed_rank_p
 from .summary import episodes_frame, to_markdown
 
 ALPHA = 0.05
@@ -219,22 +219,26 @@ def _ci_text(d) -> str:
 
 def _gates(df: pd.DataFrame, cells: list[tuple[str, str]]) -> dict:
     """The gate of docs/human_model.md per (cell, setting) (:func:`sumo_ipl.study.value.gate`): (each of
-    yield, oracle-rule, oracle-myopic and myopic's mean cost [s], their collisions, the verdict); cost =
+    yield, oracle-rule, oracle-myopic and myopic's mean cost [s], their collisions, the verdict, the share's 95 %
+    interval over the runs all four met, :func:`~.paired.share_ci`); cost =
     T(goal), a run that does not reach the goal counted as its time limit. A cell without all four is left out."""
     from .value import gate
 
     out = {}
     for cell in cells:
         for st in ("safe", "unsafe"):
-            cost, col = {}, {}
+            cost, col, runs = {}, {}, {}
             for p in ("yield", "oracle-rule", "oracle-myopic", "myopic"):
                 rows = _in(df[(df.reported == p) & (df.outcome != "error")], cell, st)
                 if rows.empty:
                     break
                 t = np.where(rows.outcome == "goal", rows.t_goal_s.astype(float), rows.time_limit_s.astype(float))
                 cost[p], col[p] = float(np.mean(t)), int((rows.outcome == "collision").sum())
+                runs[p] = pd.Series(t, index=rows.run.to_numpy())
             if len(cost) == 4:
-                out[cell, st] = (cost, col, gate(st, cost, col))
+                paired = pd.DataFrame(runs).dropna()  # the runs all of them met
+                ci = share_ci(paired["yield"] - paired["oracle-myopic"], paired["yield"] - paired["oracle-rule"])
+                out[cell, st] = (cost, col, gate(st, cost, col), ci)
     return out
 
 
@@ -253,14 +257,15 @@ def adequacy_gate(gates: dict, humans: list[str]) -> list[str]:
              "when safe); oracle-rule's collisions, each counted at the time limit, show how far its stake can be "
              "trusted. A cell that is not testable or fails has its findings about exploration shown as "
              "\"not testable here\" above.", "",
-             "| task | setting | cost yield / oracle-rule / oracle-myopic / myopic [s] | stake [s] | share | "
+             "| task | setting | cost yield / oracle-rule / oracle-myopic / myopic [s] | stake [s] | share (95 % interval) | "
              "collisions oracle-myopic / yield / oracle-rule | gate |", "|---|---|---|---|---|---|---|"]
-    for (cell, st), (cost, col, verdict) in gates.items():
+    for (cell, st), (cost, col, verdict, (low, high)) in gates.items():
         stake = cost["yield"] - cost["oracle-rule"]
         share = (cost["yield"] - cost["oracle-myopic"]) / stake if stake > 0 else math.nan
+        interval = "" if math.isnan(low) else f" ({low:.0%} to {high:.0%})"
         lines.append(f"| {_task(cell, humans)} | {st} | {cost['yield']:.2f} / {cost['oracle-rule']:.2f} / "
                      f"{cost['oracle-myopic']:.2f} / {cost['myopic']:.2f} | {stake:.2f} | "
-                     f"{'–' if math.isnan(share) else f'{share:.0%}'} | {col['oracle-myopic']} / {col['yield']} / "
+                     f"{'–' if math.isnan(share) else f'{share:.0%}{interval}'} | {col['oracle-myopic']} / {col['yield']} / "
                      f"{col['oracle-rule']} | "
                      f"{verdict} |")
     return lines + [""]

@@ -23,7 +23,9 @@ The gate (issue 17), written down before any study: cost = T(goal), a run that d
 counted as the scenario's time limit; the world's **stake** = cost(yield) - cost(oracle-rule) (means over
 all runs; printed with its 95 % t-interval over the paired runs, which the gate does not read). Where the
 stake is at least :data:`STAKE_MIN_S`, oracle-myopic must realise at least :data:`SHARE_MIN` of it,
-(cost(yield) - cost(oracle-myopic)) / stake; in every cell it may collide no more often than ``yield``
+(cost(yield) - cost(oracle-myopic)) / stake (printed with its 95 % interval over the paired runs,
+:func:`~.paired.share_ci`, which the gate does not read either: the verdict is the rule as written, the
+interval says how far the runs bear it out); in every cell it may collide no more often than ``yield``
 (never, in the safe settings). A cell with a smaller stake passes the gate but is "not testable": there is
 nothing there for knowing the intention to win, so no finding about exploration can show.
 """
@@ -42,7 +44,7 @@ from ..planners import PLANNERS as REGISTERED, make_planner
 from ..world.scenario import Scenario
 from ..world.sumo import Sumo
 from ..world.state import INTENTIONS
-from .paired import mean_ci
+from .paired import mean_ci, share_ci
 
 #: The planners check (c) and the gate compare (the module docstring), in the order they run.
 COMPARED = ("myopic", "oracle-myopic", "prior-myopic", "yield", "oracle-rule")
@@ -87,6 +89,8 @@ class ValueResult:
     collisions: dict  # per planner: runs that ended in a collision
     #: Half-width of the stake's 95 % t-interval over the paired runs (the gate reads the stake itself).
     stake_half_s: float = math.nan
+    #: The share's 95 % interval over the paired runs (:func:`~.paired.share_ci`; the gate reads the share itself).
+    share_ci: tuple[float, float] = (math.nan, math.nan)
 
     @property
     def vpi_ok(self) -> bool:
@@ -154,13 +158,20 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
         vpi, vpi_half = mean_ci(t["myopic"][vpi_pairs] - t["oracle-myopic"][vpi_pairs])
         upd, upd_half = mean_ci(t["prior-myopic"][upd_pairs] - t["myopic"][upd_pairs])
         by = [t["oracle-myopic"][vpi_pairs & (np.array(intentions) == i)] for i in ("aggressive", "conservative")]
-        _, stake_half = mean_ci(cost["yield"] - cost["oracle-rule"])  # run r of both: the same seed and humans
+        stake_runs = cost["yield"] - cost["oracle-rule"]  # run r of each: the same seed and humans
+        _, stake_half = mean_ci(stake_runs)
         out.append(ValueResult(
             sc.name, setting, human, runs, int(vpi_pairs.sum()),
             _mean(t["myopic"][vpi_pairs]), _mean(t["oracle-myopic"][vpi_pairs]), _mean(t["prior-myopic"][upd_pairs]),
             vpi, vpi_half, upd, upd_half, *(_mean(v) for v in by), first / (runs * len(COMPARED)),
-            {p: float(cost[p].mean()) for p in COMPARED}, collisions, stake_half))
+            {p: float(cost[p].mean()) for p in COMPARED}, collisions, stake_half,
+            share_ci(cost["yield"] - cost["oracle-myopic"], stake_runs, seed)))
     return out
+
+
+def _percent(low: float, high: float) -> str:
+    """An interval of shares as 'low-high %' in 9 characters."""
+    return f"{'-':>9s}" if math.isnan(low) else f"{low:4.0%}-{high:4.0%}".replace("%-", "-")
 
 
 def _mean(v: np.ndarray) -> float:
@@ -185,10 +196,10 @@ def report(results: list[ValueResult]) -> str:
               f"oracle-myopic must realise >= {SHARE_MIN:.0%} of a stake >= {STAKE_MIN_S:g} s and collide no more "
               "than yield, never when safe)",
               f"{'scenario':{w}s} {'setting':7s} {'human':11s} | cost yield / oracle-rule / oracle-myopic / myopic [s] | "
-              "stake [s] +- 95 % | share | collisions o-myopic / yield / o-rule | gate"]
+              "stake [s] +- 95 % | share (95 % CI)  | collisions o-myopic / yield / o-rule | gate"]
     for r in results:
         c = r.cost_s
-        share = "    -" if math.isnan(r.share) else f"{r.share:5.0%}"
+        share = f"{'-':>16s}" if math.isnan(r.share) else f"{r.share:5.0%} ({_percent(*r.share_ci)})"
         lines.append(f"{r.scenario:{w}s} {r.setting:7s} {r.human:11s} | {c['yield']:10.2f} / {c['oracle-rule']:11.2f} / "
                      f"{c['oracle-myopic']:13.2f} / {c['myopic']:6.2f}     | {r.stake_s:6.2f} +- {r.stake_half_s:5.2f} | {share} | "
                      f"{r.collisions['oracle-myopic']:19d} / {r.collisions['yield']:5d} / "
