@@ -363,7 +363,7 @@ def test_a_finding_where_the_gate_does_not_pass_is_not_testable_here():
     cells = [("big", "h"), ("small", "h"), ("crash", "h")]
     gates = _gates(df, cells)
     assert [gates[c, "safe"][2] for c in cells][:2] == ["pass", "not testable: stake 0.50 s < 1 s"]
-    assert gates[("big", "h"), "safe"][3] == pytest.approx((1.1, 1.1))  # four alike runs: the share's interval is the share
+    assert gates[("big", "h"), "safe"][3] == pytest.approx((1.1, 1.1))  # four alike runs: the interval is the share
     assert any(r.startswith("| big | safe |") and "| 110% (110% to 110%) |" in r for r in adequacy_gate(gates, ["h"]))
     rows = _finding("f", [(c, True, "evidence") for c in cells], ["h"], "safe", gates)
     assert rows[4] == "| big | **holds** | evidence |"

@@ -257,15 +257,17 @@ def adequacy_gate(gates: dict, humans: list[str]) -> list[str]:
              "when safe); oracle-rule's collisions, each counted at the time limit, show how far its stake can be "
              "trusted. A cell that is not testable or fails has its findings about exploration shown as "
              "\"not testable here\" above.", "",
-             "| task | setting | cost yield / oracle-rule / oracle-myopic / myopic [s] | stake [s] | share (95 % interval) | "
+             "| task | setting | cost yield / oracle-rule / oracle-myopic / myopic [s] | stake [s] | "
+             "share (95 % interval) | "
              "collisions oracle-myopic / yield / oracle-rule | gate |", "|---|---|---|---|---|---|---|"]
     for (cell, st), (cost, col, verdict, (low, high)) in gates.items():
         stake = cost["yield"] - cost["oracle-rule"]
         share = (cost["yield"] - cost["oracle-myopic"]) / stake if stake > 0 else math.nan
         interval = "" if math.isnan(low) else f" ({low:.0%} to {high:.0%})"
+        share_text = "–" if math.isnan(share) else f"{share:.0%}{interval}"
         lines.append(f"| {_task(cell, humans)} | {st} | {cost['yield']:.2f} / {cost['oracle-rule']:.2f} / "
                      f"{cost['oracle-myopic']:.2f} / {cost['myopic']:.2f} | {stake:.2f} | "
-                     f"{'–' if math.isnan(share) else f'{share:.0%}{interval}'} | {col['oracle-myopic']} / {col['yield']} / "
+                     f"{share_text} | {col['oracle-myopic']} / {col['yield']} / "
                      f"{col['oracle-rule']} | "
                      f"{verdict} |")
     return lines + [""]
