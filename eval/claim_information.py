@@ -94,10 +94,11 @@ def main(argv: list[str]) -> int:
         d = pd.read_parquet(f)
         head = heads(d) if args.by_role else None
         for role, rows in ((("head", head), ("followers", ~head)) if args.by_role else (("", None),)):
-            res = kinds(d, rows=rows)
             if rows is not None and not rows.any():  # (a single-human task has no followers)
                 continue
-            print(f"{f.name:34s} {role:9s} " + "; ".join(f"{k}: {kl:.3f} nats ({n} rows)" for k, (kl, n) in res.items()))
+            res = kinds(d, rows=rows)
+            print(f"{f.name:34s} {role:9s} "
+                  + "; ".join(f"{k}: {kl:.3f} nats ({n} rows)" for k, (kl, n) in res.items()))
     return 0
 
 
