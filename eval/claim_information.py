@@ -43,12 +43,14 @@ ROOT = Path(__file__).resolve().parent.parent
 APPROACH_M = 5.0
 
 
-def heads(d: pd.DataFrame) -> np.ndarray:
-    """Per row: is its human the head of its run's stream at that decision (module docstring)?"""
+def roles(d: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """Per row, (is its human the head of its run's stream at that moment, is it a follower) (module
+    docstring); a human past its point is neither. The moment is the row's time ``t_s`` in its run."""
     run = [c for c in schema.interaction_keys(d) if c != "human"]
-    ahead = d["d_H_m"].where(d["d_H_m"] >= 0)  # (a human past its point is ahead of nobody)
-    nearest = ahead.groupby([d[c] for c in run] + [d["decision"]]).transform("min")
-    return ((d["d_H_m"] < 0) | (d["d_H_m"] <= nearest)).to_numpy()
+    coming = d["d_H_m"] >= 0
+    nearest = d["d_H_m"].where(coming).groupby([d[c] for c in run] + [d["t_s"]]).transform("min")
+    head = coming & (d["d_H_m"] <= nearest)
+    return head.to_numpy(), (coming & ~head).to_numpy()
 
 
 def kinds(d: pd.DataFrame, bins: Bins = Bins(), rows=None) -> dict[str, tuple[float, int]]:
@@ -92,13 +94,14 @@ def main(argv: list[str]) -> int:
         return 2
     for f in files:
         d = pd.read_parquet(f)
-        head = heads(d) if args.by_role else None
-        for role, rows in ((("head", head), ("followers", ~head)) if args.by_role else (("", None),)):
-            if rows is not None and not rows.any():  # (a single-human task has no followers)
-                continue
+        split = [("", None)]
+        if args.by_role:
+            head, follower = roles(d)
+            split = [("head", head)] + ([("followers", follower)] if follower.any() else [])  # (none alone)
+        for role, rows in split:
             res = kinds(d, rows=rows)
-            print(f"{f.name:34s} {role:9s} "
-                  + "; ".join(f"{k}: {kl:.3f} nats ({n} rows)" for k, (kl, n) in res.items()))
+            label = f"{f.name:34s} " + (f"{role:10s}" if role else "")
+            print(label + "; ".join(f"{k}: {kl:.3f} nats ({n} rows)" for k, (kl, n) in res.items()))
     return 0
 
 

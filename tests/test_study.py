@@ -352,8 +352,9 @@ def test_a_finding_where_the_gate_does_not_pass_is_not_testable_here():
                 "outcome": outcome, "collision": outcome == "collision"}
 
     recs = []
-    for run in range(4):  # "big": stake 10 s, oracle-myopic realises all of it; "small": stake 0.5 s
-        for sc, costs in (("big", {"yield": 20, "oracle-rule": 10, "oracle-myopic": 9, "myopic": 9}),
+    for run in range(4):  # "big": stake 10 s, oracle-myopic realises all of it (110 %, run by run); "small": 0.5 s
+        for sc, costs in (("big", {"yield": 20 + 3 * run, "oracle-rule": 10 + 3 * run, "oracle-myopic": 9 + 3 * run,
+                                   "myopic": 9}),
                           ("small", {"yield": 10, "oracle-rule": 9.5, "oracle-myopic": 9, "myopic": 9})):
             recs += [rec(sc, p, run, t) for p, t in costs.items()]
     recs.append(rec("crash", "yield", 0, 20.0))  # "crash": oracle-myopic collides in a safe setting
@@ -363,7 +364,7 @@ def test_a_finding_where_the_gate_does_not_pass_is_not_testable_here():
     cells = [("big", "h"), ("small", "h"), ("crash", "h")]
     gates = _gates(df, cells)
     assert [gates[c, "safe"][2] for c in cells][:2] == ["pass", "not testable: stake 0.50 s < 1 s"]
-    assert gates[("big", "h"), "safe"][3] == pytest.approx((1.1, 1.1))  # four alike runs: the interval is the share
+    assert gates[("big", "h"), "safe"][3] == pytest.approx((1.1, 1.1))  # each run's share 110 %: runs paired by run
     assert any(r.startswith("| big | safe |") and "| 110% (110% to 110%) |" in r for r in adequacy_gate(gates, ["h"]))
     rows = _finding("f", [(c, True, "evidence") for c in cells], ["h"], "safe", gates)
     assert rows[4] == "| big | **holds** | evidence |"

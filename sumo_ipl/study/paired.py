@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 from scipy import stats
@@ -22,20 +21,18 @@ def share_ci(gain, stake, seed: int = 0, n_resamples: int = 2000) -> tuple[float
     """95 % interval of the share mean(gain) / mean(stake) over paired runs (the gate's oracle share: gain =
     cost(yield) - cost(oracle-myopic), stake = cost(yield) - cost(oracle-rule), run by run): a percentile
     bootstrap that resamples the runs, both figures of a run together, seeded (the same runs give the same
-    interval). NaN with fewer than 2 runs or without a stake."""
+    interval). A resample without a stake (its mean stake <= 0) has no share and is left out; where the
+    stake's spread reaches 0 the ratio, and so the interval, is wide. NaN with fewer than 2 runs or without
+    a stake. (Written out rather than ``scipy.stats.bootstrap``, which returns NaN for the whole interval
+    when any one resample's ratio is undefined.)"""
     gain, stake = np.asarray(gain, dtype=float), np.asarray(stake, dtype=float)
     if len(gain) < 2 or not stake.mean() > 0:
         return math.nan, math.nan
-
-    def share(g, s, axis=-1):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return g.mean(axis=axis) / s.mean(axis=axis)
-
-    with warnings.catch_warnings():  # (all runs alike: a zero-width interval, which scipy warns about)
-        warnings.simplefilter("ignore")
-        ci = stats.bootstrap((gain, stake), share, paired=True, vectorized=True, n_resamples=n_resamples,
-                             method="percentile", random_state=np.random.default_rng(seed)).confidence_interval
-    return float(ci.low), float(ci.high)
+    pick = np.random.default_rng(seed).integers(len(gain), size=(n_resamples, len(gain)))
+    g, s = gain[pick].mean(axis=1), stake[pick].mean(axis=1)
+    shares = g[s > 0] / s[s > 0]
+    low, high = np.percentile(shares, [2.5, 97.5])
+    return float(low), float(high)
 
 
 def signed_rank_p(d) -> float:

@@ -220,7 +220,7 @@ def _ci_text(d) -> str:
 def _gates(df: pd.DataFrame, cells: list[tuple[str, str]]) -> dict:
     """The gate of docs/human_model.md per (cell, setting) (:func:`sumo_ipl.study.value.gate`): (each of
     yield, oracle-rule, oracle-myopic and myopic's mean cost [s], their collisions, the verdict, the share's 95 %
-    interval over the runs all four met, :func:`~.paired.share_ci`); cost =
+    interval over the runs its three planners all met, :func:`~.paired.share_ci`); cost =
     T(goal), a run that does not reach the goal counted as its time limit. A cell without all four is left out."""
     from .value import gate
 
@@ -236,7 +236,7 @@ def _gates(df: pd.DataFrame, cells: list[tuple[str, str]]) -> dict:
                 cost[p], col[p] = float(np.mean(t)), int((rows.outcome == "collision").sum())
                 runs[p] = pd.Series(t, index=rows.run.to_numpy())
             if len(cost) == 4:
-                paired = pd.DataFrame(runs).dropna()  # the runs all of them met
+                paired = pd.DataFrame(runs).drop(columns="myopic").dropna()  # the runs the share's three all met
                 ci = share_ci(paired["yield"] - paired["oracle-myopic"], paired["yield"] - paired["oracle-rule"])
                 out[cell, st] = (cost, col, gate(st, cost, col), ci)
     return out

@@ -170,8 +170,8 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
 
 
 def _percent(low: float, high: float) -> str:
-    """An interval of shares as 'low-high %' in 9 characters."""
-    return f"{'-':>9s}" if math.isnan(low) else f"{low:4.0%}-{high:4.0%}".replace("%-", "-")
+    """An interval of shares as 'low-high%', 9 characters wide."""
+    return f"{'-':>9s}" if math.isnan(low) else f"{low * 100:4.0f}-{high * 100:3.0f}%".rjust(9)
 
 
 def _mean(v: np.ndarray) -> float:
@@ -199,7 +199,7 @@ def report(results: list[ValueResult]) -> str:
               "stake [s] +- 95 % | share (95 % CI)  | collisions o-myopic / yield / o-rule | gate"]
     for r in results:
         c = r.cost_s
-        share = f"{'-':>16s}" if math.isnan(r.share) else f"{r.share:5.0%} ({_percent(*r.share_ci)})"
+        share = f"{'-':>17s}" if math.isnan(r.share) else f"{r.share:5.0%} ({_percent(*r.share_ci)})"
         lines.append(f"{r.scenario:{w}s} {r.setting:7s} {r.human:11s} | {c['yield']:10.2f} / {c['oracle-rule']:11.2f} / "
                      f"{c['oracle-myopic']:13.2f} / {c['myopic']:6.2f}     | {r.stake_s:6.2f} +- {r.stake_half_s:5.2f} | {share} | "
                      f"{r.collisions['oracle-myopic']:19d} / {r.collisions['yield']:5d} / "
