@@ -56,8 +56,7 @@ def roles(d: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
 def kinds(d: pd.DataFrame, bins: Bins = Bins(), rows=None) -> dict[str, tuple[float, int]]:
     """(KL, rows) of each kind of decision of the module docstring, of the rows ``rows`` (bool per row of
     ``d``; None: all)."""
-    if rows is not None:
-        d = d.assign(_rows=rows)
+    d = d.assign(_rows=True if rows is None else rows)
     keys = schema.interaction_keys(d)
     d = d.sort_values([*keys, "decision"]).copy()
     claim = (d["a_R_mps2"] > bins.accel_mps2[-1]) | d["action_R"].str.startswith("switch")
@@ -65,9 +64,7 @@ def kinds(d: pd.DataFrame, bins: Bins = Bins(), rows=None) -> dict[str, tuple[fl
     back = {j: s.fillna(False).astype(bool) for j, s in shifted.items()}  # (none before the first decision)
     d["h"] = np.digitize(d["a_H_mps2"], [bins.accel_mps2[0], bins.accel_mps2[-1]])
     # (the human's own answers: a row its leader held back is not one)
-    near = (d["d_R_m"] > APPROACH_M) & (d["d_H_m"] > APPROACH_M) & schema.answers(d)
-    if rows is not None:
-        near &= d["_rows"]
+    near = (d["d_R_m"] > APPROACH_M) & (d["d_H_m"] > APPROACH_M) & schema.answers(d) & d["_rows"]
     recent, earlier = back[1] | back[2], back[3] | back[4]
     masks = {"right after a claim": back[1],
              "waiting 1.5-2 s after a claim": ~recent & earlier,

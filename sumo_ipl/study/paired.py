@@ -31,6 +31,8 @@ def share_ci(gain, stake, seed: int = 0, n_resamples: int = 2000) -> tuple[float
     pick = np.random.default_rng(seed).integers(len(gain), size=(n_resamples, len(gain)))
     g, s = gain[pick].mean(axis=1), stake[pick].mean(axis=1)
     shares = g[s > 0] / s[s > 0]
+    if not shares.size:  # (no resample has a stake)
+        return math.nan, math.nan
     low, high = np.percentile(shares, [2.5, 97.5])
     return float(low), float(high)
 
