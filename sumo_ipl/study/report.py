@@ -245,7 +245,7 @@ def _gates(df: pd.DataFrame, cells: list[tuple[str, str]]) -> dict:
 def adequacy_gate(gates: dict, humans: list[str]) -> list[str]:
     """The report's section of the gate (:func:`_gates`): the world's stake cost(yield) - cost(oracle-rule),
     the share of it oracle-myopic realises, its collisions against yield's, the verdict."""
-    from .value import SHARE_MIN, STAKE_MIN_S
+    from .value import SHARE_MIN, STAKE_MIN_S, oracle_share
 
     lines = ["## The adequacy gate: the world's stake and the oracle's share", "",
              "Written down before the study (docs/human_model.md, \"The adequacy gate\"). cost = T(goal), a run "
@@ -261,8 +261,7 @@ def adequacy_gate(gates: dict, humans: list[str]) -> list[str]:
              "share (95 % interval) | "
              "collisions oracle-myopic / yield / oracle-rule | gate |", "|---|---|---|---|---|---|---|"]
     for (cell, st), (cost, col, verdict, (low, high)) in gates.items():
-        stake = cost["yield"] - cost["oracle-rule"]
-        share = (cost["yield"] - cost["oracle-myopic"]) / stake if stake > 0 else math.nan
+        stake, share = cost["yield"] - cost["oracle-rule"], oracle_share(cost)
         interval = "" if math.isnan(low) else f" ({low:.0%} to {high:.0%})"
         share_text = "–" if math.isnan(share) else f"{share:.0%}{interval}"
         lines.append(f"| {_task(cell, humans)} | {st} | {cost['yield']:.2f} / {cost['oracle-rule']:.2f} / "

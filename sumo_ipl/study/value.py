@@ -53,6 +53,13 @@ STAKE_MIN_S = 1.0
 SHARE_MIN = 0.8
 
 
+def oracle_share(cost_s: dict) -> float:
+    """What of the stake cost(yield) - cost(oracle-rule) oracle-myopic realises, from each planner's mean cost [s]
+    (nan without a stake)."""
+    stake = cost_s["yield"] - cost_s["oracle-rule"]
+    return (cost_s["yield"] - cost_s["oracle-myopic"]) / stake if stake > 0 else math.nan
+
+
 def gate(setting: str, cost_s: dict, collisions: dict) -> str:
     """The gate's verdict for one cell from each planner's mean cost [s] and collisions (``yield``,
     ``oracle-rule``, ``oracle-myopic``): ``pass``, ``FAIL: ...`` or ``not testable: ...``."""
@@ -62,7 +69,7 @@ def gate(setting: str, cost_s: dict, collisions: dict) -> str:
     stake = cost_s["yield"] - cost_s["oracle-rule"]
     if stake < STAKE_MIN_S:
         return f"not testable: stake {stake:.2f} s < {STAKE_MIN_S:g} s"
-    share = (cost_s["yield"] - cost_s["oracle-myopic"]) / stake
+    share = oracle_share(cost_s)
     return "pass" if share >= SHARE_MIN else f"FAIL: oracle-myopic realises {share:.0%} < {SHARE_MIN:.0%}"
 
 
@@ -104,8 +111,7 @@ class ValueResult:
     @property
     def share(self) -> float:
         """What of the stake oracle-myopic realises (nan without a stake)."""
-        stake = self.stake_s
-        return (self.cost_s["yield"] - self.cost_s["oracle-myopic"]) / stake if stake > 0 else math.nan
+        return oracle_share(self.cost_s)
 
     @property
     def testable(self) -> bool:
