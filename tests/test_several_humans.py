@@ -84,6 +84,25 @@ def test_intentions_one_per_human_or_refused(traffic, sim):
     assert ep.intentions == ("conservative", "conservative")
 
 
+def test_a_checks_run_replays_from_the_command_line_it_prints(traffic, sim):
+    """`checks --value` prints a `sumo-ipl run` line per run in which oracle-myopic collided: that line runs the
+    same episode (its seed, one intention per human, its models) in a fresh SUMO."""
+    import shlex
+
+    from sumo_ipl.study.value import replay_command
+    line = replay_command(traffic, ROOT / "models", "participant", "go", "unsafe", 4, ("aggressive", "conservative"))
+    args = shlex.split(line)
+    assert args[:2] == ["sumo-ipl", "run"] and args[args.index("--intention") + 1] == "aggressive,conservative"
+    out = subprocess.run([sys.executable, "-m", "sumo_ipl", *args[1:]], capture_output=True, text=True, cwd=ROOT,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    ep = cosim.run_episode(traffic, make_planner("go"), make_human("participant"), setting="unsafe",
+                           intention=("aggressive", "conservative"), seed=4, sim=sim)
+    summary = {ln.split()[0]: ln.split(maxsplit=1)[1] for ln in out.stdout.splitlines()[1:] if ln.strip()}
+    assert summary["outcome"] == ep.outcome and summary["min"] == f"TMTC   {ep.metrics.min_tmtc_s:.2f} s"
+    assert "humans aggressive, conservative" in out.stdout.splitlines()[0]
+
+
 def test_run_prints_every_humans_belief():
     out = subprocess.run([sys.executable, "-m", "sumo_ipl", "run", str(TRAFFIC), "--human", "table", "--seed", "1"],
                          capture_output=True, text=True, cwd=ROOT, timeout=120)

@@ -46,6 +46,17 @@ def names(text: str) -> list[str]:
     return found
 
 
+def intentions(text: str) -> str | tuple[str, ...]:
+    """An argparse type: ``aggressive``, ``conservative`` or ``random`` for every human, or one per human,
+    comma-separated (``aggressive,conservative``; the episode checks that there is one per human)."""
+    found = tuple(t.strip() for t in text.split(","))
+    bad = [t for t in found if t not in ("aggressive", "conservative", "random")]
+    if bad:
+        raise argparse.ArgumentTypeError(f"unknown intention {bad[0]!r}; use aggressive, conservative or random, "
+                                         "or one per human, comma-separated")
+    return found[0] if len(found) == 1 else found
+
+
 def add_seed(parser: argparse.ArgumentParser, what: str) -> None:
     """``--seed N`` (default 0); ``what`` says what it seeds, e.g. "seed of the 80/20 split"."""
     parser.add_argument("--seed", type=seed, default=0, help=f"{what} (default: 0)")

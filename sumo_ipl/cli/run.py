@@ -44,7 +44,7 @@ class RunOptions:
     models: str | None = None
     humans: str | None = None
     setting: str = "safe"
-    intention: str = "random"
+    intention: str | tuple[str, ...] = "random"
     planner: str = "ipl-g"
     beta: float | None = None
     human: str = "table"
@@ -107,8 +107,10 @@ def _add_episode_options(run: argparse.ArgumentParser) -> None:
 
     run.add_argument("--setting", choices=("safe", "unsafe"), default="safe",
                      help="initial-state ranges: 'safe' or 'unsafe' to explore (default: safe)")
-    run.add_argument("--intention", choices=("aggressive", "conservative", "random"), default="random",
-                     help="the human's intention (default: random, drawn from the seed)")
+    run.add_argument("--intention", type=options.intentions, default="random", metavar="INTENTION[,INTENTION...]",
+                     help="the humans' intention: aggressive, conservative or random (drawn from the seed) for "
+                          "every human, or one per human in the scenario's order, e.g. aggressive,conservative "
+                          "(default: random)")
     run.add_argument("--planner", default="ipl-g",
                      help=f"ego planner: {', '.join(sorted(PLANNERS))}, or heuristic-K (default: ipl-g)")
     run.add_argument("--beta", type=options.beta,

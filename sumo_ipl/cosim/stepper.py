@@ -328,7 +328,10 @@ class EpisodeStepper:
         wanted = (intention,) * n if isinstance(intention, str) else tuple(intention)
         if setting not in SETTINGS:
             raise InputError(f"unknown setting {setting!r}; use one of {', '.join(SETTINGS)}")
-        if len(wanted) != n or any(i not in (*INTENTIONS, "random") for i in wanted):
+        if len(wanted) != n and not isinstance(intention, str):
+            raise InputError(f"{len(wanted)} intentions given for the {n} human(s) of {self.scenario.name}; give one "
+                             f"per human, or one for all")
+        if any(i not in (*INTENTIONS, "random") for i in wanted):
             raise InputError(f"unknown intention {intention!r}; use aggressive, conservative or random"
                              + (f", or one per human ({n})" if n > 1 else ""))
         if not 0 <= seed < 2**31:

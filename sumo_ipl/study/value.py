@@ -33,6 +33,7 @@ nothing there for knowing the intention to win, so no finding about exploration 
 from __future__ import annotations
 
 import math
+import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,6 +99,8 @@ class ValueResult:
     stake_half_s: float = math.nan
     #: The share's 95 % interval over the paired runs (:func:`~.paired.share_ci`; the gate reads the share itself).
     share_ci: tuple[float, float] = (math.nan, math.nan)
+    #: A ``sumo-ipl run`` command line per run in which oracle-myopic collided: the same episode, to replay it.
+    replays: tuple[str, ...] = ()
 
     @property
     def vpi_ok(self) -> bool:
@@ -145,6 +148,7 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
         t = {p: np.full(runs, np.nan) for p in COMPARED}
         cost = {p: np.full(runs, sc.time_limit_s) for p in COMPARED}
         collisions = dict.fromkeys(COMPARED, 0)
+        replays = []
         first = 0
         drawn = [paired_intentions(seed + r, r, len(sc.others)) for r in range(runs)]
         intentions = [d[0] for d in drawn]
@@ -156,6 +160,8 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
                 if ep.outcome == "goal":
                     t[name][r] = cost[name][r] = ep.metrics.t_goal_s
                 collisions[name] += int(ep.outcome == "collision")
+                if ep.outcome == "collision" and name == "oracle-myopic":
+                    replays.append(replay_command(sc, models_dir, human, name, setting, seed + r, drawn[r]))
                 first += int(ep.trace["decision"].iloc[-1] == 0)
                 if progress is not None:
                     progress.update(1)
@@ -171,8 +177,17 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
             _mean(t["myopic"][vpi_pairs]), _mean(t["oracle-myopic"][vpi_pairs]), _mean(t["prior-myopic"][upd_pairs]),
             vpi, vpi_half, upd, upd_half, *(_mean(v) for v in by), first / (runs * len(COMPARED)),
             {p: float(cost[p].mean()) for p in COMPARED}, collisions, stake_half,
-            share_ci(cost["yield"] - cost["oracle-myopic"], stake_runs, seed)))
+            share_ci(cost["yield"] - cost["oracle-myopic"], stake_runs, seed), tuple(replays)))
     return out
+
+
+def replay_command(sc: Scenario, models_dir: str | Path, human: str, planner: str, setting: str, seed: int,
+                   intentions: tuple[str, ...]) -> str:
+    """The ``sumo-ipl run`` command line of one episode of the check (the same seed, humans and models)."""
+    spec = sc.scenario_path or sc.network_path
+    return " ".join(shlex.quote(str(x)) for x in (
+        "sumo-ipl", "run", spec, "--models", models_dir, "--setting", setting, "--planner", planner, "--human", human,
+        "--seed", seed, "--intention", ",".join(intentions)))
 
 
 def _percent(low: float, high: float) -> str:
@@ -210,4 +225,8 @@ def report(results: list[ValueResult]) -> str:
                      f"{c['oracle-myopic']:13.2f} / {c['myopic']:6.2f}     | {r.stake_s:6.2f} +- {r.stake_half_s:5.2f} | {share} | "
                      f"{r.collisions['oracle-myopic']:19d} / {r.collisions['yield']:5d} / "
                      f"{r.collisions['oracle-rule']:6d} | {r.gate}")
+    replays = [c for r in results for c in r.replays]
+    if replays:
+        lines += ["", "Replay a run in which oracle-myopic collided (add --trace FILE or --rerun FILE.rrd to look at it):",
+                  *(f"  {c}" for c in replays)]
     return "\n".join(lines)
