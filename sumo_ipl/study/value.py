@@ -227,6 +227,6 @@ def report(results: list[ValueResult]) -> str:
                      f"{r.collisions['oracle-rule']:6d} | {r.gate}")
     replays = [c for r in results for c in r.replays]
     if replays:
-        lines += ["", "Replay a run in which oracle-myopic collided (add --trace FILE or --rerun FILE.rrd to look at it):",
-                  *(f"  {c}" for c in replays)]
+        lines += ["", "Replay a run in which oracle-myopic collided (add --trace FILE or --rerun FILE.rrd to look "
+                  "at it):", *(f"  {c}" for c in replays)]
     return "\n".join(lines)
