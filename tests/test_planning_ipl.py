@@ -443,6 +443,35 @@ def test_oracle_rule_goes_first_only_ahead_of_an_aggressive_human_it_clears_in_t
     assert p.plan(near).action is RobotAction.DECELERATE  # (and too near to pass behind it: it waits)
 
 
+def test_the_rules_look_ahead_moves_the_ego_behind_its_leader_as_the_co_simulation_does(scenarios):
+    """The rules' look-ahead (going first, passing behind, heuristic-k's emergency check) moved the ego as if the
+    road ahead were free, where the co-simulation caps a gap-keeping planner's acceleration behind the car ahead
+    of it. Now the look-ahead caps it too: behind a slow leader the ego is not through the crossing first.
+    Without a leader its speeds are SUMO's Euler update step by step, to the last bit."""
+    from sumo_ipl.world.state import euler_step, follow_accel_cap_mps2
+
+    sc = scenarios["intersection"]
+    p = make_planner("oracle-rule")
+    p.reset(sc, np.random.default_rng(0))
+    p.reveal("aggressive")
+    cm, ego = p.cms[0], sc.ego
+    free = obs(sc, 30.0, 14.0, 5.0, 3.0)
+    v, stepped = 3.0, []
+    for _ in range(50):
+        v, _ = euler_step(v, ego.accel_mps2, cm.dt_s, cm.ego_max_speed_mps)
+        stepped.append(v)
+    assert list(p._ego_speeds(free, cm, RobotAction.ACCELERATE, 50)) == stepped
+    assert p._goes_first(free, cm, sc)  # far enough ahead of the human to be through first ...
+    led = dataclasses.replace(free, leader_gap_m=4.0, leader_speed_mps=1.0)
+    assert not p._goes_first(led, cm, sc)  # ... but not behind a car crawling 4 m ahead
+    v, gap = 3.0, 4.0  # the speeds the stepper gives a gap-keeping planner behind that leader
+    for v_la in p._ego_speeds(led, cm, RobotAction.ACCELERATE, 20):
+        cap = float(follow_accel_cap_mps2(gap, v, 1.0, cm.dt_s, ego.decel_mps2, ego.emergency_decel_mps2))
+        v_next, dx = euler_step(v, min(ego.accel_mps2, cap), cm.dt_s, cm.ego_max_speed_mps)
+        assert v_la == pytest.approx(v_next)
+        v, gap = v_next, gap + (1.0 - v_next) * cm.dt_s
+
+
 def test_oracle_rule_waits_for_an_aggressive_human_by_passing_behind_it(scenarios):
     """oracle-rule braked for an aggressive human it could not go ahead of, however early that human would be
     gone: the wait cost it time the intention does not ask for (oracle-myopic, which does not brake for it,

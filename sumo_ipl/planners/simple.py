@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..world.state import Observation, RobotAction, euler_step
 from .base import Decision, Planner
-from .model import MERGE, ConflictModel, merge_room_m, switch_has_room, switch_remaining_s
+from .model import MERGE, ConflictModel, euler_steps, merge_room_m, switch_has_room, switch_remaining_s
 
 #: The policy table's "decelerate" bin edge [m/s^2]: below it the human has slowed down.
 SLOWED_DOWN_MPS2 = -0.2
@@ -55,8 +55,9 @@ class HeuristicPlanner(_RulePlanner):
     when k >= 2: the human needs a reaction time to answer) below the decelerate bin edge.
     A go never drives into a conflict that is not free: crossing and merging, it brakes (emergency)
     when keeping on accelerating would meet the human within ``LOOKAHEAD_S`` (the human keeping its
-    last acceleration), and once it can no longer stop before the conflict it clears it instead of
-    braking; in lane-switch it switches only into a gap that the closing speed leaves open
+    last acceleration; the ego as the co-simulation moves it, behind the car ahead of it: :meth:`_ego_speeds`, as
+    in the oracle rule's going first and passing behind), and once it can no longer stop before the conflict it
+    clears it instead of braking; in lane-switch it switches only into a gap that the closing speed leaves open
     (:meth:`~sumo_ipl.planners.model.ConflictModel.switch_collides`) and holds its speed until then,
     braking in time to stop before its lane ends (its probe too).
     Once the go has braked for a human, it waits for that human until it has passed, as oracle-rule does:
@@ -154,19 +155,29 @@ class HeuristicPlanner(_RulePlanner):
         return any(self._meets(o, cm, go) for o, cm in zip(obs.pairs, self.cms))
 
     def _meets(self, obs: Observation, cm: ConflictModel, go: RobotAction = RobotAction.ACCELERATE) -> bool:
-        d_r, d_h, v_r, v_h = obs.d_r_m, obs.d_h_m, obs.v_r_mps, obs.v_h_mps
+        d_r, d_h, v_h = obs.d_r_m, obs.d_h_m, obs.v_h_mps
         a_h = obs.history[-1][1] if obs.history else 0.0  # the human keeps its last acceleration
-        a_r = go.accel_mps2(self.scenario.ego)
         d_rs, d_hs = [], []
-        for _ in range(round(self.LOOKAHEAD_S / cm.dt_s)):  # the motion step by step, then one collision test
-            v_r, dx = euler_step(v_r, a_r, cm.dt_s, cm.ego_max_speed_mps)
+        for v_r in self._ego_speeds(obs, cm, go, round(self.LOOKAHEAD_S / cm.dt_s)):  # step by step, then one test
             v_h, dx_h = euler_step(v_h, a_h, cm.dt_s, cm.human_max_speed_mps)
-            d_r, d_h = d_r - dx, d_h - dx_h
+            d_r, d_h = d_r - v_r * cm.dt_s, d_h - dx_h
             if d_r <= cm.goal_d_r_m:  # at the goal first: no conflict from here on
                 break
             d_rs.append(d_r)
             d_hs.append(d_h)
         return bool(d_rs) and bool(cm.collide(np.array(d_hs), np.array(d_rs)).any())
+
+    def _ego_speeds(self, obs: Observation, cm: ConflictModel, action: RobotAction, n_steps: int) -> np.ndarray:
+        """The ego's speed after each of the next ``n_steps`` SUMO steps holding ``action`` [m/s] (it moves speed *
+        dt each step), as the co-simulation moves it: its acceleration capped every step to keep a safe gap behind
+        the car ahead of it (its leader, at that car's speed; :func:`~.model.euler_steps`), as a gap-keeping
+        planner's is. Without a leader, the same numbers as :func:`~sumo_ipl.world.state.euler_step` step by step."""
+        leader = None
+        if self.keeps_gap and math.isfinite(obs.leader_gap_m):
+            ego = self.scenario.ego
+            leader = (obs.leader_gap_m, obs.leader_speed_mps, ego.decel_mps2, ego.emergency_decel_mps2)
+        return euler_steps(np.array([obs.v_r_mps]), action.accel_mps2(self.scenario.ego), n_steps, cm.dt_s,
+                           cm.ego_max_speed_mps, leader=leader, time_major=True)[0][:, 0]
 
     def _wait(self, obs: Observation) -> RobotAction:
         """Brake -- unless the ego can no longer stop before the conflict zone (crossing, merging):
@@ -289,9 +300,9 @@ class OracleRulePlanner(HeuristicPlanner):
         Within ``GO_FIRST_WITHIN_S``.
         (A check that only asked for no touch let the ego go where a human accelerating fully would pass first
         ahead of it: a human that did not, met it -- 1-9 collisions in 100 runs against the table.)"""
-        d_r, d_h, v_r, v_h = o.d_r_m, o.d_h_m, o.v_r_mps, o.v_h_mps
-        a_r, a_h = RobotAction.ACCELERATE.accel_mps2(self.scenario.ego), pair.human.accel_mps2
-        for _ in range(round(self.GO_FIRST_WITHIN_S / cm.dt_s)):
+        d_r, d_h, v_h = o.d_r_m, o.d_h_m, o.v_h_mps
+        a_h = pair.human.accel_mps2
+        for v_r in self._ego_speeds(o, cm, RobotAction.ACCELERATE, round(self.GO_FIRST_WITHIN_S / cm.dt_s)):
             if cm.kind == MERGE:
                 if d_h < cm.human_front_m and d_h - d_r < merge_room_m(cm.gap_ahead_m, v_h):
                     return False
@@ -299,9 +310,8 @@ class OracleRulePlanner(HeuristicPlanner):
                 return False
             if d_r <= cm.goal_d_r_m or (cm.kind != MERGE and d_r <= -cm.ego_back_m):
                 return True
-            v_r, dx_r = euler_step(v_r, a_r, cm.dt_s, cm.ego_max_speed_mps)
             v_h, dx_h = euler_step(v_h, a_h, cm.dt_s, cm.human_max_speed_mps)
-            d_r, d_h = d_r - dx_r, d_h - dx_h
+            d_r, d_h = d_r - v_r * cm.dt_s, d_h - dx_h
         return False
 
     def _passes_behind(self, o: Observation, cm: ConflictModel, action: RobotAction) -> bool:
@@ -316,20 +326,18 @@ class OracleRulePlanner(HeuristicPlanner):
         if o.v_h_mps < self.MOVING_MPS:
             return False
         d_r, v_r, d_h = o.d_r_m, o.v_r_mps, o.d_h_m
-        a_r = action.accel_mps2(self.scenario.ego)
         if cm.kind == MERGE:
-            for _ in range(round(self.GO_FIRST_WITHIN_S / cm.dt_s)):
+            for v_next in self._ego_speeds(o, cm, action, round(self.GO_FIRST_WITHIN_S / cm.dt_s)):
                 if d_r < cm.ego_front_m:
                     return d_r - d_h >= merge_room_m(cm.gap_behind_m, v_r)
-                v_r, dx_r = euler_step(v_r, a_r, cm.dt_s, cm.ego_max_speed_mps)
-                d_r, d_h = d_r - dx_r, d_h - o.v_h_mps * cm.dt_s
+                v_r = v_next
+                d_r, d_h = d_r - v_r * cm.dt_s, d_h - o.v_h_mps * cm.dt_s
             return True
         t_free = (d_h + cm.human_back_m) / o.v_h_mps + cm.period_s
-        for _ in range(math.ceil(t_free / cm.dt_s)):
+        for v_next in self._ego_speeds(o, cm, action, math.ceil(t_free / cm.dt_s)):
             if d_r < cm.ego_front_m:
                 return False
-            v_r, dx_r = euler_step(v_r, a_r, cm.dt_s, cm.ego_max_speed_mps)
-            d_r -= dx_r
+            d_r -= v_next * cm.dt_s
         return d_r >= cm.ego_front_m
 
     def _can_yield(self, o: Observation, pair) -> bool:
