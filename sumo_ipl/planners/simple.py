@@ -7,9 +7,9 @@ import math
 import numpy as np
 
 from ..errors import SimulationError
-from ..world.state import Observation, RobotAction, euler_step
+from ..world.state import Observation, RobotAction, euler_step, follow_accel_cap_mps2
 from .base import Decision, Planner
-from .model import MERGE, ConflictModel, euler_steps, merge_room_m, switch_has_room, switch_remaining_s
+from .model import MERGE, ConflictModel, merge_room_m, switch_has_room, switch_remaining_s
 
 #: The policy table's "decelerate" bin edge [m/s^2]: below it the human has slowed down.
 SLOWED_DOWN_MPS2 = -0.2
@@ -167,17 +167,24 @@ class HeuristicPlanner(_RulePlanner):
             d_hs.append(d_h)
         return bool(d_rs) and bool(cm.collide(np.array(d_hs), np.array(d_rs)).any())
 
-    def _ego_speeds(self, obs: Observation, cm: ConflictModel, action: RobotAction, n_steps: int) -> np.ndarray:
+    def _ego_speeds(self, obs: Observation, cm: ConflictModel, action: RobotAction, n_steps: int):
         """The ego's speed after each of the next ``n_steps`` SUMO steps holding ``action`` [m/s] (it moves speed *
-        dt each step), as the co-simulation moves it: its acceleration capped every step to keep a safe gap behind
-        the car ahead of it (its leader, at that car's speed; :func:`~.model.euler_steps`), as a gap-keeping
-        planner's is. Without a leader, the same numbers as :func:`~sumo_ipl.world.state.euler_step` step by step."""
-        leader = None
-        if self.keeps_gap and math.isfinite(obs.leader_gap_m):
-            ego = self.scenario.ego
-            leader = (obs.leader_gap_m, obs.leader_speed_mps, ego.decel_mps2, ego.emergency_decel_mps2)
-        return euler_steps(np.array([obs.v_r_mps]), action.accel_mps2(self.scenario.ego), n_steps, cm.dt_s,
-                           cm.ego_max_speed_mps, leader=leader, time_major=True)[0][:, 0]
+        dt each step), as the co-simulation moves it: :func:`~sumo_ipl.world.state.euler_step`, its acceleration
+        capped every step to keep a safe gap behind the car ahead of it (its leader, at that car's speed:
+        :func:`~sumo_ipl.world.state.follow_accel_cap_mps2`), as a gap-keeping planner's is. A generator on Python
+        floats: the look-ahead mostly stops early, and a hundred steps of one car cost less so than as arrays."""
+        ego, a_r, dt = self.scenario.ego, action.accel_mps2(self.scenario.ego), cm.dt_s
+        led = self.keeps_gap and math.isfinite(obs.leader_gap_m)
+        v, x = obs.v_r_mps, 0.0
+        for k in range(n_steps):
+            a = a_r
+            if led:  # this step's cap, from this step's gap (the leader at its speed), as model.euler_steps has it
+                gap = obs.leader_gap_m + obs.leader_speed_mps * (k * dt) - x
+                a = min(a_r, float(follow_accel_cap_mps2(gap, v, obs.leader_speed_mps, dt, ego.decel_mps2,
+                                                         ego.emergency_decel_mps2)))
+            v, dx = euler_step(v, a, dt, cm.ego_max_speed_mps)
+            x += dx
+            yield v
 
     def _wait(self, obs: Observation) -> RobotAction:
         """Brake -- unless the ego can no longer stop before the conflict zone (crossing, merging):
