@@ -49,8 +49,10 @@ def names(text: str) -> list[str]:
 def intentions(text: str) -> str | tuple[str, ...]:
     """An argparse type: ``aggressive``, ``conservative`` or ``random`` for every human, or one per human,
     comma-separated (``aggressive,conservative``; the episode checks that there is one per human)."""
+    from ..world.state import INTENTIONS
+
     found = tuple(t.strip() for t in text.split(","))
-    bad = [t for t in found if t not in ("aggressive", "conservative", "random")]
+    bad = [t for t in found if t not in (*INTENTIONS, "random")]
     if bad:
         raise argparse.ArgumentTypeError(f"unknown intention {bad[0]!r}; use aggressive, conservative or random, "
                                          "or one per human, comma-separated")
