@@ -328,7 +328,7 @@ class EpisodeStepper:
         wanted = (intention,) * n if isinstance(intention, str) else tuple(intention)
         if setting not in SETTINGS:
             raise InputError(f"unknown setting {setting!r}; use one of {', '.join(SETTINGS)}")
-        if len(wanted) != n and not isinstance(intention, str):
+        if len(wanted) != n:  # (one name is one for every human)
             raise InputError(f"{len(wanted)} intentions given for the {n} human(s) of {self.scenario.name}; give one "
                              f"per human, or one for all")
         if any(i not in (*INTENTIONS, "random") for i in wanted):

@@ -222,7 +222,7 @@ def _gates(df: pd.DataFrame, cells: list[tuple[str, str]]) -> dict:
     yield, oracle-rule, oracle-myopic and myopic's mean cost [s], their collisions, the verdict, the share's 95 %
     interval over the runs its three planners all met, :func:`~.paired.share_ci`); cost =
     T(goal), a run that does not reach the goal counted as its time limit. A cell without all four is left out."""
-    from .value import gate
+    from .value import gate, stake
 
     out = {}
     for cell in cells:
@@ -237,7 +237,7 @@ def _gates(df: pd.DataFrame, cells: list[tuple[str, str]]) -> dict:
                 runs[p] = pd.Series(t, index=rows.run.to_numpy())
             if len(cost) == 4:
                 paired = pd.DataFrame(runs).drop(columns="myopic").dropna()  # the runs the share's three all met
-                ci = share_ci(paired["yield"] - paired["oracle-myopic"], paired["yield"] - paired["oracle-rule"])
+                ci = share_ci(paired["yield"] - paired["oracle-myopic"], stake(paired))
                 out[cell, st] = (cost, col, gate(st, cost, col), ci)
     return out
 
@@ -245,7 +245,7 @@ def _gates(df: pd.DataFrame, cells: list[tuple[str, str]]) -> dict:
 def adequacy_gate(gates: dict, humans: list[str]) -> list[str]:
     """The report's section of the gate (:func:`_gates`): the world's stake cost(yield) - cost(oracle-rule),
     the share of it oracle-myopic realises, its collisions against yield's, the verdict."""
-    from .value import SHARE_MIN, STAKE_MIN_S, oracle_share
+    from .value import SHARE_MIN, STAKE_MIN_S, oracle_share, stake
 
     lines = ["## The adequacy gate: the world's stake and the oracle's share", "",
              "Written down before the study (docs/human_model.md, \"The adequacy gate\"). cost = T(goal), a run "
@@ -261,11 +261,11 @@ def adequacy_gate(gates: dict, humans: list[str]) -> list[str]:
              "share (95 % interval) | "
              "collisions oracle-myopic / yield / oracle-rule | gate |", "|---|---|---|---|---|---|---|"]
     for (cell, st), (cost, col, verdict, (low, high)) in gates.items():
-        stake, share = cost["yield"] - cost["oracle-rule"], oracle_share(cost)
+        share = oracle_share(cost)
         interval = "" if math.isnan(low) else f" ({low:.0%} to {high:.0%})"
         share_text = "–" if math.isnan(share) else f"{share:.0%}{interval}"
         lines.append(f"| {_task(cell, humans)} | {st} | {cost['yield']:.2f} / {cost['oracle-rule']:.2f} / "
-                     f"{cost['oracle-myopic']:.2f} / {cost['myopic']:.2f} | {stake:.2f} | "
+                     f"{cost['oracle-myopic']:.2f} / {cost['myopic']:.2f} | {stake(cost):.2f} | "
                      f"{share_text} | {col['oracle-myopic']} / {col['yield']} / "
                      f"{col['oracle-rule']} | "
                      f"{verdict} |")

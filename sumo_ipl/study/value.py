@@ -54,11 +54,16 @@ STAKE_MIN_S = 1.0
 SHARE_MIN = 0.8
 
 
+def stake(cost_s):
+    """The world's stake, cost(yield) - cost(oracle-rule) [s], from each planner's cost: its mean (a number), or
+    run by run (arrays of the same runs)."""
+    return cost_s["yield"] - cost_s["oracle-rule"]
+
+
 def oracle_share(cost_s: dict) -> float:
-    """What of the stake cost(yield) - cost(oracle-rule) oracle-myopic realises, from each planner's mean cost [s]
-    (nan without a stake)."""
-    stake = cost_s["yield"] - cost_s["oracle-rule"]
-    return (cost_s["yield"] - cost_s["oracle-myopic"]) / stake if stake > 0 else math.nan
+    """What of the :func:`stake` oracle-myopic realises, from each planner's mean cost [s] (nan without a stake)."""
+    s = stake(cost_s)
+    return (cost_s["yield"] - cost_s["oracle-myopic"]) / s if s > 0 else math.nan
 
 
 def gate(setting: str, cost_s: dict, collisions: dict) -> str:
@@ -67,9 +72,9 @@ def gate(setting: str, cost_s: dict, collisions: dict) -> str:
     allowed = 0 if setting == "safe" else collisions["yield"]
     if collisions["oracle-myopic"] > allowed:
         return f"FAIL: oracle-myopic collides {collisions['oracle-myopic']} times, yield {collisions['yield']}"
-    stake = cost_s["yield"] - cost_s["oracle-rule"]
-    if stake < STAKE_MIN_S:
-        return f"not testable: stake {stake:.2f} s < {STAKE_MIN_S:g} s"
+    s = stake(cost_s)
+    if s < STAKE_MIN_S:
+        return f"not testable: stake {s:.2f} s < {STAKE_MIN_S:g} s"
     share = oracle_share(cost_s)
     return "pass" if share >= SHARE_MIN else f"FAIL: oracle-myopic realises {share:.0%} < {SHARE_MIN:.0%}"
 
@@ -109,7 +114,7 @@ class ValueResult:
 
     @property
     def stake_s(self) -> float:
-        return self.cost_s["yield"] - self.cost_s["oracle-rule"]
+        return stake(self.cost_s)
 
     @property
     def share(self) -> float:
@@ -170,7 +175,7 @@ def value_of_information(sc: Scenario, models_dir: str | Path, human: str = "par
         vpi, vpi_half = mean_ci(t["myopic"][vpi_pairs] - t["oracle-myopic"][vpi_pairs])
         upd, upd_half = mean_ci(t["prior-myopic"][upd_pairs] - t["myopic"][upd_pairs])
         by = [t["oracle-myopic"][vpi_pairs & (np.array(intentions) == i)] for i in ("aggressive", "conservative")]
-        stake_runs = cost["yield"] - cost["oracle-rule"]  # run r of each: the same seed and humans
+        stake_runs = stake(cost)  # run r of each: the same seed and humans
         _, stake_half = mean_ci(stake_runs)
         out.append(ValueResult(
             sc.name, setting, human, runs, int(vpi_pairs.sum()),
