@@ -15,10 +15,12 @@ Then, on the participants' runs: is the table calibrated on the states such clai
 of the first human before its point (its cell rebuilt from the trace as the demonstrations' rows are), the
 table's class probabilities for a conservative human beside the class the participant realised over the
 period, split by when the robot claimed (accelerated over a period): in the cell's memory (one of its last
-two periods), before but no longer in it, or not yet; with the table's log-loss there [nats per decision].
-A table can be calibrated decision by decision and still yield less surely than the people: a participant
-who has decided to yield brakes until it stops, where the table draws its class afresh at every decision
-from its k = 2 decisions of memory. Ends with one key=value line.
+two periods), before but no longer in it, or not yet; with the table's log-loss there [nats per decision],
+and the mean acceleration the search predicts from those probabilities (each class moving the human by the
+table's ``class_accel_mps2``) beside the mean the participants realised. A table can be calibrated decision
+by decision and still yield less surely than the people: a participant who has decided to yield brakes until
+it stops, where the table draws its class afresh at every decision from its k = 2 decisions of memory. Ends
+with one key=value line.
 """
 
 from __future__ import annotations
@@ -40,11 +42,13 @@ from sumo_ipl.world import scenario
 from sumo_ipl.world.sumo import Sumo
 
 
-def calibration(ep, sc, table: PolicyTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def calibration(ep, sc, table: PolicyTable) -> tuple[np.ndarray, ...]:
     """At each decision of the first human before its point, its cell as the demonstrations' rows give it
     (``episode_rows``, ``with_history``): the table's P(decelerate, keep, accelerate) for a conservative human,
-    the class realised, and when the robot claimed (accelerated over a period): 0 in the cell's memory (one
-    of its last two periods), 1 before but not in it, 2 not yet."""
+    the class realised, when the robot claimed (accelerated over a period): 0 in the cell's memory (one
+    of its last two periods), 1 before but not in it, 2 not yet; and the acceleration the search predicts
+    there (those probabilities times ``class_accel_mps2`` at the human's distance and speed bins) beside the
+    one realised [m/s^2]."""
     rows = schema.with_history(episode_rows(ep, sc).assign(scenario=sc.name, episode=0), table.bins.history_len)
     bins = table.bins
     # the robot's entries of h^k (a lane switch in front of the human as the claim it is): a claim over the
@@ -55,8 +59,11 @@ def calibration(ep, sc, table: PolicyTable) -> tuple[np.ndarray, np.ndarray, np.
     rows = rows[~is_past(rows["d_H_m"].to_numpy(float), rows["d_R_m"].to_numpy(float))]
     cell = bins.cell(*(rows[c].to_numpy(float) for c in schema.STATE_COLUMNS),
                      rows[schema.history_columns(bins.history_len)].to_numpy(float))
-    return (table.probs[table.intention_index("conservative"), cell],
-            bins.accel_bin(rows["a_H_mps2"].to_numpy(float)), rows["when"].to_numpy())
+    probs = table.probs[table.intention_index("conservative"), cell]
+    means = table.class_accel_mps2[bins.distance_bin(rows["d_H_m"].to_numpy(float)),
+                                   bins.speed_bin(rows["v_H_mps"].to_numpy(float))]
+    a_h = rows["a_H_mps2"].to_numpy(float)
+    return probs, bins.accel_bin(a_h), rows["when"].to_numpy(), np.einsum("nc,nc->n", probs, means), a_h
 
 
 def main() -> int:
@@ -89,18 +96,19 @@ def main() -> int:
             print(f"{sc.name:22s} {human:11s} | {answered:6d} of {args.runs:3d} | {np.median(hardest):+.2f}")
     if any(calibrated.values()):
         print(f"\n{'scenario':22s} {'robot claimed':22s} |     n | P(decelerate / keep / accelerate): table | "
-              f"participants | table log-loss")
+              f"participants | table log-loss | a_H predicted / realised, mean [m/s^2]")
     for name, parts in calibrated.items():
         if not parts:
             continue
-        p, y, when = (np.concatenate(x) for x in zip(*parts))
+        p, y, when, a_pred, a_real = (np.concatenate(x) for x in zip(*parts))
         for k, label in enumerate(("in the cell's memory", "before, not in memory", "not yet")):
             pick = when == k
             if pick.any():
                 loss = -np.mean(np.log(np.maximum(p[pick][np.arange(pick.sum()), y[pick]], 1e-12)))
                 share = np.bincount(y[pick], minlength=3) / pick.sum()
                 print(f"{name:22s} {label:22s} | {pick.sum():5d} | {' / '.join(f'{v:.2f}' for v in p[pick].mean(0))}"
-                      f"         | {' / '.join(f'{v:.2f}' for v in share)}  | {loss:.3f}")
+                      f"         | {' / '.join(f'{v:.2f}' for v in share)}  | {loss:.3f}          | "
+                      f"{a_pred[pick].mean():+.2f} / {a_real[pick].mean():+.2f}")
     print(" ".join(f"{name}_{human}_answered={share:.2f}" for (name, human), share in answered_all.items()))
     return 0
 

@@ -8,10 +8,13 @@ that class's mean when the mean is taken per
 - ``bins``: the human's distance and speed bins (what the table ships),
 - ``+ own history``: those bins and the human's own classes of the last k decisions (still the human's states
   only, so the tree would stay factored),
+- ``+ role``: those bins and whether the human is the first of its scenario's humans (``human`` column
+  ``human``: in a stream the head at the start, whose answers to the robot are its own, where the others mostly
+  follow; with one human every row), fixed for a pair's whole search, so the tree would stay factored,
 - ``cell``: the whole policy-table cell, the robot's state and last actions too (a predicted human would then
   move by the robot's node: the tree would no longer factor),
 
-the last two means over the training split's rows (``sumo-ipl train``'s split), falling back to the shipped ``bins``
+the last three means over the training split's rows (``sumo-ipl train``'s split), falling back to the shipped ``bins``
 where they have fewer than 5 rows? Reported: the mean squared error [(m/s^2)^2] over the held-out rows on the approach, and over those
 right after a claim (the robot accelerated in the last decision but one, which the human has seen). A few seconds,
 no SUMO::
@@ -58,9 +61,11 @@ def errors(df: pd.DataFrame, table, scenario: str, config: TrainConfig) -> list[
         for col in hist_cols[1::2]:  # the human's own classes, oldest first
             own = own * bins.n_accel + bins.accel_bin(d[col].to_numpy(float))
         cell = bins.cell(*(d[c].to_numpy(float) for c in schema.STATE_COLUMNS), d[hist_cols].to_numpy(float))
-        return {"bins": dv, "+ own history": dv * bins.n_accel ** k + own, "cell": cell}
+        first = (d["human"] == "human").to_numpy() if "human" in d.columns else np.ones(len(d), dtype=bool)
+        return {"bins": dv, "+ own history": dv * bins.n_accel ** k + own, "+ role": dv * 2 + first, "cell": cell}
 
-    sizes = {"+ own history": bins.n_distance * bins.n_speed * bins.n_accel ** k, "cell": bins.n_cells}
+    sizes = {"+ own history": bins.n_distance * bins.n_speed * bins.n_accel ** k,
+             "+ role": bins.n_distance * bins.n_speed * 2, "cell": bins.n_cells}
     train = pd.concat([tr for tr, _ in split.values()])
     train = train[~is_past(train["d_H_m"].to_numpy(float), train["d_R_m"].to_numpy(float)) & schema.answers(train)]
     a = train["a_H_mps2"].to_numpy(float)
@@ -99,8 +104,8 @@ def main(argv=None) -> int:
         print(frame.round(3).to_string(index=False))
     mean = frame.mean(numeric_only=True)
     print(" ".join(f"{k.replace(' ', '_').replace(',', '')}_mse={mean[k]:.3f}"
-                   for k in ("bins", "+ own history", "cell", "bins, after a claim", "+ own history, after a claim",
-                             "cell, after a claim")))
+                   for k in ("bins", "+ own history", "+ role", "cell", "bins, after a claim",
+                             "+ own history, after a claim", "+ role, after a claim", "cell, after a claim")))
     return 0
 
 
