@@ -36,6 +36,7 @@ from sumo_ipl.study.config import load_config
 from sumo_ipl.study.episode import run_task
 from sumo_ipl.study.records import EpisodeRecord
 from sumo_ipl.study.tasks import Task
+from sumo_ipl.study.value import oracle_share
 
 ROOT = Path(__file__).resolve().parent.parent
 RULES = ("yield", "oracle-rule")  # the stake's two ends
@@ -86,8 +87,10 @@ def same(a: dict, b: dict) -> bool:
 
 
 def share(yield_cost: np.ndarray, rule_cost: np.ndarray, cost: np.ndarray) -> float:
-    stake = float(yield_cost.mean() - rule_cost.mean())
-    return float((yield_cost.mean() - cost.mean()) / stake) if stake > 0 else float("nan")
+    """The share of the stake a planner of these costs realises: the gate's formula (``oracle_share``), with the
+    planner in oracle-myopic's place."""
+    means = {"yield": yield_cost.mean(), "oracle-rule": rule_cost.mean(), "oracle-myopic": cost.mean()}
+    return float(oracle_share(means))
 
 
 def main(argv=None) -> int:
