@@ -128,7 +128,8 @@ def main(argv=None) -> int:
     if unknown:
         fail(f"the study file {str(args.study)!r} has no scenario {unknown[0]!r}; give the study file the records "
              "came from (--study)")
-    print(f"{'cell':50s} {'runs':>4s} {'same':>4s} | cost [s] before -> after | share of the stake | "
+    width = max(len("/".join(k)) for k in chosen)
+    print(f"{'cell':{width}s} {'runs':>4s} {'same':>4s} | cost [s] before -> after | share of the stake | "
           f"near-misses | collisions")
     totals = defaultdict(int)
     for key in chosen:
@@ -150,7 +151,7 @@ def main(argv=None) -> int:
         n_same = sum(same(a, b) for a, b in zip(old, new))
         nm = [sum(bool(r["near_miss"]) for r in rs) for rs in (old, new)]
         col = [sum(bool(r["collision"]) for r in rs) for rs in (old, new)]
-        print(f"{'/'.join(key):50s} {len(runs):4d} {n_same:4d} | {cost_old.mean():6.2f} -> {cost_new.mean():6.2f}"
+        print(f"{'/'.join(key):{width}s} {len(runs):4d} {n_same:4d} | {cost_old.mean():6.2f} -> {cost_new.mean():6.2f}"
               f"          | {shares:18s} | {nm[0]:4d} -> {nm[1]:3d} | {col[0]:3d} -> {col[1]:3d}", flush=True)
         totals["runs"] += len(runs)
         totals["same"] += n_same
