@@ -35,7 +35,7 @@ from sumo_ipl.parsing import describe
 from sumo_ipl.study.config import load_config
 from sumo_ipl.study.episode import run_task
 from sumo_ipl.study.records import EpisodeRecord
-from sumo_ipl.study.tasks import Task
+from sumo_ipl.study.tasks import Task, _task
 from sumo_ipl.study.value import oracle_share
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -68,11 +68,14 @@ def read(path: Path) -> list[dict]:
 
 
 def task_of(rec: dict, cfg) -> Task:
-    """The study's task of one record (the label of a main-phase record is its registered planner's name)."""
-    return Task("main", rec["scenario"], cfg.source(rec["scenario"]), rec["setting"], rec["planner"],
-                rec["planner"], tuple(sorted(rec.get("params", {}).items())), int(rec["run"]), int(rec["seed"]),
-                rec["intention"], rec["human"], None, None if cfg.models_dir is None else str(cfg.models_dir),
-                cfg.p_conservative, cfg.warmup_s)
+    """The study's own task of one record (``sumo_ipl.study.tasks``; a main-phase record's label is its registered
+    planner's name); refused unless the study file gives it the record's seed and intention."""
+    task = _task(cfg, None, "main", rec["scenario"], rec["setting"], rec["human"], rec["planner"], rec["planner"],
+                 tuple(rec["params"].items()), rec["run"])
+    if (task.seed, task.intention) != (rec["seed"], rec["intention"]):
+        fail(f"record {rec['key']!r} was not made by the study file given (its seed or intention differs); give "
+             "the study file the records came from (--study)")
+    return task
 
 
 def cost_s(rec: dict) -> float:
@@ -128,15 +131,17 @@ def main(argv=None) -> int:
     if unknown:
         fail(f"the study file {str(args.study)!r} has no scenario {unknown[0]!r}; give the study file the records "
              "came from (--study)")
+    picked = {key: [cells[key][r] for r in sorted(cells[key])[:args.runs]] for key in chosen}
+    tasks = {key: [task_of(rec, cfg) for rec in rs] for key, rs in picked.items()}  # all checked first
     width = max(len("/".join(k)) for k in chosen)
     print(f"{'cell':{width}s} {'runs':>4s} {'same':>4s} | cost [s] before -> after | share of the stake | "
           f"near-misses | collisions")
     totals = defaultdict(int)
     for key in chosen:
         scn, setting, human, planner = key
-        runs = sorted(cells[key])[:args.runs]
-        old = [cells[key][r] for r in runs]
-        new = [run_task(task_of(rec, cfg))[0] for rec in old]
+        old = picked[key]
+        runs = [int(r["run"]) for r in old]
+        new = [run_task(task)[0] for task in tasks[key]]
         errors = [n for n in new if n["outcome"] == "error"]
         if errors:
             print(f"error: run {errors[0]['run']} of {'/'.join(key)} failed: {errors[0]['error']}", file=sys.stderr)
