@@ -36,7 +36,7 @@ from sumo_ipl.study.config import load_config
 from sumo_ipl.study.episode import run_task
 from sumo_ipl.study.records import EpisodeRecord
 from sumo_ipl.study.tasks import Task, _task
-from sumo_ipl.study.value import oracle_share
+from sumo_ipl.study.value import episode_cost_s, oracle_share
 
 ROOT = Path(__file__).resolve().parent.parent
 RULES = ("yield", "oracle-rule")  # the stake's two ends
@@ -78,9 +78,10 @@ def task_of(rec: dict, cfg) -> Task:
     return task
 
 
-def cost_s(rec: dict) -> float:
-    """The adequacy gate's cost of one episode: T(goal), a run that did not reach the goal counted as the time limit."""
-    return float(rec["t_goal_s"]) if rec["outcome"] == "goal" else float(rec["time_limit_s"])
+def cost(recs: list[dict]) -> np.ndarray:
+    """The gate's cost of each record's episode [s] (``episode_cost_s``)."""
+    t_goal = [np.nan if r["t_goal_s"] is None else r["t_goal_s"] for r in recs]
+    return episode_cost_s([r["outcome"] for r in recs], t_goal, [r["time_limit_s"] for r in recs]).astype(float)
 
 
 def same(a: dict, b: dict) -> bool:
@@ -146,11 +147,11 @@ def main(argv=None) -> int:
         if errors:
             print(f"error: run {errors[0]['run']} of {'/'.join(key)} failed: {errors[0]['error']}", file=sys.stderr)
             return 3
-        cost_old, cost_new = (np.array([cost_s(r) for r in rs]) for rs in (old, new))
+        cost_old, cost_new = (cost(rs) for rs in (old, new))
         rules = [[cells.get((scn, setting, human, p), {}).get(r) for r in runs] for p in RULES]
         shares = ""
         if all(x is not None for rs in rules for x in rs):
-            y, o = (np.array([cost_s(x) for x in rs]) for rs in rules)
+            y, o = (cost(rs) for rs in rules)
             before, after = share(y, o, cost_old), share(y, o, cost_new)
             shares = "no stake" if np.isnan(before) else f"{before * 100:5.0f}% -> {after * 100:4.0f}%"
         n_same = sum(same(a, b) for a, b in zip(old, new))

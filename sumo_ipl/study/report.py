@@ -222,7 +222,7 @@ def _gates(df: pd.DataFrame, cells: list[tuple[str, str]]) -> dict:
     yield, oracle-rule, oracle-myopic and myopic's mean cost [s], their collisions, the verdict, the share's 95 %
     interval over the runs its three planners all met, :func:`~.paired.share_ci`); cost =
     T(goal), a run that does not reach the goal counted as its time limit. A cell without all four is left out."""
-    from .value import gate, stake
+    from .value import episode_cost_s, gate, stake
 
     out = {}
     for cell in cells:
@@ -232,7 +232,7 @@ def _gates(df: pd.DataFrame, cells: list[tuple[str, str]]) -> dict:
                 rows = _in(df[(df.reported == p) & (df.outcome != "error")], cell, st)
                 if rows.empty:
                     break
-                t = np.where(rows.outcome == "goal", rows.t_goal_s.astype(float), rows.time_limit_s.astype(float))
+                t = episode_cost_s(rows.outcome, rows.t_goal_s.astype(float), rows.time_limit_s.astype(float))
                 cost[p], col[p] = float(np.mean(t)), int((rows.outcome == "collision").sum())
                 runs[p] = pd.Series(t, index=rows.run.to_numpy())
             if len(cost) == 4:

@@ -54,6 +54,12 @@ STAKE_MIN_S = 1.0
 SHARE_MIN = 0.8
 
 
+def episode_cost_s(outcome, t_goal_s, time_limit_s):
+    """The gate's cost of episodes [s]: T(goal), a run that did not reach the goal counted as its time limit
+    (numbers, or arrays of episodes)."""
+    return np.where(np.asarray(outcome) == "goal", t_goal_s, time_limit_s)
+
+
 def stake(cost_s):
     """The world's stake, cost(yield) - cost(oracle-rule) [s], from each planner's cost: its mean (a number), or
     run by run (arrays of the same runs)."""
