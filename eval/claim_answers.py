@@ -47,7 +47,7 @@ def calibration(ep, sc, table: PolicyTable) -> tuple[np.ndarray, ...]:
     (``episode_rows``, ``with_history``): the table's P(decelerate, keep, accelerate) for a conservative human,
     the class realised, when the robot claimed (accelerated over a period): 0 in the cell's memory (one
     of its last two periods), 1 before but not in it, 2 not yet; and the acceleration the search predicts
-    there (those probabilities times ``class_accel_mps2`` at the human's distance and speed bins) beside the
+    there (those probabilities times ``class_accel_mps2`` in the human's role and bins) beside the
     one realised [m/s^2]."""
     rows = schema.with_history(episode_rows(ep, sc).assign(scenario=sc.name, episode=0), table.bins.history_len)
     bins = table.bins
@@ -60,8 +60,8 @@ def calibration(ep, sc, table: PolicyTable) -> tuple[np.ndarray, ...]:
     cell = bins.cell(*(rows[c].to_numpy(float) for c in schema.STATE_COLUMNS),
                      rows[schema.history_columns(bins.history_len)].to_numpy(float))
     probs = table.probs[table.intention_index("conservative"), cell]
-    means = table.class_accel_mps2[bins.distance_bin(rows["d_H_m"].to_numpy(float)),
-                                   bins.speed_bin(rows["v_H_mps"].to_numpy(float))]
+    means = table.class_accel(rows["d_H_m"].to_numpy(float), rows["v_H_mps"].to_numpy(float),
+                              rows["leader_gap_m"].to_numpy(float))
     a_h = rows["a_H_mps2"].to_numpy(float)
     return probs, bins.accel_bin(a_h), rows["when"].to_numpy(), np.einsum("nc,nc->n", probs, means), a_h
 

@@ -409,9 +409,30 @@ def test_what_a_class_means_is_measured_per_distance_and_speed_bin_with_fallback
                     rows(40.0, 0.0, 5), rows(40.0, 1.0, 5)], ignore_index=True)
     bins = Bins()
     out = class_accel(df, bins)
-    assert out.shape == (3, 3, 3)
+    assert out.shape == (2, 3, 3, 3)
+    assert np.array_equal(out[1], out[0])  # (no row follows a car: both roles alike, as with one human)
+    out = out[0]
     mid, far, near, speed = 1, 2, 0, int(bins.speed_bin(3.0))
     assert out[mid, speed, 0] == pytest.approx(-1.5) and out[far, speed, 0] == pytest.approx(-0.4)
     assert out[near, speed, 0] == pytest.approx(-0.95)  # (no rows near: the speed bin's, all distances)
     assert out[far, 2, 0] == pytest.approx(-0.95)  # (no rows at that speed: the class's over everything)
     assert out[mid, speed, 2] == pytest.approx(1.0)  # (none in that bin: the speed bin's, all distances)
+
+
+def test_what_a_class_means_is_learned_per_role_falling_back_to_both_roles():
+    """class_accel by role: a human that follows a car ahead (finite leader_gap_m) and one that leads have their
+    own means where each has 5 rows; a role with fewer takes both roles' mean at those bins."""
+    from sumo_ipl.demos.train import class_accel
+
+    def rows(d_h, a, n, gap):
+        return pd.DataFrame({"d_H_m": d_h, "d_R_m": 30.0, "v_H_mps": 3.0, "a_H_mps2": [a] * n, "held": False,
+                             "leader_gap_m": gap})
+
+    df = pd.concat([rows(10.0, -1.5, 6, np.inf), rows(10.0, -0.5, 6, 12.0), rows(40.0, -0.6, 6, np.inf),
+                    rows(40.0, -0.3, 3, 20.0)], ignore_index=True)
+    bins = Bins()
+    out = class_accel(df, bins)
+    mid, far, speed = 1, 2, int(bins.speed_bin(3.0))
+    assert out[0, mid, speed, 0] == pytest.approx(-1.5) and out[1, mid, speed, 0] == pytest.approx(-0.5)
+    assert out[0, far, speed, 0] == pytest.approx(-0.6)
+    assert out[1, far, speed, 0] == pytest.approx((3 * -0.3 + 6 * -0.6) / 9)  # (3 rows: both roles')

@@ -213,6 +213,7 @@ def test_one_decision_predicted_by_the_search_is_what_sumo_does(scenarios, net):
     # a table whose classes mean different things at different distances and speeds (what a learned one holds)
     by_speed = np.array([[-0.6, 0.0, 0.7], [-1.3, 0.05, 1.4], [-0.9, -0.1, 0.8]])
     class_accel = by_speed[None] * np.array([1.5, 1.0, 0.5])[:, None, None]  # (distance, speed, class)
+    class_accel = np.stack([class_accel, 0.5 * class_accel])  # (role, ...): leads, follows a car ahead
     policy = synthetic_policy(bins)
     model = PairModels.of([SearchModel(ConflictModel.from_scenario(sc), TableIndex.from_bins(bins),
                                        np.ascontiguousarray(policy.probs.transpose(1, 0, 2)), np.ones((bins.n_states, 3)),
@@ -231,7 +232,7 @@ def test_one_decision_predicted_by_the_search_is_what_sumo_does(scenarios, net):
             self.c = c
 
         def act(self, obs):
-            return float(class_accel[int(bins.distance_bin(obs.d_h_m)), int(bins.speed_bin(obs.v_h_mps)), self.c])
+            return float(class_accel[0, int(bins.distance_bin(obs.d_h_m)), int(bins.speed_bin(obs.v_h_mps)), self.c])
 
     for i, action in enumerate(SPEED_ACTIONS):
         for c in range(3):
@@ -246,3 +247,7 @@ def test_one_decision_predicted_by_the_search_is_what_sumo_does(scenarios, net):
     # the robot's actions are its vType's: +accel, 0, -decel over the period
     assert pred_vr[0, :, 0] - start.v_R_mps == pytest.approx(
         np.array([sc.ego.accel_mps2, 0.0, -sc.ego.decel_mps2]) * sc.step_length_s)
+    # a human that follows a car ahead moves by its role's accelerations (read at the decision, kept in the search)
+    follows = predict_motion(model.in_roles([1]), start.d_H_m, start.d_R_m, start.v_H_mps, start.v_R_mps, spd)[2]
+    assert follows[0, :, 0] - start.v_H_mps == pytest.approx(class_accel[1, 2, 1] * sc.step_length_s)
+    assert model.in_roles([0]) is model

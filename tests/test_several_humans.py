@@ -270,3 +270,24 @@ def test_a_human_never_drives_into_the_ego_that_merged_ahead_of_it(human, sim):
         assert ep.outcome == "timeout" and tr["ego_speed_mps"].iloc[-1] == 0.0, (human, seed, ep.outcome)
         assert tr["d_R_m"].iloc[-1] < 0 and not tr["collision"].any()
         assert ((behind["d_H_m"] - behind["d_R_m"] - sc.ego.length_m) > 0.5).all()  # bumper gap [m]
+
+
+def test_the_gap_to_the_car_a_human_follows_is_in_the_trace_and_its_demonstration_rows(platoon, sim):
+    """``<role>_leader_gap_m``: the first human of a platoon follows no one (inf); the second, on the first's lane,
+    follows it at the bumper-to-bumper gap (the positions' difference less the leader's length);
+    a demonstration row's ``leader_gap_m`` is the trace's at its decision, by which a class's acceleration is
+    learned per role."""
+    from sumo_ipl.demos.collect import episode_rows
+
+    start = scenario.InitialState(40.0, 2.0, 20.0, 3.0, others=((32.0, 3.0), (60.0, 5.0), (75.0, 5.0), (90.0, 5.0)))
+    ep = cosim.run_episode(platoon, make_planner("yield"), make_human("constant"), initial=start, seed=1, sim=sim)
+    tr = ep.trace.iloc[:-1]  # (the last row applies nothing)
+    assert np.isinf(tr["human_leader_gap_m"]).all()
+    same = tr["human_lane"] == tr["human2_lane"]
+    assert same.sum() > 5
+    car = platoon.human
+    gap = tr["human_lane_pos_m"] - tr["human2_lane_pos_m"] - car.length_m
+    np.testing.assert_allclose(tr.loc[same, "human2_leader_gap_m"], gap[same], atol=1e-6)
+    rows = episode_rows(ep, platoon, 1)
+    at = ep.trace.set_index("step").loc[rows["decision"] * platoon.steps_per_decision, "human2_leader_gap_m"]
+    np.testing.assert_array_equal(rows["leader_gap_m"].to_numpy(), at.to_numpy())

@@ -38,10 +38,12 @@ class TraceRecorder:
         self._states: dict[str, list[CarState]] = {p: [] for p in self.cars}
         self._car_lists = list(self._states.values())  # ego first, then the humans, as ``cars``
         # one tuple per row: (decision, ego_lateral_m, collision, at_goal), the (d_H, d_R) of every human,
-        # and (action_R, a_R_mps2, the a_H of every human or None, whether each was held back or None)
+        # and (action_R, a_R_mps2, the a_H of every human or None, whether each was held back or None, the gap
+        # to the car ahead of each or None)
         self._flags: list[tuple[int, float, bool, bool]] = []
         self._distances: list[Sequence[tuple[float, float]]] = []
-        self._actions: list[tuple[str, float, Sequence[float] | None, Sequence[bool] | None]] = []
+        self._actions: list[tuple[str, float, Sequence[float] | None, Sequence[bool] | None,
+                                  Sequence[float] | None]] = []
         self._sparse: dict[str, dict[int, float]] = {}  # name -> {row: value}, in order of first appearance
         self._sparse_first_row: list[str] = []  # sparse columns on row 0: they come before the actions
         self.rows = 0
@@ -68,10 +70,11 @@ class TraceRecorder:
             col[row] = v
 
     def act(self, action: str, a_r_mps2: float, a_h_mps2: Sequence[float] | None = None,
-            held: Sequence[bool] | None = None) -> None:
+            held: Sequence[bool] | None = None, leader_gap_m: Sequence[float] | None = None) -> None:
         """End the row with the actions applied from its state (``a_h_mps2``: one per human; None: NaN;
-        ``held``: whether the car ahead held that human back on this step; None: no one was)."""
-        self._actions.append((action, a_r_mps2, a_h_mps2, held))
+        ``held``: whether the car ahead held that human back on this step; None: no one was;
+        ``leader_gap_m``: the bumper gap to the car ahead of each human it follows, inf for none; None: inf)."""
+        self._actions.append((action, a_r_mps2, a_h_mps2, held, leader_gap_m))
 
     def no_action(self) -> None:
         """End the last row of an episode: no action follows it (replaces one already recorded)."""
@@ -108,12 +111,15 @@ class TraceRecorder:
         late = [k for k in self._sparse if k not in self._sparse_first_row]
         for name in self._sparse_first_row:
             data[name] = self._filled(name)
-        actions, a_r, a_h, held = _transposed(self._actions, 4)
+        actions, a_r, a_h, held, gaps = _transposed(self._actions, 5)
         data["action_R"], data["a_R_mps2"] = list(actions), np.array(a_r, dtype=float)
         for i in range(self.n_humans):
             data[human_column("a_H_mps2", i)] = np.array([math.nan if a is None else a[i] for a in a_h], dtype=float)
         for i in range(self.n_humans):
             data[f"{human_role(i)}_held"] = np.array([h is not None and h[i] for h in held], dtype=bool)
+        for i in range(self.n_humans):
+            data[f"{human_role(i)}_leader_gap_m"] = np.array([math.inf if g is None else g[i] for g in gaps],
+                                                             dtype=float)
         for name in late:
             data[name] = self._filled(name)
         return data

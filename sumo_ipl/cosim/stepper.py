@@ -253,7 +253,8 @@ class EpisodeStepper:
             self.collided, self.collided_with = True, LANE_END  # (stopped there; the episode ends on this step)
         sim.set_accel(ego_id, a_r, dt)
         if self.human.external:
-            self.rec.act(self._action_name, a_r, *self._apply_humans())
+            self.rec.act(self._action_name, a_r, *self._apply_humans(),
+                         [math.inf if hl is None else hl[0] for hl in self.human_leaders])
         else:  # (SUMO drives the humans: a_H NaN)
             self.rec.act(self._action_name, a_r)
 

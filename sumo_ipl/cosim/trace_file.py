@@ -28,6 +28,7 @@ applied from that state to the next row; the last row, where the episode ended, 
 | ``collision_with`` | - | on the collision row, the car the ego touched, or ``lane_end``: the ego reached its lane's end faster than its emergencyDecel could stop it there; "" elsewhere |
 | ``collisions_other`` | - | contacts without the ego SUMO detected in the step that led to this row, ``collider>victim`` separated by ``;`` ("" when none) |
 | ``human_held`` | bool | the car ahead of the human held it back on the step from this row: the safe gap behind it (:func:`~sumo_ipl.world.state.follow_accel_cap_mps2`) left it slower than its own a_H would have, so its a_H is not its own answer to the ego (False when SUMO drives it) |
+| ``human_leader_gap_m`` | m | the bumper gap to the car ahead of the human that it follows on the step from this row (another human, background traffic, or the ego once past its point; within 50 m, `LEADER_LOOKAHEAD_M`): inf when none, or when SUMO drives the human (its demonstration rows' ``leader_gap_m``) |
 | ``human_left`` | bool | the human has left the network (only after passing its conflict): from then on its row keeps where it left, at rest, and its TMTC is inf |
 | ``plan_time_s`` | s | wall time of the planner's call (decision rows; NaN elsewhere) |
 | other columns | - | what the planner reported (belief, bonus, p_G, ...) on decision rows |
@@ -35,7 +36,7 @@ applied from that state to the next row; the last row, where the episode ended, 
 Further humans (``Scenario.others``) have the human's car columns under their role (``human2_x_m``,
 ...) and the per-human ones with the role as a suffix (``d_H_m_human2``, ``d_R_m_human2`` -- the ego's
 distance to that human's point --, ``intention_human2``, ``a_H_mps2_human2``, ``tmtc_s_human2``,
-``human2_held``, ``human2_left``, ``belief_conservative_human2``, ...; :func:`sumo_ipl.world.state.human_column`).
+``human2_held``, ``human2_leader_gap_m``, ``human2_left``, ``belief_conservative_human2``, ...; :func:`sumo_ipl.world.state.human_column`).
 
 ``plan_time_s`` is wall-clock time and differs from run to run; :func:`save` leaves it out unless
 asked (``timing=True``), so that the same seed gives a byte-identical file.

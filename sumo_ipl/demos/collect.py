@@ -36,7 +36,8 @@ def episode_rows(ep: cosim.Episode, scenario: Scenario, human: int = 0) -> pd.Da
     the period (trace column ``<role>_held`` on any of its steps).
 
     The accelerations are (v(t + period) - v(t)) / period; where the episode ended inside the last
-    period (the goal reached, a collision), over what remains of it (at least one SUMO step). A human
+    period (the goal reached, a collision), over what remains of it (at least one SUMO step);
+    ``leader_gap_m`` is the gap to the car ahead it followed at the decision (inf: none). A human
     that has passed its conflict may leave the network while the ego still waits for others of a stream;
     its trace row then rests where it left, so the rows end at its last step on the network.
     """
@@ -62,6 +63,7 @@ def episode_rows(ep: cosim.Episode, scenario: Scenario, human: int = 0) -> pd.Da
         "a_H_mps2": (nxt[v_h].to_numpy(float) - now[v_h].to_numpy(float)) / period,
         "action_R": now["action_R"].to_numpy(str),
         "human": role, "held": held[ends] > held[steps],
+        "leader_gap_m": now[f"{role}_leader_gap_m"].to_numpy(float),
     })
 
 

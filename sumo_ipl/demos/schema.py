@@ -24,7 +24,10 @@ interaction is one (``scenario``, ``episode``, ``human``) and the 80/20 split of
 per intention) keeps a run's humans of one intention together. The optional bool ``held`` (default
 False) marks a decision period in which the car ahead of that human held it back (the co-simulation's
 follow cap, trace column ``human_held``): its a_H is not the human's answer to the robot, so the row is
-kept for the history of the rows after it but is not a target of the human's model.
+kept for the history of the rows after it but is not a target of the human's model. The optional float
+``leader_gap_m`` (default inf) is the bumper gap [m] to the car ahead that the human followed at t (trace
+column ``human_leader_gap_m``; inf: none within ``LEADER_LOOKAHEAD_M``): whether it led or followed, its
+role, by which a class's acceleration is learned (:func:`led`).
 
 Other optional columns are kept but not used for training (e.g. ``setting``). Our synthetic participants
 also write ``a_H_intended_mps2`` (what the person meant to do at t, before its execution noise) and
@@ -36,6 +39,7 @@ model's log-loss (:mod:`sumo_ipl.demos.prediction`); recorded data need not have
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -50,7 +54,8 @@ COLUMNS: dict[str, str] = {  # name -> kind ("str", "int", "float")
     "a_R_mps2": "float", "a_H_mps2": "float", "action_R": "str",
 }
 #: Optional columns that training reads, and their default when a file has none.
-OPTIONAL: dict[str, tuple[str, object]] = {"human": ("str", "human"), "held": ("bool", False)}
+OPTIONAL: dict[str, tuple[str, object]] = {"human": ("str", "human"), "held": ("bool", False),
+                                           "leader_gap_m": ("gap", math.inf)}
 #: The columns that identify one interaction of one human with the robot.
 INTERACTION = ["scenario", "episode", "human"]
 STATE_COLUMNS = ("d_H_m", "d_R_m", "v_H_mps", "v_R_mps")  # the paper's x = (d_H, d_R, v_H, v_R)
@@ -117,6 +122,14 @@ def validate(df: pd.DataFrame, where: str = "demonstrations") -> pd.DataFrame:
                 raise InputError(f"{where}: column {col} must be True or False (first other at row {i}: "
                                  f"{out[col].iloc[i]!r}); fix it")
             out[col] = values.astype(bool)
+        elif kind == "gap":
+            num = pd.to_numeric(out[col], errors="coerce").astype(float)
+            bad = num.isna() | (num == -math.inf)
+            if bad.any():
+                i = int(np.flatnonzero(bad.to_numpy())[0])
+                raise InputError(f"{where}: column {col} has {int(bad.sum())} empty, NaN or non-numeric value(s) "
+                                 f"(first at row {i}: {out[col].iloc[i]!r}); write inf where no car was ahead")
+            out[col] = num
         elif out[col].isna().any():
             raise InputError(f"{where}: column {col} has empty value(s); name every row's car (e.g. human)")
         else:
@@ -145,6 +158,12 @@ def answers(df: pd.DataFrame) -> np.ndarray:
     """The rows whose a_H is the human's own (not ``held`` back by the car ahead of it): the targets of
     its model."""
     return ~df["held"].to_numpy(bool) if "held" in df.columns else np.ones(len(df), dtype=bool)
+
+
+def led(df: pd.DataFrame) -> np.ndarray:
+    """The rows in which the human followed a car ahead (a finite ``leader_gap_m``): the role ``led`` of
+    :func:`sumo_ipl.intention.tables.role_index`."""
+    return np.isfinite(df["leader_gap_m"].to_numpy(float)) if "leader_gap_m" in df.columns else np.zeros(len(df), bool)
 
 
 def history_columns(k: int) -> list[str]:

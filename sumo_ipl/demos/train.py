@@ -27,7 +27,7 @@ from ..world.state import INTENTIONS, RobotAction
 from . import cells, schema
 from .persistence import fit_correlation, fit_gp_correlation
 from ..intention.gp import HumanGP, save_gp
-from ..intention.tables import PolicyTable, SafeTable, class_probs, is_past, model_paths, save_policy, save_safe
+from ..intention.tables import ROLES, PolicyTable, SafeTable, class_probs, is_past, model_paths, save_policy, save_safe
 
 #: Floor of the past table's std [m/s^2] (the GP's noise floor, gp.py).
 PAST_STD_FLOOR_MPS2 = 0.5
@@ -157,27 +157,31 @@ def past_table(df: pd.DataFrame, bins: Bins) -> tuple[np.ndarray, np.ndarray]:
 
 
 def class_accel(df: pd.DataFrame, bins: Bins) -> np.ndarray:
-    """What each acceleration class means [m/s^2], by the human's distance and speed bins: the mean a_H of
-    the rows (of the training interactions, on the approach, the human's own answers, both intentions
-    pooled) in that class and bins (:mod:`sumo_ipl.intention.tables`). A (bins, class) with fewer than 5
-    rows takes the class's mean at that speed bin over all distances, then over everything; a class with
-    none, its bin's representative point (:func:`cells.bin_points`). Shape (n_distance, n_speed, n_accel)."""
+    """What each acceleration class means [m/s^2], by the human's role (:data:`~sumo_ipl.intention.tables.ROLES`:
+    it leads or follows a car, ``schema.led``) and its distance and speed bins: the mean a_H of the rows (of
+    the training interactions, on the approach, the human's own answers, both intentions pooled) in that
+    class, role and bins (:mod:`sumo_ipl.intention.tables`). A (role, bins, class) with fewer than 5 rows takes
+    the mean of both roles at those bins; a (bins, class) with fewer than 5 rows, the class's mean at that
+    speed bin over all distances, then over everything; a class with none, its bin's representative point
+    (:func:`cells.bin_points`). Shape (n_roles, n_distance, n_speed, n_accel)."""
     rows = df[~is_past(df["d_H_m"].to_numpy(float), df["d_R_m"].to_numpy(float)) & schema.answers(df)]
     a = rows["a_H_mps2"].to_numpy(float)
     d, v = bins.distance_bin(rows["d_H_m"].to_numpy(float)), bins.speed_bin(rows["v_H_mps"].to_numpy(float))
-    c = bins.accel_bin(a)
+    c, role = bins.accel_bin(a), schema.led(rows).astype(np.int64)
     fallback = cells.bin_points(np.array([]), bins.accel_mps2, lower_open=True)
 
     def mean(pick: np.ndarray, otherwise: float) -> float:
         return float(a[pick].mean()) if pick.sum() >= 5 else otherwise
 
-    out = np.empty((bins.n_distance, bins.n_speed, bins.n_accel))
+    out = np.empty((len(ROLES), bins.n_distance, bins.n_speed, bins.n_accel))
     for j in range(bins.n_accel):
         pooled = mean(c == j, float(fallback[j]))
         for i in range(bins.n_speed):
             at_speed = mean((c == j) & (v == i), pooled)
             for k in range(bins.n_distance):
-                out[k, i, j] = mean((c == j) & (v == i) & (d == k), at_speed)
+                both = mean((c == j) & (v == i) & (d == k), at_speed)
+                for r in range(len(ROLES)):
+                    out[r, k, i, j] = mean((c == j) & (v == i) & (d == k) & (role == r), both)
     return out
 
 

@@ -146,7 +146,8 @@ class _LearnedHuman(HumanDriver):
 class TableHuman(_LearnedHuman):
     """Drives by the policy table as the planner models it: at each decision a class with the table's
     probabilities for its intention and cell (the past table once a car is past the point), and the
-    acceleration that class means at its distance and speed bins (``class_accel_mps2``), so that it does
+    acceleration that class means in its role and at its distance and speed bins (``class_accel_mps2``; the role:
+    whether it follows a car ahead, ``Observation.human_leader_gap_m``), so that it does
     exactly what the planner's search predicts (issue 17). The class is drawn by inverse CDF from the AR(1)
     draw z_t, u = Phi(z_t): each decision has the table's class distribution, and a cautious or bold streak
     lasts a few seconds. ``noise="aleatoric"`` instead draws a_H ~ N(mean[theta, cell], s^2) with the GP's noise std
@@ -168,7 +169,7 @@ class TableHuman(_LearnedHuman):
                                               bins.padded_history(obs.history)))]
         u = 0.5 * math.erfc(-self.z / math.sqrt(2.0))  # Phi(z)
         c = min(int(np.searchsorted(np.cumsum(p), u, side="right")), len(p) - 1)
-        return float(t.class_accel(obs.d_h_m, obs.v_h_mps)[c])
+        return float(t.class_accel(obs.d_h_m, obs.v_h_mps, obs.human_leader_gap_m)[c])
 
     def _load(self, scenario, intention) -> dict:
         self.table = policy_for(scenario, self.models_dir)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .bins import Bins
-from .tables import PolicyTable, SafeTable, class_probs
+from .tables import ROLES, PolicyTable, SafeTable, class_probs
 from ..world.state import INTENTIONS, LANE_SWITCH_ACTIONS, SPEED_ACTIONS, RobotAction
 
 BRAKE_MPS2 = -1.5
@@ -36,9 +36,9 @@ def synthetic_policy(bins: Bins = Bins(), brake_mps2: float = BRAKE_MPS2, spread
 
 
 def synthetic_class_accel(bins: Bins = Bins(), brake_mps2: float = BRAKE_MPS2) -> np.ndarray:
-    """What each class means for the synthetic humans, at every speed: they brake at ``brake_mps2``;
-    "accelerate" (which they never choose) is taken as +1 m/s^2."""
-    return np.tile([brake_mps2, 0.0, 1.0], (bins.n_distance, bins.n_speed, 1))
+    """What each class means for the synthetic humans, in either role and at every speed: they brake at
+    ``brake_mps2``; "accelerate" (which they never choose) is taken as +1 m/s^2."""
+    return np.tile([brake_mps2, 0.0, 1.0], (len(ROLES), bins.n_distance, bins.n_speed, 1))
 
 
 def synthetic_safe(bins: Bins = Bins(), lane_switch: bool = False, n_demo: float = 50.0) -> SafeTable:

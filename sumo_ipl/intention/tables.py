@@ -13,15 +13,20 @@ the intention no longer shows, so those states have their own small table, poole
 intentions and indexed by the human's speed bin only: ``past_mean_mps2``, ``past_std_mps2`` and
 ``past_probs`` (the 3^8 layout of the approach is kept; "past" never shares the "near" cells).
 
-What a class means in m/s^2 (``class_accel_mps2``, by the human's distance and speed bins): the mean
-realised a_H of the training demonstrations that fall in each class, both intentions pooled. By distance
+What a class means in m/s^2 (``class_accel_mps2``, by the human's role and its distance and speed bins): the
+mean realised a_H of the training demonstrations that fall in each class, both intentions pooled. By distance
 too, because a class means different things at different distances: 20 m from the point a yielding human
 brakes hard, far back in a stream a "decelerate" is a cruising car's wobble (pooled over the distances,
-the streams' decelerate meant -0.6 m/s^2, too little to yield with). The planner's search moves
+the streams' decelerate meant -0.6 m/s^2, too little to yield with). By role (:data:`ROLES`: the human
+leads, no car ahead of it within ``LEADER_LOOKAHEAD_M``, or follows one), because a stream's first human
+answers a claim with its own brakes and its followers, nine rows in ten, with a car's gap ahead of them
+(in the shipped streams' demonstrations a decelerate right after a claim meant -1.2 to -1.5 m/s^2 for the
+first human and -0.4 to -0.6 for the others; format 5). The planner's search moves
 a predicted human by these (:mod:`sumo_ipl.planners.search`), so a predicted "decelerate" slows the car
 as the demonstrated humans slowed, not at a fixed rate. Pooled over the intentions, because the intention
 shows in *which* class a human chooses (``probs``); pooling keeps each predicted human's motion a function
-of its own class sequence, which the search's factored tree needs (see there).
+of its own class sequence, which the search's factored tree needs (see there); the role is read once per
+decision (the human's leader then), so it is fixed in a pair's whole search and keeps the tree factored too.
 
 Safe-probability table (section 4.3): p_G(x, a_R) = (alpha + n) / (alpha + beta + n) with the
 Beta prior alpha = 0.05, beta = 5 in every cell and n the count of (state cell, a_R) in the expert
@@ -45,7 +50,10 @@ from ..files import atomic_text, atomic_write, check_input
 from .table_format import parse_meta
 from ..world.state import INTENTIONS, RobotAction
 
-FORMAT_VERSION = 4  # 3: class_accel_mps2; 4: by distance and speed bin
+FORMAT_VERSION = 5  # 3: class_accel_mps2; 4: by distance and speed bin; 5: by role too
+#: The roles of a human by which a class's acceleration is learned: no car ahead of it that it follows
+#: (within ``LEADER_LOOKAHEAD_M``), or one (:func:`role_index`)
+ROLES = ("leads", "follows")
 PRIOR_ALPHA = 0.05
 PRIOR_BETA = 5.0
 
@@ -53,6 +61,12 @@ PRIOR_BETA = 5.0
 def is_past(d_h_m, d_r_m):
     """Is either front bumper past the colliding point (the interaction over)? Vectorised."""
     return (np.asarray(d_h_m) < 0) | (np.asarray(d_r_m) < 0)
+
+
+def role_index(leader_gap_m):
+    """The human's role (index into :data:`ROLES`) from the bumper gap to the car ahead that it follows (inf:
+    none): 0 leads, 1 follows. Vectorised."""
+    return np.isfinite(np.asarray(leader_gap_m, dtype=float)).astype(np.int64)
 
 
 def class_probs(mean_mps2: np.ndarray, std_mps2: np.ndarray, bins: Bins) -> np.ndarray:
@@ -79,8 +93,8 @@ class PolicyTable:
     past_std_mps2: np.ndarray  # (n_speed,)
     past_probs: np.ndarray  # (n_speed, n_accel_bins)
     meta: dict = field(default_factory=dict)
-    #: (n_distance, n_speed, n_accel_bins): the mean a_H [m/s^2] of each class by the human's distance and
-    #: speed bins (module docstring)
+    #: (n_roles, n_distance, n_speed, n_accel_bins): the mean a_H [m/s^2] of each class by the human's role
+    #: (:data:`ROLES`) and distance and speed bins (module docstring)
     class_accel_mps2: np.ndarray = field(kw_only=True)
 
     def __post_init__(self):
@@ -88,7 +102,7 @@ class PolicyTable:
         n_d = self.bins.n_distance
         for name, shape in (("mean_mps2", (n_i, n_c)), ("std_mps2", (n_i, n_c)), ("probs", (n_i, n_c, n_a)),
                             ("past_mean_mps2", (n_v,)), ("past_std_mps2", (n_v,)), ("past_probs", (n_v, n_a)),
-                            ("class_accel_mps2", (n_d, n_v, n_a))):
+                            ("class_accel_mps2", (len(ROLES), n_d, n_v, n_a))):
             arr = getattr(self, name)
             if arr.shape != shape:
                 raise ModelError(f"policy table {name} has shape {arr.shape}, expected {shape} for its bins; retrain")
@@ -102,16 +116,18 @@ class PolicyTable:
 
     @property
     def expected_mps2(self) -> np.ndarray:
-        """(n_intentions, n_cells): the mean a_H [m/s^2] the table's class probabilities imply, each class
-        meaning ``class_accel_mps2`` at the cell's human distance and speed bins (what the planner and the
-        table human use; ``mean_mps2`` is the GP's, the prior of the probabilities)."""
+        """(n_intentions, n_cells): the mean a_H [m/s^2] the table's class probabilities imply for a human that
+        leads, each class meaning ``class_accel_mps2`` at the cell's human distance and speed bins (what the
+        planner and the table human use; ``mean_mps2`` is the GP's, the prior of the probabilities)."""
         cell = np.unravel_index(np.arange(self.bins.n_cells), self.bins.cell_shape)
-        return np.sum(self.probs * self.class_accel_mps2[cell[0], cell[2]][None], axis=-1)
+        return np.sum(self.probs * self.class_accel_mps2[0, cell[0], cell[2]][None], axis=-1)
 
-    def class_accel(self, d_h_m, v_h_mps) -> np.ndarray:
-        """What each class means [m/s^2] at the human's distance ``d_h_m`` and speed ``v_h_mps`` (their bins;
-        past the point, d < 0, is the "near" bin): shape (..., n_accel)."""
-        return self.class_accel_mps2[self.bins.distance_bin(d_h_m), self.bins.speed_bin(v_h_mps)]
+    def class_accel(self, d_h_m, v_h_mps, leader_gap_m=np.inf) -> np.ndarray:
+        """What each class means [m/s^2] for a human at distance ``d_h_m`` and speed ``v_h_mps`` (their bins;
+        past the point, d < 0, is the "near" bin) with the car it follows ``leader_gap_m`` ahead (inf: none;
+        :func:`role_index`): shape (..., n_accel)."""
+        return self.class_accel_mps2[role_index(leader_gap_m), self.bins.distance_bin(d_h_m),
+                                     self.bins.speed_bin(v_h_mps)]
 
     def gaussian(self, intention_index: int, d_h_m: float, d_r_m: float, v_h_mps: float, v_r_mps: float,
                  history_flat) -> tuple[float, float]:

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, ModelError, SimulationError
-from ..intention.tables import PolicyTable, SafeTable, cached, is_past, load_policy, load_safe, model_paths
+from ..intention.tables import PolicyTable, SafeTable, cached, is_past, load_policy, load_safe, model_paths, role_index
 from ..world.scenario import Scenario
 from ..world.state import (SPEED_ACTIONS, SWITCH_CLAIM_MPS2, Observation, RobotAction, follow_accel_cap_mps2,
                            human_column)
@@ -284,10 +284,12 @@ class IntentionPlanner(Planner):
         return self._batches[idx]
 
     def _search(self, obs: Observation, idx: tuple[int, ...]):
-        """One :func:`~.search.search` of the pairs ``idx`` (one batch) at ``obs``."""
+        """One :func:`~.search.search` of the pairs ``idx`` (one batch) at ``obs``, each human in its role now
+        (whether it follows a car ahead: what its predicted classes mean, :meth:`PairModels.in_roles`)."""
         views = [obs.pairs[i] for i in idx]
         hs = [self.humans_[i] for i in idx]
-        return search(self._batch(idx), np.array([h.belief.probs for h in hs]),
+        model = self._batch(idx).in_roles(role_index([o.human_leader_gap_m for o in views]))
+        return search(model, np.array([h.belief.probs for h in hs]),
                       [o.d_h_m for o in views], [o.d_r_m for o in views], [o.v_h_mps for o in views],
                       [o.v_r_mps for o in views],
                       [h.index.history_parts(h.policy.bins.padded_history(o.history)) for h, o in zip(hs, views)],

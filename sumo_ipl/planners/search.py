@@ -32,10 +32,11 @@ as the leaf estimate values one), not at the end of its level.
 The model's physics is the simulated cars'. The robot's accelerate / keep / decelerate are its vType's
 +accel / 0 / -decel (:meth:`sumo_ipl.world.state.RobotAction.accel_mps2`, held through the same Euler update
 the co-simulation hands to SUMO). A predicted human class moves the human by what that class meant in the
-demonstrations at the human's current distance and speed bins (the policy table's ``class_accel_mps2``), so its
-predicted braking is as hard as the demonstrated humans' braking, not a fixed rate; it depends on the
-human's own state only, which keeps the tree factored (robot states x human states). A test runs one
-decision in SUMO with the human doing what the model predicts and compares both cars' positions and
+demonstrations in the human's role (it leads, or follows a car ahead: read once per decision, fixed in the
+search, :meth:`PairModels.in_roles`) and at its current distance and speed bins (the policy table's
+``class_accel_mps2``), so its predicted braking is as hard as the demonstrated humans' braking, not a fixed
+rate; it depends on the human's own state only, which keeps the tree factored (robot states x human states).
+A test runs one decision in SUMO with the human doing what the model predicts and compares both cars' positions and
 speeds with the prediction (``tests/test_planning_model.py``).
 
 Several (ego, human) pairs of one conflict kind are searched in one call (:class:`PairModels`):
@@ -59,7 +60,7 @@ budget is the fixed tree shape, not wall-clock time.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
@@ -188,7 +189,8 @@ class SearchModel:
     probs: np.ndarray  # (n_cells, n_intentions, 3)
     guide_speed: np.ndarray  # (n_states, 3): p_G of the speed actions (ones for IPL)
     past_probs: np.ndarray  # (n_speed, 3): a car past the point, by the human's speed bin (both intentions)
-    class_accel: np.ndarray  # (n_distance, n_speed, 3): a predicted class's acceleration [m/s^2], by the human's bins
+    class_accel: np.ndarray  # (n_roles, n_distance, n_speed, 3): a predicted class's acceleration [m/s^2], by the
+    # human's role and bins
     reward: Reward
     config: SearchConfig
     beta: float
@@ -222,7 +224,8 @@ class PairModels:
     (P, 1, 1), against (pair, robot node, human node) arrays and (step, pair, robot, human) ones). Pairs may have different tables with the same bins: each distinct table is stored once,
     stacked, and a pair reads its own through ``state_offset`` (its table's first state, added to the
     human's part of every state code; a cell code is state * n_hist + history, so the same offset
-    times n_hist addresses its cells) and ``speed_offset`` (its past table's first row).
+    times n_hist addresses its cells) and ``speed_offset`` (its past table's first row); ``accel_offset`` is
+    the first row of its table's class accelerations in the pair's role (:meth:`in_roles`; 0, leads, as built).
     """
 
     cm: ConflictModel
@@ -231,9 +234,10 @@ class PairModels:
     probs: np.ndarray  # (n_intentions, n_tables * n_cells, 3): intention first, each plane contiguous
     guide_speed: np.ndarray  # (n_tables * n_states, 3)
     past_probs: np.ndarray  # (n_tables * n_speed, 3)
-    class_accel: np.ndarray  # (n_tables * n_distance * n_speed, 3)
+    class_accel: np.ndarray  # (n_tables * n_roles * n_distance * n_speed, 3)
     state_offset: np.ndarray  # (P, 1) int
     speed_offset: np.ndarray  # (P, 1) int
+    accel_offset: np.ndarray  # (P, 1) int
     reward: Reward
     config: SearchConfig
     beta: float
@@ -268,12 +272,13 @@ class PairModels:
         which = np.array(which, dtype=np.int64)[:, None]
         n_states, n_speed = first.guide_speed.shape[0], first.past_probs.shape[0]
         n_dv = n_speed * first.index.n_d
+        n_roles = first.class_accel.shape[0]
         cms = [m.cm for m in models]
         out = cls(ConflictModel.stack(cms, 1), ConflictModel.stack(cms, 3),
                   first.index, np.ascontiguousarray(np.concatenate([m.probs for m in tables]).transpose(1, 0, 2)),
                   np.concatenate([m.guide_speed for m in tables]), np.concatenate([m.past_probs for m in tables]),
-                  np.concatenate([np.reshape(m.class_accel, (n_dv, 3)) for m in tables]), which * n_states,
-                  which * n_speed, first.reward, first.config, first.beta,
+                  np.concatenate([np.reshape(m.class_accel, (n_roles * n_dv, 3)) for m in tables]), which * n_states,
+                  which * n_speed, which * (n_roles * n_dv), first.reward, first.config, first.beta,
                   np.concatenate([_guide_switch(m) for m in tables]))
         for k in range(len(first.config.level_decisions)):  # 3^k robot states per pair; 3^k human ones while it
             # branches, then as many as at the last level that did
@@ -294,14 +299,23 @@ class PairModels:
             self._rows[key] = (a, brakes, v_max)
         return self._rows[key]
 
+    def in_roles(self, roles) -> "PairModels":
+        """These pairs with each human in its role (P,) (:data:`~sumo_ipl.intention.tables.ROLES` index: 0
+        leads, 1 follows a car ahead), which moves its predicted classes by that role's accelerations; the
+        same object when nothing changes."""
+        n_dv = self.index.n_d * self.index.n_v
+        n_roles = self.class_accel.shape[0] // (self.n_tables * n_dv)
+        offset = (self.speed_offset // self.index.n_v * n_roles + np.asarray(roles, np.int64).reshape(-1, 1)) * n_dv
+        return self if np.array_equal(offset, self.accel_offset) else replace(self, accel_offset=offset)
+
     def human_accel(self, dh: np.ndarray, vh: np.ndarray, bins=None) -> np.ndarray:
         """The predicted human's acceleration per class (P * n_h, 3) [m/s^2] at distances ``dh`` and speeds
         ``vh`` (P, n_h): what each class means at the distance and speed bins of each human state, in each
-        pair's own table (its rows start at ``speed_offset * n_d``: n_d rows of n_v per table)."""
+        pair's own table and role (its rows start at ``accel_offset``: n_d rows of n_v)."""
         ix = self.index
         b_d, b_v = ix.bins_of(dh, vh) if bins is None else bins
         row = b_d * ix.n_v + b_v
-        return self.class_accel[(row + self.speed_offset * ix.n_d).reshape(-1)]
+        return self.class_accel[(row + self.accel_offset).reshape(-1)]
 
 
 @dataclass(frozen=True)
