@@ -63,13 +63,14 @@ def test_one_human_is_the_n_equals_one_case(one, name):
 
 
 def test_a_second_human_in_the_way_stops_a_go_the_first_allows(one):
-    """Alone with a far human the ego goes; a second human about to reach the point holds it back (the ego
-    keeps or brakes; at 4 m/s 15 m before the point it can still stop after keeping for a decision)."""
+    """Alone with a far human the ego goes; a second human about to reach the point, too near to stop before
+    it, holds it back: at 7 m/s 8 m before the point the ego can stop now, not after a decision of keeping or
+    accelerating, so it brakes."""
     sc2 = with_humans(one, 2)
-    free = view(one, 60.0, 15.0, 4.0, 4.0)  # the first human far away: going is safe
+    free = view(one, 60.0, 8.0, 4.0, 7.0)  # the first human far away: going is safe
     assert make(one, "myopic").plan(free).action is RobotAction.ACCELERATE
-    blocked = view(one, 60.0, 15.0, 4.0, 4.0, others=[view(one, 12.0, 15.0, 5.0, 4.0)])  # it arrives first
-    assert make(sc2, "myopic").plan(blocked).action is not RobotAction.ACCELERATE
+    blocked = view(one, 60.0, 8.0, 4.0, 7.0, others=[view(one, 4.0, 8.0, 6.0, 7.0)])  # it arrives first
+    assert make(sc2, "myopic").plan(blocked).action is RobotAction.DECELERATE
 
 
 def test_each_belief_moves_towards_its_own_human(one):

@@ -47,8 +47,11 @@ def test_registered_and_constructible_without_arguments():
     assert make_planner("myopic").beta == 0.0 and not make_planner("ipl").guided
 
 
-# Safe states (robot slow or far): IPL accelerates to see how the human reacts; myopic holds back.
-@pytest.mark.parametrize("net, state", [("intersection", (20.0, 32.0, 5.0, 3.0)),
+# Safe states (robot slow or far): IPL accelerates to see how the human reacts; myopic holds back. (Since the
+# human holds its last class below the human levels, a yielding human's answer goes on in the model and myopic
+# itself claims in most safe intersection states: 3 of 150 on a grid, 18 of 150 with the keep class. A nearer
+# human is one where only the bonus makes the claim worth it.)
+@pytest.mark.parametrize("net, state", [("intersection", (12.0, 24.0, 5.0, 3.0)),
                                         ("lane_switch", (52.0, 48.0, 5.0, 2.0))])
 def test_in_a_safe_state_ipl_explores_where_myopic_waits(scenarios, net, state):
     sc = scenarios[net]
@@ -85,7 +88,7 @@ def test_p_g_is_credited_to_the_probe_that_creates_the_information(scenarios):
     n = np.full((policy.bins.n_states, 3), 50.0)
     n[:, 0] = 0.0  # accelerate never demonstrated
     safe = SafeTable(policy.bins, ("accelerate", "keep", "decelerate"), n)
-    o = obs(sc, 20.0, 32.0, 5.0, 3.0)
+    o = obs(sc, 12.0, 24.0, 5.0, 3.0)  # a near human: the claim is worth it only for its information (above)
     plans = {}
     for name, guided in (("ipl", False), ("ipl-g", True)):
         p = IntentionPlanner(policy=policy, safe=safe, beta=1.0, guided=guided, name=name)
@@ -163,10 +166,11 @@ def test_the_bonus_levels_bound_the_objective_not_the_search(scenarios, net):
 
 
 @pytest.mark.parametrize("net", ["intersection", "lane_merge", "lane_switch"])
-def test_below_the_human_levels_the_human_keeps_its_speed_class(scenarios, net, monkeypatch):
-    """``SearchConfig.human_levels``: below its levels the tree is the full tree in which the human's keep class
-    has probability 1 (its motion the keep class's demonstrated acceleration, the bonus still what its action
-    in each cell would reveal), exactly; and no level branching on the human is the full tree itself."""
+def test_below_the_human_levels_the_human_holds_its_last_class(scenarios, net, monkeypatch):
+    """``SearchConfig.human_levels``: below its levels the tree is the full tree in which each human state's
+    last class (the one it took at the last level that branched) has probability 1 (its motion that class's
+    demonstrated acceleration, the bonus still what its action in each cell would reveal), exactly; and no
+    level branching on the human is the full tree itself."""
     from sumo_ipl.planners import search
     from sumo_ipl.planners.search import SearchConfig
 
@@ -183,7 +187,9 @@ def test_below_the_human_levels_the_human_keeps_its_speed_class(scenarios, net, 
     def keep_only(model, values, s_r, rp, s_h, hp, dr, dh, vh, bonus=False, *_):
         mix, r_b = cells(model, values, s_r, rp, s_h, hp, dr, dh, vh, bonus)  # (the full tree: the human branches)
         if s_r.shape[1] >= 9 and s_h.shape[1] == s_r.shape[1]:  # levels 2 and 3 of the full tree (not the switch's)
-            mix = np.broadcast_to(np.array([0.0, 1.0, 0.0]), mix.shape)
+            # a human state's index among its parent's three is the class it took last (children are parent * 3 + c)
+            last = np.eye(3)[np.arange(s_h.shape[1]) % 3]  # (n_h, 3)
+            mix = np.broadcast_to(last[None, None], mix.shape)
         return mix, r_b
 
     monkeypatch.setattr(search, "_cells", keep_only)

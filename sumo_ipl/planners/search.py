@@ -19,11 +19,12 @@ The tree is expanded level by level as whole numpy arrays (measured cheaper than
 robot's 3 speed actions x the human's 3 acceleration classes for every node of the level before, each
 held for ``m`` decisions (``level_decisions``; m = 1 is one decision). Below the first
 ``SearchConfig.human_levels`` levels (default: five one-decision levels, the first three branching on the human)
-the human is not branched: it keeps its speed class -- its "keep" class's demonstrated motion, where the leaf
-estimate holds it at constant speed -- while the robot's actions still branch, so those levels cost 3, not 9,
-times their parents' nodes; the human's answers to the robot's first actions are branched, and the deeper
-levels plan the robot's own continuation (eval/bench_planner.py: more agreement with a full seven-level tree
-than four full levels, at 1.1-1.2 times their time; docs/benchmarks.md). Robot and human motion are
+the human is not branched: each human state holds the class it took last (its demonstrated motion at the
+state's bins; a demonstrated human's class a decision later is the same in about two rows in three, keep in
+one in four: eval/class_persistence.py), where the leaf estimate holds it at constant speed, while the
+robot's actions still branch, so those levels cost 3, not 9, times their parents' nodes; the human's answers
+to the robot's first actions are branched and go on, and the deeper levels plan the robot's own continuation
+(docs/benchmarks.md, "Five levels, the human branching in three"). Robot and human motion are
 integrated separately (each depends only on its own action) with the SUMO update rule, then combined for
 the collision check at every SUMO step. Terminal children (goal, collision) are dropped from the next
 level; a child that reaches the goal is worth its arrival at that SUMO step (:func:`~.model.value_of_arrival`,
@@ -77,13 +78,12 @@ class SearchConfig:
     """The fixed search budget and the planner's discount."""
 
     level_decisions: tuple[int, ...] = (1, 1, 1, 1, 1)
-    #: How many levels (from the root) branch on the human's class (None: every level). Below them the human
-    #: keeps its speed -- it moves by what its "keep" class meant in the demonstrations, as the leaf estimate
-    #: holds it at constant speed -- and only the robot's actions branch: such a level has 3 times its parent's
-    #: nodes instead of 9 times. The human's answers to the robot show in the first levels (its answer to the root's
-    #: action comes at the next decision); deeper, the tree plans the robot's own continuation. Measured with
-    #: eval/bench_planner.py against a full seven-level tree: five levels of which three branch on the human
-    #: agree with it more often than four full levels, at 1.1-1.2 times their time (docs/benchmarks.md).
+    #: How many levels (from the root) branch on the human's class (None: every level). Below them each human
+    #: state holds the class it took last -- it moves by what that class meant in the demonstrations at its
+    #: bins -- and only the robot's actions branch: such a level has 3 times its parent's nodes instead of 9
+    #: times. The human's answers to the robot show in the first levels (its answer to the root's action comes
+    #: at the next decision) and go on below them; deeper, the tree plans the robot's own continuation
+    #: (docs/benchmarks.md, "Five levels, the human branching in three").
     human_levels: int | None = 3
     gamma: float = 0.95
     likelihood_floor: float = LIKELIHOOD_FLOOR
@@ -346,7 +346,7 @@ def _per_row(joint: np.ndarray) -> np.ndarray:
 def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None, human_branches: bool = True, human_bins=None):
     """Speeds and distances to the point of both cars over a level, time-major: robot (steps, P, n_r, 3) and
     human (steps, P, n_h, b), after each SUMO step: the robot's 3 speed actions and the human's 3 classes (b =
-    3), or its keep class alone where it does not branch (b = 1, :attr:`SearchConfig.human_levels`), integrated
+    3), or the class it took last alone where it does not branch (b = 1, :attr:`SearchConfig.human_levels`), integrated
     in one call (rows: the pairs' robot states, then their human states). ``leader`` = (the leader's distance
     to each pair's point (P, 1) [m] at the level's start, its speed): the robot keeps a gap behind it
     (integrated apart: the human has no leader here). ``human_bins``: the human states' bins, where known."""
@@ -354,8 +354,10 @@ def _motion(vr, dr, vh, dh, steps, model: PairModels, leader=None, human_branche
     a_r, brakes, v_max = model.motion_rows(n_r, n_h)
     a_h = model.human_accel(dh, vh, human_bins)
     b = 3 if human_branches else 1
-    if not human_branches:  # the keep class alone; its column thrice, so that one call integrates both cars
-        a_h = a_h[:, 1:2].repeat(3, axis=1)
+    if not human_branches:  # each state's last class (its index among its parent's three; keep before any
+        # branched), its column thrice, so that one call integrates both cars
+        last = np.arange(n_h) % 3 if n_h % 3 == 0 else np.ones(n_h, dtype=np.int64)
+        a_h = np.take_along_axis(a_h, np.tile(last, p)[:, None], axis=1).repeat(3, axis=1)
     dt = model.cm.dt_s
     if leader is not None:
         n, room = p * n_r, dr.reshape(-1, 1) if model.cm.kind == LANE_SWITCH else None
