@@ -90,16 +90,19 @@ def errors(df: pd.DataFrame, table, scenario: str, config: TrainConfig) -> list[
     return out
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def tasks(argv, description: str):
+    """``--data`` and ``--models`` from ``argv``; then (scenario, demonstrations, shipped policy table) per task."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--data", type=Path, default=ROOT / "data", help="folder of <scenario>.demos.parquet")
     ap.add_argument("--models", type=Path, default=ROOT / "models", help="folder of the trained models (their bins)")
     args = ap.parse_args(argv)
-    rows = []
     for sc in SCENARIOS:
-        df, _ = schema.read(args.data / f"{sc}.demos.parquet")
-        table = load_policy(model_paths(args.models, sc)[0])
-        rows += errors(df, table, sc, TrainConfig(bins=table.bins))
+        yield sc, schema.read(args.data / f"{sc}.demos.parquet")[0], load_policy(model_paths(args.models, sc)[0])
+
+
+def main(argv=None) -> int:
+    rows = [row for sc, df, table in tasks(argv, __doc__.splitlines()[0])
+            for row in errors(df, table, sc, TrainConfig(bins=table.bins))]
     frame = pd.DataFrame(rows)
     with pd.option_context("display.width", 200, "display.max_columns", 20):
         print(frame.round(3).to_string(index=False))

@@ -14,18 +14,17 @@ SUMO::
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from sumo_ipl.demos import schema
-from sumo_ipl.intention.tables import is_past, load_policy, model_paths
+from sumo_ipl.intention.tables import is_past
 
-ROOT = Path(__file__).resolve().parent.parent
-SCENARIOS = ("intersection", "lane_merge", "lane_switch", "intersection_platoon", "lane_merge_dense")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from class_magnitude import tasks  # noqa: E402  (the five tasks' demonstrations and tables, --data and --models)
+
 LAGS = (1, 2, 3)
 KEEP = 1  # the class index of keep (decelerate, keep, accelerate)
 
@@ -48,14 +47,7 @@ def persistence(df: pd.DataFrame, bins) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", type=Path, default=ROOT / "data", help="folder of <scenario>.demos.parquet")
-    ap.add_argument("--models", type=Path, default=ROOT / "models", help="folder of the trained models (their bins)")
-    args = ap.parse_args(argv)
-    rows = []
-    for sc in SCENARIOS:
-        df, _ = schema.read(args.data / f"{sc}.demos.parquet")
-        rows.append({"scenario": sc} | persistence(df, load_policy(model_paths(args.models, sc)[0]).bins))
+    rows = [{"scenario": sc} | persistence(df, table.bins) for sc, df, table in tasks(argv, __doc__.splitlines()[0])]
     frame = pd.DataFrame(rows)
     with pd.option_context("display.width", 250, "display.max_columns", 20):
         print(frame.round(2).to_string(index=False))
