@@ -62,7 +62,7 @@ def errors(df: pd.DataFrame, table, scenario: str, config: TrainConfig) -> list[
         for col in hist_cols[1::2]:  # the human's own classes, oldest first
             own = own * bins.n_accel + bins.accel_bin(d[col].to_numpy(float))
         cell = bins.cell(*(d[c].to_numpy(float) for c in schema.STATE_COLUMNS), d[hist_cols].to_numpy(float))
-        dv2 = dv * 2 + schema.led(d)  # (its role: leads 0, follows a car ahead 1)
+        dv2 = dv * 2 + schema.follows(d)  # (its role: leads 0, follows a car ahead 1)
         return {"bins": dv, "+ own history": dv * bins.n_accel ** k + own, "+ role": dv2, "cell": cell}
 
     sizes = {"bins": bins.n_distance * bins.n_speed, "+ own history": bins.n_distance * bins.n_speed * bins.n_accel ** k,

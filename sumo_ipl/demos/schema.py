@@ -27,7 +27,7 @@ follow cap, trace column ``human_held``): its a_H is not the human's answer to t
 kept for the history of the rows after it but is not a target of the human's model. The optional float
 ``leader_gap_m`` (default inf) is the bumper gap [m] to the car ahead that the human followed at t (trace
 column ``human_leader_gap_m``; inf: none within ``LEADER_LOOKAHEAD_M``): whether it led or followed, its
-role, by which a class's acceleration is learned (:func:`led`).
+role, by which a class's acceleration is learned (:func:`follows`).
 
 Other optional columns are kept but not used for training (e.g. ``setting``). Our synthetic participants
 also write ``a_H_intended_mps2`` (what the person meant to do at t, before its execution noise) and
@@ -160,8 +160,8 @@ def answers(df: pd.DataFrame) -> np.ndarray:
     return ~df["held"].to_numpy(bool) if "held" in df.columns else np.ones(len(df), dtype=bool)
 
 
-def led(df: pd.DataFrame) -> np.ndarray:
-    """The rows in which the human followed a car ahead (a finite ``leader_gap_m``): the role ``led`` of
+def follows(df: pd.DataFrame) -> np.ndarray:
+    """The rows in which the human followed a car ahead (a finite ``leader_gap_m``): the role "follows" of
     :func:`sumo_ipl.intention.tables.role_index`."""
     return np.isfinite(df["leader_gap_m"].to_numpy(float)) if "leader_gap_m" in df.columns else np.zeros(len(df), bool)
 

@@ -158,7 +158,7 @@ def past_table(df: pd.DataFrame, bins: Bins) -> tuple[np.ndarray, np.ndarray]:
 
 def class_accel(df: pd.DataFrame, bins: Bins) -> np.ndarray:
     """What each acceleration class means [m/s^2], by the human's role (:data:`~sumo_ipl.intention.tables.ROLES`:
-    it leads or follows a car, ``schema.led``) and its distance and speed bins: the mean a_H of the rows (of
+    it leads or follows a car, ``schema.follows``) and its distance and speed bins: the mean a_H of the rows (of
     the training interactions, on the approach, the human's own answers, both intentions pooled) in that
     class, role and bins (:mod:`sumo_ipl.intention.tables`). A (role, bins, class) with fewer than 5 rows takes
     the mean of both roles at those bins; a (bins, class) with fewer than 5 rows, the class's mean at that
@@ -167,7 +167,7 @@ def class_accel(df: pd.DataFrame, bins: Bins) -> np.ndarray:
     rows = df[~is_past(df["d_H_m"].to_numpy(float), df["d_R_m"].to_numpy(float)) & schema.answers(df)]
     a = rows["a_H_mps2"].to_numpy(float)
     d, v = bins.distance_bin(rows["d_H_m"].to_numpy(float)), bins.speed_bin(rows["v_H_mps"].to_numpy(float))
-    c, role = bins.accel_bin(a), schema.led(rows).astype(np.int64)
+    c, role = bins.accel_bin(a), schema.follows(rows).astype(np.int64)
     fallback = cells.bin_points(np.array([]), bins.accel_mps2, lower_open=True)
 
     def mean(pick: np.ndarray, otherwise: float) -> float:

@@ -18,10 +18,10 @@ mean realised a_H of the training demonstrations that fall in each class, both i
 too, because a class means different things at different distances: 20 m from the point a yielding human
 brakes hard, far back in a stream a "decelerate" is a cruising car's wobble (pooled over the distances,
 the streams' decelerate meant -0.6 m/s^2, too little to yield with). By role (:data:`ROLES`: the human
-leads, no car ahead of it within ``LEADER_LOOKAHEAD_M``, or follows one), because a stream's first human
-answers a claim with its own brakes and its followers, nine rows in ten, with a car's gap ahead of them
-(in the shipped streams' demonstrations a decelerate right after a claim meant -1.2 to -1.5 m/s^2 for the
-first human and -0.4 to -0.6 for the others; format 5). The planner's search moves
+leads, no car ahead of it within ``LEADER_LOOKAHEAD_M``, or follows one), because a stream's head answers a
+claim with its own brakes and its followers, eight rows in ten, with a car's gap ahead of them (in the shipped
+platoon's demonstrations a decelerate 5-20 m before the point at high speed means -1.52 m/s^2 for a human that
+leads and -0.43 for one that follows; format 5, docs/human_model.md). The planner's search moves
 a predicted human by these (:mod:`sumo_ipl.planners.search`), so a predicted "decelerate" slows the car
 as the demonstrated humans slowed, not at a fixed rate. Pooled over the intentions, because the intention
 shows in *which* class a human chooses (``probs``); pooling keeps each predicted human's motion a function
