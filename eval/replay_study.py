@@ -85,8 +85,12 @@ def cost(recs: list[dict]) -> np.ndarray:
 
 
 def same(a: dict, b: dict) -> bool:
-    """Did the episode come out as its record says, to the bit?"""
-    return (all(a.get(k) == b.get(k) for k in ("outcome", "t_goal_s", "min_tmtc_s"))
+    """Did the episode come out as its record says, to the bit? (A NaN, e.g. the T(goal) of a run that never
+    reached its goal, is the same as a NaN.)"""
+    def bits(x):
+        return "nan" if isinstance(x, float) and np.isnan(x) else x
+
+    return (all(bits(a.get(k)) == bits(b.get(k)) for k in ("outcome", "t_goal_s", "min_tmtc_s"))
             and list(a.get("other_intentions") or []) == list(b.get("other_intentions") or []))
 
 

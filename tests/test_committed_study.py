@@ -33,3 +33,13 @@ def test_the_replay_refuses_records_that_are_not_a_study_s(tmp_path):
     assert done.returncode == 2
     assert done.stderr.startswith("error: ") and "line 1 is not an episode record" in done.stderr
     assert "Traceback" not in done.stderr and done.stderr.count("\n") == 1
+
+def test_a_run_that_never_reached_its_goal_is_the_same_as_its_record():
+    """T(goal) of a collision or a timeout is NaN, and NaN != NaN: the replay's comparison must still call it the
+    same (it did not, and a study whose first run of a cell collided could not be replayed to the bit)."""
+    sys.path.insert(0, str(ROOT / "eval"))
+    from replay_study import same
+    rec = {"outcome": "collision", "t_goal_s": float("nan"), "min_tmtc_s": 0.0, "other_intentions": ["aggressive"]}
+    assert same(rec, dict(rec))
+    assert not same(rec, dict(rec, outcome="timeout"))
+    assert not same(rec, dict(rec, t_goal_s=5.0))
