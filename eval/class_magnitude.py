@@ -9,13 +9,10 @@ its a_H from that class's mean when the mean is taken per
 - ``bins``: the human's distance and speed bins, both roles pooled (what format 4 shipped),
 - ``+ own history``: those bins and the human's own classes of the last k decisions (still the human's states
   only, so the tree would stay factored),
-- ``+ role``: those bins and the human's role (it follows a car ahead: a finite ``leader_gap_m``, or it leads),
-  read at the decision and fixed for a pair's whole search, so the tree stays factored (the shipped grouping,
-  here without the shipped fallback to both roles' mean),
 - ``cell``: the whole policy-table cell, the robot's state and last actions too (a predicted human would then
   move by the robot's node: the tree would no longer factor),
 
-the last four means over the training split's rows (``sumo-ipl train``'s split), falling back to the shipped ones
+the last three means over the training split's rows (``sumo-ipl train``'s split), falling back to the shipped ones
 where they have fewer than 5 rows? Reported: the mean squared error [(m/s^2)^2] over the held-out rows on the
 approach, and over those right after a claim (the robot accelerated in the last decision but one, which the human
 has seen). A few seconds, no SUMO::
@@ -35,7 +32,7 @@ import pandas as pd
 from sumo_ipl.demos import schema
 from sumo_ipl.demos.prediction import held_out
 from sumo_ipl.demos.train import TrainConfig
-from sumo_ipl.intention.tables import is_past, load_policy, model_paths
+from sumo_ipl.intention.tables import ROLES, is_past, load_policy, model_paths
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ("intersection", "lane_merge", "lane_switch", "intersection_platoon", "lane_merge_dense")
@@ -62,25 +59,24 @@ def errors(df: pd.DataFrame, table, scenario: str, config: TrainConfig) -> list[
         for col in hist_cols[1::2]:  # the human's own classes, oldest first
             own = own * bins.n_accel + bins.accel_bin(d[col].to_numpy(float))
         cell = bins.cell(*(d[c].to_numpy(float) for c in schema.STATE_COLUMNS), d[hist_cols].to_numpy(float))
-        dv2 = dv * 2 + schema.follows(d)  # (its role: leads 0, follows a car ahead 1)
-        return {"bins": dv, "+ own history": dv * bins.n_accel ** k + own, "+ role": dv2, "cell": cell}
+        return {"bins": dv, "+ own history": dv * bins.n_accel ** k + own, "cell": cell}
 
     sizes = {"bins": bins.n_distance * bins.n_speed, "+ own history": bins.n_distance * bins.n_speed * bins.n_accel ** k,
-             "+ role": bins.n_distance * bins.n_speed * 2, "cell": bins.n_cells}
+             "cell": bins.n_cells}
     train = pd.concat([tr for tr, _ in split.values()])
     train = train[~is_past(train["d_H_m"].to_numpy(float), train["d_R_m"].to_numpy(float)) & schema.answers(train)]
     a = train["a_H_mps2"].to_numpy(float)
     cls = bins.accel_bin(a)
     means = {name: _group_means(key, cls, a, sizes[name], bins.n_accel) for name, key in keys(train).items()}
     # the shipped means, (role, distance bin * n_speed + speed bin, class)
-    shipped = table.class_accel_mps2.reshape(2, -1, bins.n_accel)
+    shipped = table.class_accel_mps2.reshape(len(ROLES), -1, bins.n_accel)
     out = []
     for intention, (_, test) in split.items():
         y = test["a_H_mps2"].to_numpy(float)
         c = bins.accel_bin(y)
         claim = test[hist_cols[-2]].to_numpy(float) > bins.accel_mps2[-1] if k else np.zeros(len(y), bool)
         tk = keys(test)
-        fallback = shipped[tk["+ role"] % 2, tk["bins"], c]
+        fallback = shipped[schema.follows(test).astype(np.int64), tk["bins"], c]  # (role: leads 0, follows 1)
         row = {"scenario": scenario, "intention": intention, "rows": len(y), "after a claim": int(claim.sum())}
         for name, (mean, count) in {"shipped": (None, None), **means}.items():
             pred = fallback if mean is None else np.where(count[tk[name], c] >= MIN_ROWS, mean[tk[name], c], fallback)
@@ -108,9 +104,8 @@ def main(argv=None) -> int:
         print(frame.round(3).to_string(index=False))
     mean = frame.mean(numeric_only=True)
     print(" ".join(f"{k.replace(' ', '_').replace(',', '')}_mse={mean[k]:.3f}"
-                   for k in ("shipped", "bins", "+ own history", "+ role", "cell", "shipped, after a claim",
-                             "bins, after a claim", "+ own history, after a claim", "+ role, after a claim",
-                             "cell, after a claim")))
+                   for k in ("shipped", "bins", "+ own history", "cell", "shipped, after a claim",
+                             "bins, after a claim", "+ own history, after a claim", "cell, after a claim")))
     return 0
 
 

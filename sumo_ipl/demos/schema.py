@@ -46,6 +46,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
+from ..intention.tables import ROLES, role_index
 from ..world.state import INTENTIONS, SWITCH_CLAIM_MPS2, RobotAction, switch_claims
 
 COLUMNS: dict[str, str] = {  # name -> kind ("str", "int", "float")
@@ -163,7 +164,9 @@ def answers(df: pd.DataFrame) -> np.ndarray:
 def follows(df: pd.DataFrame) -> np.ndarray:
     """The rows in which the human followed a car ahead (a finite ``leader_gap_m``): the role "follows" of
     :func:`sumo_ipl.intention.tables.role_index`."""
-    return np.isfinite(df["leader_gap_m"].to_numpy(float)) if "leader_gap_m" in df.columns else np.zeros(len(df), bool)
+    if "leader_gap_m" not in df.columns:
+        return np.zeros(len(df), dtype=bool)
+    return role_index(df["leader_gap_m"].to_numpy(float)) == ROLES.index("follows")
 
 
 def history_columns(k: int) -> list[str]:
